@@ -1,0 +1,1 @@
+"""pcwsim: numpy reference model, plant model, and the SIL/HIL simulators of the pcw robot."""

@@ -1,0 +1,1 @@
+"""Plant model: the robot's rigid bodies with slipping wheel-ground contacts, and its drives."""

@@ -1,0 +1,1 @@
+"""pcwtool: bench tools for the pcw robot over any python-can interface."""

@@ -1,0 +1,3 @@
+from pcwtool.cli import main
+
+raise SystemExit(main())
