@@ -1,0 +1,109 @@
+/*
+ * pcw_ctrl.h - one control step (Fig. 4 of the paper, MATH.md §7).
+ *
+ * Per step, from the measured joint state:
+ *  1. kinematics at phi; estimated base twist xhat = J_F qa_dot; slip residual and mask;
+ *  2. odometry: world pose integrated with xhat over dt (exact arc);
+ *  3. world-frame errors e_p = x_d - pose (theta wrapped), e_v = xd_d - R(theta) xhat;
+ *     integral I += e_p dt, each axis clamped to +-int_limit (conditional integration: the
+ *     integral is frozen on a step whose previous output was scaled, anti-windup);
+ *  4. world command a_w = xdd_d + Kv e_v + Kp e_p + Ki I; converted to base-frame components
+ *     including the rotating-frame term: xdd_b = R^T a_w,xy + [w vy, -w vx], wdot = a_w,theta;
+ *  5. F* = Lambda*(phi) xdd_b + mu*(phi, xhat) + F_comp (if compensation on), in B;
+ *     F_comp = -F_res with measured rho_dot_i and sigma_dot_i = what - phi_dot_i, smooth signs;
+ *  6. distribution with the scheme, with or without limits (T_lim = min(actuator, Eq. 12)).
+ *     If MIFDC_EQ28 finds J_F M_a J_I singular, that step falls back to the consistent MIFDC
+ *     projector and reports PCW_CTRL_FLAG_EQ28_SINGULAR (the step still returns PCW_OK: the
+ *     torques are valid and within limits).
+ * The integral is reset by pcw_ctrl_init, pcw_ctrl_reset_integral, pcw_ctrl_set_pose and
+ * pcw_ctrl_reset_odometry (a pose jump would otherwise dump a stale integral into the command).
+ * No outputs are written to the caller's torque path on error: on any non-OK status out->gamma
+ * is all zero.
+ */
+#ifndef PCW_CTRL_H
+#define PCW_CTRL_H
+
+#include "pcw/pcw_dist.h"
+#include "pcw/pcw_dyn.h"
+#include "pcw/pcw_kin.h"
+#include "pcw/pcw_params.h"
+#include "pcw/pcw_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PCW_CTRL_FLAG_SCALED PCW_DIST_FLAG_SCALED
+#define PCW_CTRL_FLAG_INFEASIBLE PCW_DIST_FLAG_INFEASIBLE
+#define PCW_CTRL_FLAG_EQ28_SINGULAR PCW_DIST_FLAG_EQ28_SINGULAR
+#define PCW_CTRL_FLAG_SLIP 0x08u /* at least one wheel's slip residual above the threshold */
+
+/* Longest accepted control period (s). */
+#define PCW_CTRL_DT_MAX 0.1f
+
+typedef struct {
+    pcw_dist_scheme_t scheme;
+    bool compensation;  /* add F_comp = -F_res (MTN-1 / MIF-1); off: MTN-2 / MIF-2 */
+    bool torque_limits; /* run the redistribution with T_lim */
+} pcw_ctrl_mode_t;
+
+typedef struct {
+    float q[8];  /* qa = [rho_1, phi_1, ..., rho_4, phi_4], rad */
+    float qd[8]; /* rates, rad/s */
+} pcw_ctrl_joints_t;
+
+typedef struct {
+    pcw_vec3_t x;   /* desired world pose [X, Y, theta] */
+    pcw_vec3_t xd;  /* desired world velocity */
+    pcw_vec3_t xdd; /* desired world acceleration */
+} pcw_ctrl_ref_t;
+
+typedef struct {
+    pcw_vec3_t pose;     /* odometry pose, world */
+    pcw_vec3_t integral; /* integral of the world position error, clamped */
+    bool last_scaled;    /* previous step's output was scaled (freezes the integral) */
+    uint32_t steps;      /* steps since init */
+    pcw_kin_t kin;       /* kinematics of the last step (telemetry / diagnostics) */
+} pcw_ctrl_state_t;
+
+typedef struct {
+    float gamma[8];           /* joint torques, qa order, N m */
+    uint8_t limited;          /* bit j = joint j limited */
+    uint8_t flags;            /* PCW_CTRL_FLAG_* */
+    float delivered;          /* fraction of F* delivered */
+    pcw_vec3_t achieved;      /* J_I^T gamma, B */
+    pcw_vec3_t f_star;        /* requested wrench, B */
+    pcw_vec3_t f_comp;        /* compensation part of F* (zero when off), B */
+    pcw_vec3_t pose;          /* estimated world pose */
+    pcw_vec3_t twist;         /* estimated base twist J_F qa_dot */
+    pcw_vec3_t e_p;           /* world position error used (theta wrapped) */
+    float slip_residual[8];   /* e = B qa_dot - A J_F qa_dot, m/s */
+    float slip[4];            /* per-wheel |e_i|, m/s */
+    uint8_t slip_mask;        /* bit i = wheel i above slip_threshold */
+} pcw_ctrl_out_t;
+
+/* Zero pose, zero integral. */
+pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s);
+pcw_status_t pcw_ctrl_reset_odometry(pcw_ctrl_state_t *s);
+pcw_status_t pcw_ctrl_set_pose(pcw_ctrl_state_t *s, const pcw_vec3_t *pose);
+pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s);
+
+/* One step. p must have passed pcw_params_validate() (re-checking costs more than the step;
+ * a NULL or non-finite input is still rejected). dt in (0, PCW_CTRL_DT_MAX]. On error the
+ * state is unchanged and out->gamma is zero. */
+pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw_ctrl_joints_t *js,
+                           const pcw_ctrl_ref_t *ref, const pcw_ctrl_mode_t *mode, float dt,
+                           pcw_ctrl_out_t *out);
+
+/* Inverse dynamics in B (steps 4-5 without the feedback): F* for a base-frame twist xdot and
+ * base-frame acceleration xdd at the configuration k, joint rates for the resistances from
+ * J_I xdot. Used by the planner and by diagnostics. */
+pcw_status_t pcw_ctrl_inverse_dynamics(const pcw_params_t *p, const pcw_kin_t *k,
+                                       const pcw_vec3_t *xdot, const pcw_vec3_t *xdd,
+                                       bool compensation, pcw_vec3_t *f_star);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PCW_CTRL_H */

@@ -1,0 +1,71 @@
+/*
+ * pcw_ground.h - wheel-ground interaction (MATH.md §4).
+ *
+ *   Q = (m_wheel + m_fork + m_base) g + payload g / 4
+ *   F_R = f_o Q (at the contact, against rho_dot),  M_R = f_o Q r (the same effect at the axle)
+ *   M_T = mu_o Q p (about the vertical, against sigma_dot), p from the patch (9.226 mm default)
+ *   F_res = - sum_i [ M_R sgn(rho_dot_i) J_I,rho_i^T + M_T sgn(sigma_dot_i) (e3 - J_I,phi_i^T) ]
+ *   F_comp = -F_res (what the actuators add to overcome the resistances)
+ * sgn is the smooth sign tanh(v / eps) with eps_roll (on rho_dot) and eps_twist (on sigma_dot)
+ * from the parameters; pass eps = 0 to the _sgn variants for the exact (discontinuous) sign.
+ * The paper's Eq. 11 form (pure turning moment, no lateral force) is kept only for comparison.
+ */
+#ifndef PCW_GROUND_H
+#define PCW_GROUND_H
+
+#include "pcw/pcw_kin.h"
+#include "pcw/pcw_params.h"
+#include "pcw/pcw_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+    float q;      /* vertical load per wheel, N */
+    float p;      /* patch averaging radius, m */
+    float f_r;    /* rolling friction force, N */
+    float m_r;    /* rolling resistance moment, N m */
+    float m_t;    /* turning resistance moment, N m */
+} pcw_ground_coeffs_t;
+
+/* Magnitudes of the resistances for the parameter set. */
+pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out);
+
+/* Patch radius p = [2D + (a^2/b) ln((b + D)/a) + (b^2/a) ln((a + D)/b)] / 12, D = sqrt(a^2+b^2). */
+pcw_status_t pcw_ground_patch_radius(float a, float b, float *p);
+
+/* tanh(v / eps) for eps > 0, the exact sign (0 at 0) for eps == 0. */
+float pcw_ground_smooth_sign(float v, float eps);
+
+/* Per-joint resistance torques opposing the motion, qa order: tau_res[2i] = -M_R sgn(rho_dot_i),
+ * tau_res[2i+1] = -M_T sgn(sigma_dot_i) (the turning resistance acts on the passive twist). */
+pcw_status_t pcw_ground_joint_resistance(const pcw_params_t *p, const float qa_dot[8],
+                                         const float sigma_dot[4], float eps_roll, float eps_twist,
+                                         float tau_res[8]);
+
+/* F_res by virtual work (MATH.md §4) at the joint rates, with the given smooth-sign epsilons. */
+pcw_status_t pcw_ground_fres_eps(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                                 const float sigma_dot[4], float eps_roll, float eps_twist,
+                                 pcw_vec3_t *f_res);
+
+/* F_res with the parameters' eps_roll / eps_twist (what the controller uses). */
+pcw_status_t pcw_ground_fres(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                             const float sigma_dot[4], pcw_vec3_t *f_res);
+
+/* The paper's Eq. 11 form, for comparison only: the rolling part of F_res plus a pure moment
+ * -sum M_T sgn(sigma_dot_i) about z (loses the M_T / b lateral force per swivelling wheel). */
+pcw_status_t pcw_ground_fres_eq11(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                                  const float sigma_dot[4], float eps_roll, float eps_twist,
+                                  pcw_vec3_t *f_res);
+
+/* F_comp = -F_res (parameters' epsilons). */
+pcw_status_t pcw_ground_compensation(const pcw_params_t *p, const pcw_kin_t *k,
+                                     const float qa_dot[8], const float sigma_dot[4],
+                                     pcw_vec3_t *f_comp);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PCW_GROUND_H */
