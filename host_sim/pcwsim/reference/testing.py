@@ -1,0 +1,28 @@
+"""Hypothesis strategies for the reference and cross-check tests (dev dependency only)."""
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from .params import Params
+
+_f = dict(allow_nan=False, allow_infinity=False, width=64)
+
+angle = st.floats(-np.pi, np.pi, **_f)
+phis = st.lists(angle, min_size=4, max_size=4).map(np.array)
+# Twists up to the robot's useful range: 1.5 m/s, 3 rad/s.
+speed = st.floats(-1.5, 1.5, **_f)
+yaw_rate = st.floats(-3.0, 3.0, **_f)
+twists = st.tuples(speed, speed, yaw_rate).map(np.array)
+accels = st.tuples(st.floats(-5, 5, **_f), st.floats(-5, 5, **_f), st.floats(-20, 20, **_f)).map(np.array)
+# Wrenches: up to a few hundred N / tens of N m (the limited case needs large ones).
+wrenches = st.tuples(st.floats(-400, 400, **_f), st.floats(-400, 400, **_f),
+                     st.floats(-60, 60, **_f)).map(np.array)
+small_wrenches = st.tuples(st.floats(-60, 60, **_f), st.floats(-60, 60, **_f),
+                           st.floats(-8, 8, **_f)).map(np.array)
+payloads = st.tuples(st.floats(0.0, 200.0, **_f), st.floats(0.0, 30.0, **_f)).map(
+    lambda t: Params(payload_mass=t[0], payload_izz=t[1]))
+
+
+def random_phis(rng: np.random.Generator, n: int) -> np.ndarray:
+    return rng.uniform(-np.pi, np.pi, size=(n, 4))
