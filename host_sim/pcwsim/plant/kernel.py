@@ -1,0 +1,264 @@
+"""The plant's time step in closed form, on Python floats: the cheap path (~30 us per step).
+
+This is the same model as ``Bodies`` + the dense step of ``plant.py`` (a test checks them
+against each other to rounding), with every matrix written out per wheel. Two facts make it
+cheap:
+
+- With the generalised speeds ``[vx, vy, w | phid_1..4 | rhod_1..4]`` the matrix of each implicit
+  solve, ``H = M + dt Jd^T diag(k) Jd``, is an *arrow* matrix: a 3x3 core, a 3x8 border and a
+  diagonal 8x8 block (no phid_i-phid_j, rhod_i-rhod_j or phid_i-rhod_i coupling: the fork's and
+  wheel's centres move along ``n_i`` when steering and the spin moves the contact along ``u_i``,
+  and ``u_i . n_i = 0``). One Schur complement reduces it to a 3x3 solve.
+- For the masses of a fork and wheel at distance ``c_k`` from the steer axis, every entry of M
+  and of the velocity-product vector depends on ``phi_i`` only through ``cos/sin psi_i`` and
+  ``cos/sin phi_i``, with the moments ``s1 = sum m_k c_k`` and ``s2 = sum m_k c_k^2``.
+
+Numpy costs about 1 us per call on arrays this small, so four wheels of scalar arithmetic beat it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .bodies import Bodies
+
+
+class Kernel:
+    """Holds the state as floats and advances it. ``Plant`` wraps it with numpy outputs."""
+
+    def __init__(self, bodies: Bodies, dt: float, max_iter: int, tol: float):
+        p = bodies.params
+        self.dt = dt
+        self.max_iter = max_iter
+        self.tol = tol
+        self.r, self.b, self.h = p.r, p.b, p.h
+        self.cb = [math.cos(x) for x in p.beta]
+        self.sb = [math.sin(x) for x in p.beta]
+        m_fw = p.m_fork + p.m_wheel
+        self.mt = bodies.m_chassis + 4.0 * m_fw
+        self.s1 = p.b * (0.5 * p.m_fork + p.m_wheel)
+        self.s2 = p.b * p.b * (0.25 * p.m_fork + p.m_wheel)
+        iy = bodies.i_fork + bodies.i_wheel_yaw
+        self.dphi = self.s2 + iy                       # M[phi_i, phi_i]
+        self.ispin = bodies.i_wheel_spin               # M[rho_i, rho_i]
+        pc = bodies.p_chassis
+        ps = bodies.p_s
+        self.pcx = bodies.m_chassis * pc[0] + m_fw * float(ps[:, 0].sum())
+        self.pcy = bodies.m_chassis * pc[1] + m_fw * float(ps[:, 1].sum())
+        i_o = bodies.i_chassis + bodies.m_chassis * float(pc @ pc)
+        self.iw0 = i_o + 4.0 * (m_fw * p.h * p.h + self.s2 + iy)
+        self.psx = [float(x) for x in ps[:, 0]]
+        self.psy = [float(x) for x in ps[:, 1]]
+        self.set_ground([0.0] * 4, [1.0] * 4, [1.0] * 4, 1.0, 1.0, 1.0)
+        self.set_state([0.0] * 3, [0.0] * 4, [0.0] * 4, [0.0] * 11)
+
+    def set_ground(self, kc, kr, kt, eps_c, eps_r, eps_t) -> None:
+        """Coulomb magnitudes per wheel (contact mu Q, rolling M_R, turning M_T) and eps."""
+        self.kmax_c = [float(x) for x in kc]
+        self.kmax_r = [float(x) for x in kr]
+        self.kmax_t = [float(x) for x in kt]
+        self.e2c, self.e2r, self.e2t = eps_c * eps_c, eps_r * eps_r, eps_t * eps_t
+
+    def set_state(self, pose, phi, rho, nu) -> None:
+        self.x, self.y, self.th = (float(v) for v in pose)
+        self.phi = [float(v) for v in phi]
+        self.rho = [float(v) for v in rho]
+        self.nu = [float(v) for v in nu]
+        self._config()
+        self.kc, self.kr, self.kt = self._weights(self.nu)
+        self.last = None
+        self.work_diss = 0.0
+        self.work_motor = 0.0
+
+    def _config(self) -> None:
+        """Trigonometry of the steer angles: ``psi = beta - phi`` by the addition theorem."""
+        b = self.b
+        cp = [math.cos(v) for v in self.phi]
+        sp = [math.sin(v) for v in self.phi]
+        cb, sb = self.cb, self.sb
+        cs = [cb[i] * cp[i] + sb[i] * sp[i] for i in range(4)]
+        sn = [sb[i] * cp[i] - cb[i] * sp[i] for i in range(4)]
+        self.pwx = [self.psx[i] + b * cs[i] for i in range(4)]
+        self.pwy = [self.psy[i] + b * sn[i] for i in range(4)]
+        self.cs, self.sn, self.cp, self.sp = cs, sn, cp, sp
+
+    def _weights(self, nu):
+        """IRLS weights ``k = K / sqrt(z^2 + eps^2)`` and the dissipative velocities ``z``."""
+        vx, vy, w = nu[0], nu[1], nu[2]
+        b, r = self.b, self.r
+        kc, kr, kt, z = [], [], [], []
+        for i in range(4):
+            fd, rd = nu[3 + i], nu[7 + i]
+            c, s = self.cs[i], self.sn[i]
+            zx = vx - w * self.pwy[i] + b * s * fd - r * c * rd
+            zy = vy + w * self.pwx[i] - b * c * fd - r * s * rd
+            zt = w - fd
+            kc.append(self.kmax_c[i] / math.sqrt(zx * zx + zy * zy + self.e2c))
+            kr.append(self.kmax_r[i] / math.sqrt(rd * rd + self.e2r))
+            kt.append(self.kmax_t[i] / math.sqrt(zt * zt + self.e2t))
+            z.append((zx, zy, rd, zt))
+        self.z = z
+        return kc, kr, kt
+
+    def step(self, g_rho, g_phi) -> int:
+        """One step with roll torques ``g_rho`` and steer torques ``g_phi`` (4 each).
+
+        Returns the number of IRLS iterations used. Written for CPython speed: locals only,
+        no allocation inside the iteration beyond a few small lists.
+        """
+        dt = self.dt
+        nu = self.nu
+        vx, vy, w = nu[0], nu[1], nu[2]
+        s1, h, b, r, mt = self.s1, self.h, self.b, self.r, self.mt
+        dphi, ispin = self.dphi, self.ispin
+        cs, sn, cp, sp = self.cs, self.sn, self.cp, self.sp
+        pwx, pwy = self.pwx, self.pwy
+        px = self.pcx + s1 * (cs[0] + cs[1] + cs[2] + cs[3])
+        py = self.pcy + s1 * (sn[0] + sn[1] + sn[2] + sn[3])
+        mww = self.iw0 + 2.0 * s1 * h * (cp[0] + cp[1] + cp[2] + cp[3])
+        # rhs = M nu + dt (Q - c): core rows first, then one row per phi_i and rho_i.
+        w2 = w * w
+        r0 = mt * vx - py * w + dt * (mt * w * vy + w2 * px)
+        r1 = mt * vy + px * w - dt * (mt * w * vx - w2 * py)
+        r2 = -py * vx + px * vy + mww * w - dt * w * (px * vx + py * vy)
+        hb, bb, hh, rr = h * b, b * b, h * h, r * r
+        geo = []          # per wheel, constants of this step
+        for i in range(4):
+            f = nu[3 + i]
+            c, s, cpi, spi = cs[i], sn[i], cp[i], sp[i]
+            bw = -(s1 * h * cpi + dphi)                  # M[w, phi_i]
+            gi = dt * s1 * f * (2.0 * w - f)
+            r0 += s1 * s * f - gi * c
+            r1 += -s1 * c * f - gi * s
+            r2 += bw * f + h * gi * spi
+            cphi = -s1 * (w * (c * vx + s * vy) - w2 * h * spi)
+            rphi = s1 * s * vx - s1 * c * vy + bw * w + dphi * f + dt * (g_phi[i] - cphi)
+            rrho = ispin * nu[7 + i] + dt * g_rho[i]
+            geo.append((s1 * s, -s1 * c, bw, b * s, b * c, hh + 2.0 * hb * cpi + bb,
+                        hb * cpi + bb, r * c, r * s, r * h * spi, pwx[i], pwy[i], rphi, rrho))
+        kc, kr, kt = self.kc, self.kr, self.kt
+        kmc, kmr, kmt = self.kmax_c, self.kmax_r, self.kmax_t
+        e2c, e2r, e2t = self.e2c, self.e2r, self.e2t
+        tol = self.tol
+        it = 0
+        while True:
+            it += 1
+            a00 = a11 = mt
+            a01 = 0.0
+            a02, a12, a22 = -py, px, mww
+            q0, q1, q2 = r0, r1, r2
+            cols = []
+            for i in range(4):
+                (m0, m1, bw, bs, bc, g22, gwp, rc, rs, rhsp, x, y, rphi, rrho) = geo[i]
+                k = dt * kc[i]
+                ktt = dt * kt[i]
+                a00 += k
+                a11 += k
+                a02 -= k * y
+                a12 += k * x
+                a22 += k * g22 + ktt
+                u0 = m0 + k * bs
+                u1 = m1 - k * bc
+                u2 = bw - k * gwp - ktt
+                iu = 1.0 / (dphi + k * bb + ktt)
+                v0 = -k * rc
+                v1 = -k * rs
+                v2 = k * rhsp
+                iv = 1.0 / (ispin + k * rr + dt * kr[i])
+                pu0, pu1, pu2 = u0 * iu, u1 * iu, u2 * iu
+                pv0, pv1, pv2 = v0 * iv, v1 * iv, v2 * iv
+                a00 -= u0 * pu0 + v0 * pv0
+                a11 -= u1 * pu1 + v1 * pv1
+                a01 -= u0 * pu1 + v0 * pv1
+                a02 -= u0 * pu2 + v0 * pv2
+                a12 -= u1 * pu2 + v1 * pv2
+                a22 -= u2 * pu2 + v2 * pv2
+                q0 -= pu0 * rphi + pv0 * rrho
+                q1 -= pu1 * rphi + pv1 * rrho
+                q2 -= pu2 * rphi + pv2 * rrho
+                cols.append((pu0, pu1, pu2, rphi * iu, pv0, pv1, pv2, rrho * iv))
+            # 3x3 SPD solve (Cholesky) of the Schur complement.
+            l00 = math.sqrt(a00)
+            l10 = a01 / l00
+            l20 = a02 / l00
+            l11 = math.sqrt(a11 - l10 * l10)
+            l21 = (a12 - l20 * l10) / l11
+            l22 = math.sqrt(a22 - l20 * l20 - l21 * l21)
+            y0 = q0 / l00
+            y1 = (q1 - l10 * y0) / l11
+            x2 = (q2 - l20 * y0 - l21 * y1) / (l22 * l22)
+            x1 = (y1 - l21 * x2) / l11
+            x0 = (y0 - l10 * x1 - l20 * x2) / l00
+            # Back substitution, the dissipative velocities z and the next weights.
+            out = [x0, x1, x2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            nkc = [0.0] * 4
+            nkr = [0.0] * 4
+            nkt = [0.0] * 4
+            z = []
+            change = 0.0
+            for i in range(4):
+                pu0, pu1, pu2, tu, pv0, pv1, pv2, tv = cols[i]
+                fd = tu - pu0 * x0 - pu1 * x1 - pu2 * x2
+                rd = tv - pv0 * x0 - pv1 * x1 - pv2 * x2
+                out[3 + i] = fd
+                out[7 + i] = rd
+                g = geo[i]
+                zx = x0 - x2 * g[11] + g[3] * fd - g[7] * rd
+                zy = x1 + x2 * g[10] - g[4] * fd - g[8] * rd
+                zt = x2 - fd
+                z.append((zx, zy, rd, zt))
+                a = kmc[i] / math.sqrt(zx * zx + zy * zy + e2c)
+                bq = kmr[i] / math.sqrt(rd * rd + e2r)
+                ct = kmt[i] / math.sqrt(zt * zt + e2t)
+                nkc[i], nkr[i], nkt[i] = a, bq, ct
+                dc = abs(a - kc[i]) / kc[i]
+                dr = abs(bq - kr[i]) / kr[i]
+                dtn = abs(ct - kt[i]) / kt[i]
+                if dc > change:
+                    change = dc
+                if dr > change:
+                    change = dr
+                if dtn > change:
+                    change = dtn
+            if change < tol or it >= self.max_iter:
+                break
+            kc, kr, kt = nkc, nkr, nkt
+        # Forces applied in this step: the weights of the final solve times its velocities.
+        # Their power, and the motors', for the energy account.
+        p_diss = 0.0
+        p_mot = 0.0
+        for i in range(4):
+            zx, zy, rd, zt = z[i]
+            p_diss += kc[i] * (zx * zx + zy * zy) + kr[i] * rd * rd + kt[i] * zt * zt
+            p_mot += g_rho[i] * rd + g_phi[i] * out[3 + i]
+        self.work_diss += dt * p_diss
+        self.work_motor += dt * p_mot
+        self.z = z
+        self.last = (kc, kr, kt, z)
+        self.kc, self.kr, self.kt = nkc, nkr, nkt
+        # Configuration (symplectic Euler).
+        thm = self.th + 0.5 * dt * x2
+        c, s = math.cos(thm), math.sin(thm)
+        self.x += dt * (c * x0 - s * x1)
+        self.y += dt * (s * x0 + c * x1)
+        self.th += dt * x2
+        phi, rho = self.phi, self.rho
+        for i in range(4):
+            phi[i] += dt * out[3 + i]
+            rho[i] += dt * out[7 + i]
+        self.nu = out
+        self._config()
+        return it
+
+    def dissipative(self):
+        """``(f, z)``: forces and velocities (16 each, ``jd`` row order) of the last step."""
+        kc, kr, kt, z = self.last
+        f = [0.0] * 16
+        zz = [0.0] * 16
+        for i in range(4):
+            zx, zy, zr, zt = z[i]
+            f[2 * i], f[2 * i + 1] = -kc[i] * zx, -kc[i] * zy
+            f[8 + i] = -kr[i] * zr
+            f[12 + i] = -kt[i] * zt
+            zz[2 * i], zz[2 * i + 1], zz[8 + i], zz[12 + i] = zx, zy, zr, zt
+        return f, zz

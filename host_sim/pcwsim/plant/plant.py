@@ -1,0 +1,312 @@
+"""The plant: the robot's bodies on slipping wheel-ground contacts, integrated at 5 kHz.
+
+Physics (README.md has the derivation):
+- ``Bodies`` gives ``M(phi) nu_dot + c(phi, nu) = Q_gen`` in the generalised speeds
+  ``nu = [vx, vy, w, phid_1..4, rhod_1..4]``.
+- Motor torques enter as generalised forces on their own joints: the steer motor acts between
+  chassis and fork (power ``Gamma_phi phid``), the roll motor between fork and wheel (power
+  ``Gamma_rho rhod``).
+- Every dissipative effect is a regularised Coulomb law with a convex potential
+  ``R = sum_j K_j sqrt(z_j^2 + eps_j^2)`` of a dissipative velocity ``z = Jd nu``:
+  the 4 contact-point slip velocities (2 each, ``K = mu Q``), the 4 wheel spins (``K = M_R``,
+  rolling resistance) and the 4 wheel yaw rates relative to the ground ``sigma_dot = w - phid``
+  (``K = M_T``, turning resistance). Its force is ``-Jd^T k(z) z``, ``k_j = K_j / sqrt(z_j^2+eps_j^2)``.
+- Integrator: the dissipative force is implicit, the rest explicit (symplectic Euler on the
+  configuration). The implicit step ``argmin (nu - nu*)^T M (nu - nu*) / (2 dt) + R(nu)`` is
+  solved by iteratively reweighted least squares: each iterate is one SPD solve
+  ``(M + dt Jd^T diag(k) Jd) nu = M nu_n + dt (Q_motor - c)``, with ``k`` taken from the previous
+  iterate (the first from the last step). Each iterate is a majorise-minimise step (monotone in
+  the objective) and applies a force ``-Jd^T diag(k) Jd nu`` whose power is never positive, so the
+  step is stable for any contact stiffness and never creates energy through friction.
+- ``Kernel`` (kernel.py) is this step in closed form on floats, the default; ``dense=True`` runs
+  the same step with the matrices of ``Bodies`` (slow, the definition the kernel is tested against).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .bodies import N_NU, Bodies
+from .kernel import Kernel
+from .params import PlantParams
+
+PAIRS = [(i, j) for i in range(4) for j in range(i + 1, 4)]
+
+
+class Plant:
+    """Simulated robot. ``step(gamma)`` advances one ``dt`` under joint torques ``gamma``.
+
+    ``gamma`` and every joint vector use the project's order
+    ``[rho_1, phi_1, rho_2, phi_2, rho_3, phi_3, rho_4, phi_4]``. The motor torques are applied
+    as given: saturation, timeouts and encoders are the business of ``Drives``.
+    """
+
+    def __init__(self, params: PlantParams | None = None, dt: float = 2e-4,
+                 max_iter: int = 4, tol: float = 1e-2, dense: bool = False):
+        if not dt > 0.0:
+            raise ValueError("dt must be > 0")
+        if max_iter < 1:
+            raise ValueError("max_iter must be >= 1")
+        self.params = params if params is not None else PlantParams()
+        self.bodies = Bodies(self.params)
+        self.dt = float(dt)
+        self.max_iter = int(max_iter)
+        self.tol = float(tol)
+        self.dense = bool(dense)
+        self.kernel = Kernel(self.bodies, self.dt, self.max_iter, self.tol)
+        # Dissipation Jacobian: 8 contact rows (updated with phi), 4 spin rows, 4 turn rows.
+        self.jd = np.zeros((16, N_NU))
+        for i in range(4):
+            self.jd[8 + i, 7 + i] = 1.0
+            self.jd[12 + i, 2] = 1.0
+            self.jd[12 + i, 3 + i] = -1.0
+        self.set_ground()
+        self.reset()
+
+    # ----- set-up ---------------------------------------------------------------------------
+    def set_ground(self, mu=None, q_load=None) -> None:
+        """Change the friction coefficient (scalar or per wheel) or the vertical loads.
+
+        Recomputes the Coulomb magnitudes ``K`` of the contact, rolling and turning laws; the
+        motion state is kept, so this can be called mid-run (a patch of ice).
+        """
+        p = self.params
+        if mu is not None:
+            p.mu = mu if np.isscalar(mu) else tuple(np.asarray(mu, dtype=float).reshape(4))
+        if q_load is not None:
+            p.q_load = tuple(np.broadcast_to(np.asarray(q_load, dtype=float), 4))
+        mu_v = np.broadcast_to(np.asarray(p.mu, dtype=float), 4).copy()
+        if np.any(mu_v < 0.0):
+            raise ValueError("mu must be >= 0")
+        self.mu = mu_v
+        self.q = p.q
+        self.k_max = np.concatenate([np.repeat(self.mu * self.q, 2), p.m_roll, p.m_turn])
+        self.eps2 = np.concatenate([np.full(8, p.eps_slip ** 2), np.full(4, p.eps_roll ** 2),
+                                    np.full(4, p.eps_turn ** 2)])
+        self.kernel.set_ground(self.mu * self.q, p.m_roll, p.m_turn,
+                               p.eps_slip, p.eps_roll, p.eps_turn)
+        if hasattr(self, "t"):
+            kn = self.kernel
+            kn.kc, kn.kr, kn.kt = kn._weights(kn.nu)
+
+    def reset(self, pose=(0.0, 0.0, 0.0), phi=(0.0, 0.0, 0.0, 0.0), twist=(0.0, 0.0, 0.0),
+              nu=None, t: float = 0.0) -> None:
+        """Place the robot at ``pose`` with steer angles ``phi``.
+
+        ``twist = [vx, vy, w]`` (B frame) starts it moving with every wheel rolling (joint
+        rates from the rolling kinematics); ``nu`` (11) sets all generalised speeds instead.
+        """
+        pose = np.array(pose, dtype=float).reshape(3)
+        phi = np.array(phi, dtype=float).reshape(4)
+        self.bodies.update(phi)
+        if nu is not None:
+            nu = np.array(nu, dtype=float).reshape(N_NU)
+        else:
+            nu = self.bodies.rolling_map() @ np.asarray(twist, dtype=float).reshape(3)
+        self.kernel.set_state(pose, phi, np.zeros(4), nu)
+        self.t = float(t)
+        self._gamma = [0.0] * 8
+        self.n_iter = 0
+        self.n_steps = 0
+
+    # ----- state ----------------------------------------------------------------------------
+    @property
+    def gamma(self) -> np.ndarray:
+        """The joint torques of the last step."""
+        return np.array(self._gamma)
+
+    @property
+    def work_motor(self) -> float:
+        """Work done by the motors since ``reset`` [J]."""
+        return self.kernel.work_motor
+
+    @property
+    def work_diss(self) -> float:
+        """Energy dissipated by friction and the resistances since ``reset`` [J] (>= 0)."""
+        return self.kernel.work_diss
+
+    @property
+    def pose(self) -> np.ndarray:
+        """``[X, Y, theta]`` in the world frame."""
+        k = self.kernel
+        return np.array([k.x, k.y, k.th])
+
+    @property
+    def phi(self) -> np.ndarray:
+        return np.array(self.kernel.phi)
+
+    @property
+    def rho(self) -> np.ndarray:
+        return np.array(self.kernel.rho)
+
+    @property
+    def nu(self) -> np.ndarray:
+        """Generalised speeds ``[vx, vy, w, phid_1..4, rhod_1..4]``."""
+        return np.array(self.kernel.nu)
+
+    # ----- integration ----------------------------------------------------------------------
+    def step(self, gamma) -> None:
+        """Advance one time step ``dt`` with joint torques ``gamma`` (8, joint order)."""
+        g = gamma.tolist() if isinstance(gamma, np.ndarray) else [float(v) for v in gamma]
+        if len(g) != 8:
+            raise ValueError("gamma needs 8 torques")
+        g_rho, g_phi = g[0::2], g[1::2]
+        if self.dense:
+            self._step_dense(g_rho, g_phi)
+        else:
+            self.n_iter = self.kernel.step(g_rho, g_phi)
+        self._gamma = g
+        self.t += self.dt
+        self.n_steps += 1
+
+    def _step_dense(self, g_rho, g_phi) -> None:
+        """The step with the dense matrices of ``Bodies`` (the definition; slow)."""
+        kn = self.kernel
+        dt = self.dt
+        b = self.bodies
+        phi0 = np.array(kn.phi)
+        nu0 = np.array(kn.nu)
+        b.update(phi0)
+        self.jd[:8] = b.jc
+        jd = self.jd
+        m = b.mass
+        gen = np.zeros(N_NU)
+        gen[3:7] = g_phi
+        gen[7:11] = g_rho
+        rhs = m @ nu0 + dt * (gen - b.velocity_product(nu0))
+        # Start from the kernel's lagged weights so that both paths take the same iterates.
+        k = np.concatenate([np.repeat(kn.kc, 2), kn.kr, kn.kt])
+        for it in range(self.max_iter):
+            nu = np.linalg.solve(m + dt * (jd.T @ (k[:, None] * jd)), rhs)
+            z = jd @ nu
+            k_new = self._weights_z(z)
+            if np.max(np.abs(k_new - k) / k) < self.tol or it + 1 >= self.max_iter:
+                break
+            k = k_new
+        self.n_iter = it + 1
+        th0 = kn.th
+        thm = th0 + 0.5 * dt * nu[2]
+        c, s = math.cos(thm), math.sin(thm)
+        pose = [kn.x + dt * (c * nu[0] - s * nu[1]), kn.y + dt * (s * nu[0] + c * nu[1]),
+                th0 + dt * nu[2]]
+        wd, wm = kn.work_diss, kn.work_motor
+        kn.set_state(pose, phi0 + dt * nu[3:7], np.array(kn.rho) + dt * nu[7:11], nu)
+        kn.work_diss = wd + dt * float(k @ (z * z))
+        kn.work_motor = wm + dt * float(gen @ nu)
+        kn.kc = [float(v) for v in k_new[0:8:2]]
+        kn.kr = [float(v) for v in k_new[8:12]]
+        kn.kt = [float(v) for v in k_new[12:16]]
+        kc = [float(k[2 * i]) for i in range(4)]
+        kn.last = (kc, [float(v) for v in k[8:12]], [float(v) for v in k[12:16]],
+                   [(float(z[2 * i]), float(z[2 * i + 1]), float(z[8 + i]), float(z[12 + i]))
+                    for i in range(4)])
+
+    def _weights_z(self, z: np.ndarray) -> np.ndarray:
+        zz = z * z
+        # A contact's two rows share one slip speed (isotropic friction circle).
+        zz[0:8:2] += zz[1:8:2]
+        zz[1:8:2] = zz[0:8:2]
+        return self.k_max / np.sqrt(zz + self.eps2)
+
+    def advance(self, gamma, duration: float, record=None) -> int:
+        """Hold ``gamma`` for ``duration`` seconds (rounded to whole steps); returns the steps.
+
+        ``record``, if given, is called as ``record(plant)`` after every step.
+        """
+        n = int(round(duration / self.dt))
+        for _ in range(n):
+            self.step(gamma)
+            if record is not None:
+                record(self)
+        return n
+
+    # ----- outputs --------------------------------------------------------------------------
+    def joint_state(self):
+        """``(q, qd)``, each (8,) in joint order ``[rho_1, phi_1, ..., rho_4, phi_4]``."""
+        kn = self.kernel
+        q = np.empty(8)
+        qd = np.empty(8)
+        q[0::2], q[1::2] = kn.rho, kn.phi
+        qd[0::2], qd[1::2] = kn.nu[7:11], kn.nu[3:7]
+        return q, qd
+
+    @property
+    def twist(self) -> np.ndarray:
+        """``[vx, vy, w]`` in B."""
+        return np.array(self.kernel.nu[0:3])
+
+    def twist_world(self) -> np.ndarray:
+        kn = self.kernel
+        c, s = math.cos(kn.th), math.sin(kn.th)
+        vx, vy, w = kn.nu[0:3]
+        return np.array([c * vx - s * vy, s * vx + c * vy, w])
+
+    def energy(self) -> float:
+        """Kinetic energy [J] (the plant is planar: no potential energy changes)."""
+        self.bodies.update(self.phi)
+        return self.bodies.kinetic_energy(self.nu)
+
+    def contact_forces(self) -> np.ndarray:
+        """Horizontal force of the ground on each wheel (4, 2), B components, last step."""
+        if self.kernel.last is None:
+            return np.zeros((4, 2))
+        f, _ = self.kernel.dissipative()
+        return np.array(f[:8]).reshape(4, 2)
+
+    def truth(self) -> dict:
+        """Ground truth after the last step; see README.md, "Ground truth"."""
+        b = self.bodies
+        b.update(self.phi)
+        nu = self.nu
+        vs = b.contact_velocities(nu)
+        if self.kernel.last is None:
+            fd = np.zeros(16)
+        else:
+            fd = np.array(self.kernel.dissipative()[0])
+        f = fd[:8].reshape(4, 2)
+        u, n = b.u, b.n
+        speed = np.hypot(vs[:, 0], vs[:, 1])
+        f_mag = np.hypot(f[:, 0], f[:, 1])
+        cap = self.mu * self.q
+        ratio = np.divide(f_mag, cap, out=np.zeros(4), where=cap > 0.0)
+        pc = b.contact_points()
+        pairs = np.empty(len(PAIRS))
+        for k, (i, j) in enumerate(PAIRS):
+            e = pc[j] - pc[i]
+            e /= np.linalg.norm(e)
+            pairs[k] = 0.5 * float((f[i] - f[j]) @ e)
+        a = np.zeros((8, 3))
+        a[0::2, 0] = 1.0
+        a[1::2, 1] = 1.0
+        a[0::2, 2] = -pc[:, 1]
+        a[1::2, 2] = pc[:, 0]
+        fv = f.ravel()
+        f_int = fv - a @ np.linalg.lstsq(a, fv, rcond=None)[0]
+        q, qd = self.joint_state()
+        return {
+            "t": self.t,
+            "pose": self.pose,
+            "twist": self.twist,
+            "twist_world": self.twist_world(),
+            "q": q,
+            "qd": qd,
+            "gamma": self.gamma.copy(),
+            "slip_long": np.einsum("ij,ij->i", vs, u),
+            "slip_lat": np.einsum("ij,ij->i", vs, n),
+            "slip_speed": speed,
+            "slipping": speed > self.params.slip_threshold,
+            "contact_force": f.copy(),
+            "contact_force_wheel": np.stack([np.einsum("ij,ij->i", f, u),
+                                             np.einsum("ij,ij->i", f, n)], axis=1),
+            "friction_ratio": ratio,
+            "internal_pairs": pairs,
+            "internal_norm": float(np.linalg.norm(f_int)),
+            "m_roll": fd[8:12].copy(),
+            "m_turn": fd[12:16].copy(),
+            "energy": self.bodies.kinetic_energy(nu),
+            "work_motor": self.work_motor,
+            "work_diss": self.work_diss,
+            "iterations": self.n_iter,
+        }
