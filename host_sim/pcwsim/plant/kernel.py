@@ -195,7 +195,7 @@ class Kernel:
             nkr = [0.0] * 4
             nkt = [0.0] * 4
             z = []
-            change = 0.0
+            moved = False
             for i in range(4):
                 pu0, pu1, pu2, tu, pv0, pv1, pv2, tv = cols[i]
                 fd = tu - pu0 * x0 - pu1 * x1 - pu2 * x2
@@ -211,16 +211,12 @@ class Kernel:
                 bq = kmr[i] / math.sqrt(rd * rd + e2r)
                 ct = kmt[i] / math.sqrt(zt * zt + e2t)
                 nkc[i], nkr[i], nkt[i] = a, bq, ct
-                dc = abs(a - kc[i]) / kc[i]
-                dr = abs(bq - kr[i]) / kr[i]
-                dtn = abs(ct - kt[i]) / kt[i]
-                if dc > change:
-                    change = dc
-                if dr > change:
-                    change = dr
-                if dtn > change:
-                    change = dtn
-            if change < tol or it >= self.max_iter:
+                # Converged when every weight moved by less than tol of itself (a zero weight,
+                # e.g. mu = 0, stays zero and counts as converged).
+                if (abs(a - kc[i]) > tol * kc[i] or abs(bq - kr[i]) > tol * kr[i]
+                        or abs(ct - kt[i]) > tol * kt[i]):
+                    moved = True
+            if not moved or it >= self.max_iter:
                 break
             kc, kr, kt = nkc, nkr, nkt
         # Forces applied in this step: the weights of the final solve times its velocities.

@@ -182,7 +182,7 @@ class Plant:
             nu = np.linalg.solve(m + dt * (jd.T @ (k[:, None] * jd)), rhs)
             z = jd @ nu
             k_new = self._weights_z(z)
-            if np.max(np.abs(k_new - k) / k) < self.tol or it + 1 >= self.max_iter:
+            if not np.any(np.abs(k_new - k) > self.tol * k) or it + 1 >= self.max_iter:
                 break
             k = k_new
         self.n_iter = it + 1
