@@ -1,0 +1,91 @@
+# STM32F405 board port: cross build, size/heap/stack checks, flashing; QEMU Cortex-M4 tests and
+# the instruction-count benchmark (tests/target).
+#
+# make firmware     build/stm32f405/pcw_fw.{elf,bin,hex,map}, size report, heap check, stack report
+# make flash        write pcw_fw.bin to the board (STM32_FLASH_TOOL=st-flash|openocd)
+# make test-target  QEMU mps2-an386 (Cortex-M4F): golden vectors on the target ISA, via semihosting
+# make bench-m4     instructions per pcw_ctrl_step in QEMU (-icount shift=0) -> out/bench.json
+
+STM_DIR    := firmware/ports/stm32f405
+STM_OUT    := $(BUILD)/stm32f405
+STM_CC     := arm-none-eabi-gcc
+STM_OBJCOPY := arm-none-eabi-objcopy
+STM_SIZE   := arm-none-eabi-size
+STM_NM     := arm-none-eabi-nm
+STM_OBJDUMP := arm-none-eabi-objdump
+STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
+              -fstack-usage -fcallgraph-info=su
+STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
+              -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
+STM_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
+               -Wl,--no-warn-rwx-segments -Wl,-T,$(STM_DIR)/stm32f405.ld
+STM_LIBS   := -lm -lc -lgcc
+# Main stack (bytes): must match PCW_STACK_SIZE in stm32f405.ld; the worst case must fit.
+STM_STACK_BUDGET := 8192
+# Symbols that mean a heap got linked.
+STM_HEAP_RE := malloc|free|calloc|realloc|_sbrk|_sbrk_r|_malloc_r|_free_r|_calloc_r|_realloc_r|memalign|_memalign_r|aligned_alloc|posix_memalign|__malloc_av_|_malloc_trim_r|valloc|pvalloc|_malloc_usable_size_r
+
+STM_CORE_SRC  := $(wildcard firmware/core/src/*.c)
+STM_APP_SRC   := $(wildcard firmware/app/src/*.c)
+STM_PROTO_SRC := $(BUILD)/gen/pcw_can.c protocol/c/pcw_e2e.c
+# The main loop needs the application's API; until it exists only the objects are built.
+STM_HAVE_APP  := $(wildcard firmware/app/include/pcw/pcw_app.h)
+STM_PORT_SRC  := $(filter-out $(if $(STM_HAVE_APP),,$(STM_DIR)/main.c),$(wildcard $(STM_DIR)/*.c))
+STM_SRC       := $(STM_PORT_SRC) $(STM_CORE_SRC) $(STM_APP_SRC) $(STM_PROTO_SRC)
+STM_OBJ       := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(patsubst $(BUILD)/%,%,$(STM_SRC)))
+STM_ELF       := $(STM_OUT)/pcw_fw.elf
+STM_RX_IDS_H  := $(STM_OUT)/gen/pcw_rx_ids.h
+
+.PHONY: firmware flash firmware-objs
+ALL_TARGETS += firmware
+TEST_STEPS  += firmware
+
+$(STM_RX_IDS_H): protocol/pcw.dbc $(STM_DIR)/tools/gen_rx_ids.py | $(VENV_STAMP)
+	@mkdir -p $(@D)
+	@$(PY) $(STM_DIR)/tools/gen_rx_ids.py $< $@
+
+$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) | $(BUILD)/gen/pcw_can.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
+
+$(STM_OUT)/obj/gen/%.o: $(BUILD)/gen/%.c $(BUILD)/gen/pcw_can.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
+
+-include $(STM_OBJ:.o=.d)
+
+firmware-objs: $(STM_OBJ)
+
+ifneq ($(STM_HAVE_APP),)
+$(STM_ELF): $(STM_OBJ) $(STM_DIR)/stm32f405.ld
+	$(STM_CC) $(STM_LDFLAGS) -Wl,-Map=$(STM_OUT)/pcw_fw.map -o $@ $(STM_OBJ) $(STM_LIBS)
+
+$(STM_OUT)/pcw_fw.bin: $(STM_ELF)
+	$(STM_OBJCOPY) -O binary $< $@
+$(STM_OUT)/pcw_fw.hex: $(STM_ELF)
+	$(STM_OBJCOPY) -O ihex $< $@
+
+firmware: $(STM_ELF) $(STM_OUT)/pcw_fw.bin $(STM_OUT)/pcw_fw.hex
+	@$(STM_SIZE) -A -x $(STM_ELF) | grep -E '^(section|\.isr_vector|\.text|\.ARM|\.data|\.bss|\.stack|\.ccm_bss)' > $(STM_OUT)/size.txt
+	@$(STM_SIZE) $(STM_ELF) | tee -a $(STM_OUT)/size.txt
+	@heap=$$($(STM_NM) $(STM_ELF) | awk '{print $$NF}' | grep -xE '$(STM_HEAP_RE)' || true); \
+	  if [ -n "$$heap" ]; then echo "FAIL: heap symbols linked into $(STM_ELF): $$heap"; exit 1; fi; \
+	  echo "heap check: no allocator symbol linked"
+	@python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
+	  --budget $(STM_STACK_BUDGET) --out $(STM_OUT)/stack.txt $(STM_OBJ:.o=.ci)
+else
+firmware: firmware-objs
+	@echo "firmware: firmware/app/include/pcw/pcw_app.h not there yet: objects built, elf not linked"
+endif
+
+# Flashing (needs a board and a probe; cannot run here). st-flash from the Debian package
+# stlink-tools, or OpenOCD with an ST-LINK/V2.
+STM32_FLASH_TOOL ?= st-flash
+flash: firmware
+ifeq ($(STM32_FLASH_TOOL),openocd)
+	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
+	  -c "program $(STM_ELF) verify reset exit"
+else
+	st-flash --reset write $(STM_OUT)/pcw_fw.bin 0x08000000
+endif
