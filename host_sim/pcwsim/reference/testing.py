@@ -15,9 +15,10 @@ speed = st.floats(-1.5, 1.5, **_f)
 yaw_rate = st.floats(-3.0, 3.0, **_f)
 twists = st.tuples(speed, speed, yaw_rate).map(np.array)
 accels = st.tuples(st.floats(-5, 5, **_f), st.floats(-5, 5, **_f), st.floats(-20, 20, **_f)).map(np.array)
-# Wrenches: up to a few hundred N / tens of N m (the limited case needs large ones).
-wrenches = st.tuples(st.floats(-400, 400, **_f), st.floats(-400, 400, **_f),
-                     st.floats(-60, 60, **_f)).map(np.array)
+# Wrenches up to 900 N / 150 N m: beyond 4 mu Q = 745 N, so that limits bind, redistribution
+# takes 1..5 passes and some requests are infeasible (all branches of the algorithm).
+wrenches = st.tuples(st.floats(-900, 900, **_f), st.floats(-900, 900, **_f),
+                     st.floats(-150, 150, **_f)).map(np.array)
 small_wrenches = st.tuples(st.floats(-60, 60, **_f), st.floats(-60, 60, **_f),
                            st.floats(-8, 8, **_f)).map(np.array)
 payloads = st.tuples(st.floats(0.0, 200.0, **_f), st.floats(0.0, 30.0, **_f)).map(
