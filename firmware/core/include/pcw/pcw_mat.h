@@ -80,8 +80,8 @@ void pcw_blk8_tmulv(const pcw_blk8_t *a, const pcw_vec8_t *x, pcw_vec8_t *out);
 pcw_status_t pcw_blk8_inv(const pcw_blk8_t *a, float rtol, pcw_blk8_t *out);
 /* out = a m (block diagonal times 8x3) */
 void pcw_blk8_mul8x3(const pcw_blk8_t *a, const pcw_mat8x3_t *m, pcw_mat8x3_t *out);
-/* out = m^T a (3x8): the transpose of a^T m */
-void pcw_blk8_tmul3x8(const pcw_mat3x8_t *m, const pcw_blk8_t *a, pcw_mat3x8_t *out);
+/* out = m a (3x8 times block diagonal 8x8) */
+void pcw_mat3x8_mul_blk8(const pcw_mat3x8_t *m, const pcw_blk8_t *a, pcw_mat3x8_t *out);
 /* Dense copy. */
 void pcw_blk8_to_mat8(const pcw_blk8_t *a, pcw_mat8_t *out);
 

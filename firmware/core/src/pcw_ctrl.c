@@ -1,0 +1,231 @@
+/* pcw_ctrl.c - the operational-space control step of Fig. 4 (sequence in pcw_ctrl.h). */
+#include "pcw/pcw_ctrl.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "pcw/pcw_ground.h"
+#include "pcw/pcw_mat.h"
+
+pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s)
+{
+    if (s == NULL) {
+        return PCW_ERR_ARG;
+    }
+    memset(s, 0, sizeof(*s));
+    return PCW_OK;
+}
+
+pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s)
+{
+    if (s == NULL) {
+        return PCW_ERR_ARG;
+    }
+    memset(&s->integral, 0, sizeof(s->integral));
+    s->last_scaled = false;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_ctrl_reset_odometry(pcw_ctrl_state_t *s)
+{
+    if (s == NULL) {
+        return PCW_ERR_ARG;
+    }
+    memset(&s->pose, 0, sizeof(s->pose));
+    return pcw_ctrl_reset_integral(s);
+}
+
+pcw_status_t pcw_ctrl_set_pose(pcw_ctrl_state_t *s, const pcw_vec3_t *pose)
+{
+    if (s == NULL || pose == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(pose->v, 3)) {
+        return PCW_ERR_NONFINITE;
+    }
+    s->pose = *pose;
+    s->pose.v[2] = pcw_kin_wrap_angle(pose->v[2]);
+    return pcw_ctrl_reset_integral(s);
+}
+
+pcw_status_t pcw_ctrl_inverse_dynamics(const pcw_params_t *p, const pcw_kin_t *k,
+                                       const pcw_vec3_t *xdot, const pcw_vec3_t *xdd,
+                                       bool compensation, pcw_vec3_t *f_star)
+{
+    if (p == NULL || k == NULL || xdot == NULL || xdd == NULL || f_star == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(xdot->v, 3) || !pcw_isfinite_n(xdd->v, 3)) {
+        return PCW_ERR_NONFINITE;
+    }
+    pcw_mat3_t lam;
+    pcw_vec3_t mu, f;
+    pcw_status_t st = pcw_dyn_model(p, k, xdot, &lam, &mu);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_mat3_mulv(&lam, xdd, &f);
+    for (size_t j = 0; j < 3; j++) {
+        f.v[j] += mu.v[j];
+    }
+    if (compensation) {
+        float qd[8], sd[4];
+        pcw_vec3_t fc;
+        (void)pcw_kin_joint_rates(k, xdot, qd, sd);
+        st = pcw_ground_compensation(p, k, qd, sd, &fc);
+        if (st != PCW_OK) {
+            return st;
+        }
+        for (size_t j = 0; j < 3; j++) {
+            f.v[j] += fc.v[j];
+        }
+    }
+    *f_star = f;
+    return PCW_OK;
+}
+
+static bool mode_ok(const pcw_ctrl_mode_t *m)
+{
+    return m->scheme == PCW_DIST_SCHEME_MTN || m->scheme == PCW_DIST_SCHEME_MIFDC ||
+           m->scheme == PCW_DIST_SCHEME_MIFDC_EQ28;
+}
+
+static float clampf(float x, float lim)
+{
+    return fminf(fmaxf(x, -lim), lim);
+}
+
+pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw_ctrl_joints_t *js,
+                           const pcw_ctrl_ref_t *ref, const pcw_ctrl_mode_t *mode, float dt,
+                           pcw_ctrl_out_t *out)
+{
+    if (out == NULL) {
+        return PCW_ERR_ARG;
+    }
+    memset(out, 0, sizeof(*out));
+    if (s == NULL || p == NULL || js == NULL || ref == NULL || mode == NULL || !mode_ok(mode)) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(js->q, 8) || !pcw_isfinite_n(js->qd, 8) || !pcw_isfinite_n(ref->x.v, 3) ||
+        !pcw_isfinite_n(ref->xd.v, 3) || !pcw_isfinite_n(ref->xdd.v, 3) || !isfinite(dt)) {
+        return PCW_ERR_NONFINITE;
+    }
+    if (!(dt > 0.0f && dt <= PCW_CTRL_DT_MAX)) {
+        return PCW_ERR_RANGE;
+    }
+    /* 1. kinematics, estimate, slip */
+    const float phi[4] = {js->q[1], js->q[3], js->q[5], js->q[7]};
+    pcw_kin_t kin;
+    pcw_status_t st = pcw_kin_update(&kin, p, phi);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_vec3_t xh;
+    (void)pcw_kin_twist(&kin, js->qd, &xh);
+    float e[8], slip[4];
+    (void)pcw_kin_slip_residual(&kin, js->qd, e, slip);
+    /* 2. odometry */
+    pcw_vec3_t pose = s->pose;
+    st = pcw_kin_odom_step(&pose, &xh, dt);
+    if (st != PCW_OK) {
+        return st;
+    }
+    /* 3. world-frame errors and the clamped integral */
+    const float ct = cosf(pose.v[2]), sn = sinf(pose.v[2]);
+    const float vw[3] = {ct * xh.v[0] - sn * xh.v[1], sn * xh.v[0] + ct * xh.v[1], xh.v[2]};
+    pcw_vec3_t ep, integ = s->integral;
+    ep.v[0] = ref->x.v[0] - pose.v[0];
+    ep.v[1] = ref->x.v[1] - pose.v[1];
+    ep.v[2] = pcw_kin_wrap_angle(ref->x.v[2] - pose.v[2]);
+    float aw[3];
+    for (size_t j = 0; j < 3; j++) {
+        if (!s->last_scaled) {
+            integ.v[j] = clampf(integ.v[j] + ep.v[j] * dt, p->int_limit[j]);
+        }
+        aw[j] = ref->xdd.v[j] + p->kv[j] * (ref->xd.v[j] - vw[j]) + p->kp[j] * ep.v[j] +
+                p->ki[j] * integ.v[j];
+    }
+    /* 4. base-frame components: d/dt(R^T V) = R^T A - w Jz (R^T V) */
+    pcw_vec3_t xdd_b;
+    xdd_b.v[0] = ct * aw[0] + sn * aw[1] + xh.v[2] * xh.v[1];
+    xdd_b.v[1] = -sn * aw[0] + ct * aw[1] - xh.v[2] * xh.v[0];
+    xdd_b.v[2] = aw[2];
+    /* 5. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
+    pcw_mat3_t lam;
+    pcw_vec3_t mu, fstar, fcomp = {{0.0f, 0.0f, 0.0f}};
+    st = pcw_dyn_model(p, &kin, &xh, &lam, &mu);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_mat3_mulv(&lam, &xdd_b, &fstar);
+    if (mode->compensation) {
+        float sd[4];
+        for (size_t i = 0; i < 4; i++) {
+            sd[i] = xh.v[2] - js->qd[2 * i + 1];
+        }
+        st = pcw_ground_compensation(p, &kin, js->qd, sd, &fcomp);
+        if (st != PCW_OK) {
+            return st;
+        }
+    }
+    for (size_t j = 0; j < 3; j++) {
+        fstar.v[j] += mu.v[j] + fcomp.v[j];
+    }
+    if (!pcw_isfinite_n(fstar.v, 3)) {
+        return PCW_ERR_NONFINITE;
+    }
+    /* 6. distribution */
+    pcw_dist_config_t cfg;
+    cfg.scheme = mode->scheme;
+    cfg.limits = mode->torque_limits;
+    pcw_params_torque_limits(p, cfg.t_lim);
+    cfg.reg_fraction = p->reg_fraction;
+    cfg.eq28_tol = p->eq28_tol;
+    pcw_blk8_t ma;
+    const pcw_blk8_t *map = NULL;
+    if (mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
+        (void)pcw_dyn_actuated_mass(p, phi, &ma);
+        map = &ma;
+    }
+    pcw_dist_out_t d;
+    st = pcw_dist_solve(&kin, map, &cfg, &fstar, &d);
+    uint8_t extra = 0;
+    if (st == PCW_ERR_SINGULAR && mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
+        /* the printed Eq. 28 has no projector here: use the consistent one this cycle */
+        extra = PCW_CTRL_FLAG_EQ28_SINGULAR;
+        cfg.scheme = PCW_DIST_SCHEME_MIFDC;
+        st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &d);
+    }
+    if (st != PCW_OK) {
+        memset(out, 0, sizeof(*out));
+        return st;
+    }
+    /* commit */
+    s->pose = pose;
+    s->integral = integ;
+    s->last_scaled = (d.flags & PCW_DIST_FLAG_SCALED) != 0u;
+    s->steps++;
+    s->kin = kin;
+
+    memcpy(out->gamma, d.gamma, sizeof(out->gamma));
+    out->limited = d.limited;
+    out->flags = (uint8_t)(d.flags | extra);
+    out->delivered = d.delivered;
+    out->achieved = d.achieved;
+    out->f_star = fstar;
+    out->f_comp = fcomp;
+    out->pose = pose;
+    out->twist = xh;
+    out->e_p = ep;
+    memcpy(out->slip_residual, e, sizeof(e));
+    memcpy(out->slip, slip, sizeof(slip));
+    for (size_t i = 0; i < 4; i++) {
+        if (slip[i] > p->slip_threshold) {
+            out->slip_mask = (uint8_t)(out->slip_mask | (1u << i));
+        }
+    }
+    if (out->slip_mask != 0u) {
+        out->flags = (uint8_t)(out->flags | PCW_CTRL_FLAG_SLIP);
+    }
+    return PCW_OK;
+}

@@ -1,0 +1,168 @@
+/* pcw_ground.c - rolling and turning resistance and their operational wrench, MATH.md §4. */
+#include "pcw/pcw_ground.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "pcw/pcw_mat.h"
+
+pcw_status_t pcw_ground_patch_radius(float a, float b, float *p)
+{
+    if (p == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!isfinite(a) || !isfinite(b)) {
+        return PCW_ERR_NONFINITE;
+    }
+    if (!(a > 0.0f) || !(b > 0.0f)) {
+        return PCW_ERR_RANGE;
+    }
+    /* Mean distance of a uniform a x b rectangle's points from its centre. */
+    const float d = sqrtf(a * a + b * b);
+    *p = (2.0f * d + (a * a / b) * logf((b + d) / a) + (b * b / a) * logf((a + d) / b)) / 12.0f;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out)
+{
+    if (p == NULL || out == NULL) {
+        return PCW_ERR_ARG;
+    }
+    float pr = 0.0f;
+    pcw_status_t st = pcw_ground_patch_radius(p->patch_a, p->patch_b, &pr);
+    if (st != PCW_OK) {
+        return st;
+    }
+    const float q = pcw_params_wheel_load(p);
+    out->q = q;
+    out->p = pr;
+    out->f_r = p->f_o * q;
+    out->m_r = p->f_o * q * p->r;
+    out->m_t = p->mu_o * q * pr;
+    return PCW_OK;
+}
+
+float pcw_ground_smooth_sign(float v, float eps)
+{
+    if (eps > 0.0f) {
+        return tanhf(v / eps);
+    }
+    return (v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f);
+}
+
+static pcw_status_t check_rates(const float qa_dot[8], const float sigma_dot[4], float eps_roll,
+                                float eps_twist)
+{
+    if (qa_dot == NULL || sigma_dot == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(qa_dot, 8) || !pcw_isfinite_n(sigma_dot, 4) || !isfinite(eps_roll) ||
+        !isfinite(eps_twist)) {
+        return PCW_ERR_NONFINITE;
+    }
+    if (eps_roll < 0.0f || eps_twist < 0.0f) {
+        return PCW_ERR_RANGE;
+    }
+    return PCW_OK;
+}
+
+pcw_status_t pcw_ground_joint_resistance(const pcw_params_t *p, const float qa_dot[8],
+                                         const float sigma_dot[4], float eps_roll, float eps_twist,
+                                         float tau_res[8])
+{
+    if (p == NULL || tau_res == NULL) {
+        return PCW_ERR_ARG;
+    }
+    pcw_status_t st = check_rates(qa_dot, sigma_dot, eps_roll, eps_twist);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_ground_coeffs_t c;
+    st = pcw_ground_coeffs(p, &c);
+    if (st != PCW_OK) {
+        return st;
+    }
+    for (size_t i = 0; i < 4; i++) {
+        tau_res[2 * i] = -c.m_r * pcw_ground_smooth_sign(qa_dot[2 * i], eps_roll);
+        tau_res[2 * i + 1] = -c.m_t * pcw_ground_smooth_sign(sigma_dot[i], eps_twist);
+    }
+    return PCW_OK;
+}
+
+/* shared body of F_res and the Eq. 11 form: virtual_work selects the turning term */
+static pcw_status_t fres_impl(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                              const float sigma_dot[4], float eps_roll, float eps_twist,
+                              bool virtual_work, pcw_vec3_t *f_res)
+{
+    if (p == NULL || k == NULL || f_res == NULL) {
+        return PCW_ERR_ARG;
+    }
+    pcw_status_t st = check_rates(qa_dot, sigma_dot, eps_roll, eps_twist);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_ground_coeffs_t c;
+    st = pcw_ground_coeffs(p, &c);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_vec3_t f = {{0.0f, 0.0f, 0.0f}};
+    for (size_t i = 0; i < 4; i++) {
+        const float sr = c.m_r * pcw_ground_smooth_sign(qa_dot[2 * i], eps_roll);
+        const float st_ = c.m_t * pcw_ground_smooth_sign(sigma_dot[i], eps_twist);
+        for (size_t j = 0; j < 3; j++) {
+            f.v[j] -= sr * k->J_I.m[2 * i][j];
+        }
+        if (virtual_work) {
+            /* the twist sigma_i = theta - phi_i: its rate row is e3 - J_I,phi_i */
+            f.v[0] -= st_ * (0.0f - k->J_I.m[2 * i + 1][0]);
+            f.v[1] -= st_ * (0.0f - k->J_I.m[2 * i + 1][1]);
+            f.v[2] -= st_ * (1.0f - k->J_I.m[2 * i + 1][2]);
+        } else {
+            f.v[2] -= st_;
+        }
+    }
+    *f_res = f;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_ground_fres_eps(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                                 const float sigma_dot[4], float eps_roll, float eps_twist,
+                                 pcw_vec3_t *f_res)
+{
+    return fres_impl(p, k, qa_dot, sigma_dot, eps_roll, eps_twist, true, f_res);
+}
+
+pcw_status_t pcw_ground_fres(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                             const float sigma_dot[4], pcw_vec3_t *f_res)
+{
+    if (p == NULL) {
+        return PCW_ERR_ARG;
+    }
+    return fres_impl(p, k, qa_dot, sigma_dot, p->eps_roll, p->eps_twist, true, f_res);
+}
+
+pcw_status_t pcw_ground_fres_eq11(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
+                                  const float sigma_dot[4], float eps_roll, float eps_twist,
+                                  pcw_vec3_t *f_res)
+{
+    return fres_impl(p, k, qa_dot, sigma_dot, eps_roll, eps_twist, false, f_res);
+}
+
+pcw_status_t pcw_ground_compensation(const pcw_params_t *p, const pcw_kin_t *k,
+                                     const float qa_dot[8], const float sigma_dot[4],
+                                     pcw_vec3_t *f_comp)
+{
+    if (f_comp == NULL) {
+        return PCW_ERR_ARG;
+    }
+    pcw_vec3_t f;
+    pcw_status_t st = pcw_ground_fres(p, k, qa_dot, sigma_dot, &f);
+    if (st != PCW_OK) {
+        return st;
+    }
+    f_comp->v[0] = -f.v[0];
+    f_comp->v[1] = -f.v[1];
+    f_comp->v[2] = -f.v[2];
+    return PCW_OK;
+}

@@ -1,0 +1,227 @@
+/* pcw_kin.c - caster kinematics, MATH.md §2 (formulas in pcw_kin.h). */
+#include "pcw/pcw_kin.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "pcw/pcw_mat.h"
+
+#define PCW_PI_F 3.14159265358979f
+
+float pcw_kin_wrap_angle(float a)
+{
+    if (!isfinite(a)) {
+        return a;
+    }
+    float w = fmodf(a + PCW_PI_F, 2.0f * PCW_PI_F);
+    if (w <= 0.0f) {
+        w += 2.0f * PCW_PI_F;
+    }
+    return w - PCW_PI_F;
+}
+
+pcw_status_t pcw_kin_wheel_jacobian(const pcw_params_t *p, size_t wheel, float phi, pcw_mat3_t *j)
+{
+    if (p == NULL || j == NULL || wheel >= PCW_NUM_WHEELS) {
+        return PCW_ERR_ARG;
+    }
+    if (!isfinite(phi)) {
+        return PCW_ERR_NONFINITE;
+    }
+    const float beta = p->beta[wheel];
+    const float psi = beta - phi;
+    const float sb = sinf(beta), cb = cosf(beta);
+    const float sp = sinf(psi), cp = cosf(psi);
+    j->m[0][0] = p->h * sb + p->b * sp;
+    j->m[0][1] = p->r * cp;
+    j->m[0][2] = p->h * sb;
+    j->m[1][0] = -p->h * cb - p->b * cp;
+    j->m[1][1] = p->r * sp;
+    j->m[1][2] = -p->h * cb;
+    j->m[2][0] = 1.0f;
+    j->m[2][1] = 0.0f;
+    j->m[2][2] = 1.0f;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_contact_point(const pcw_params_t *p, size_t wheel, float phi, float pc[2])
+{
+    if (p == NULL || pc == NULL || wheel >= PCW_NUM_WHEELS) {
+        return PCW_ERR_ARG;
+    }
+    if (!isfinite(phi)) {
+        return PCW_ERR_NONFINITE;
+    }
+    const float psi = p->beta[wheel] - phi;
+    pc[0] = p->h * cosf(p->beta[wheel]) + p->b * cosf(psi);
+    pc[1] = p->h * sinf(p->beta[wheel]) + p->b * sinf(psi);
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_update(pcw_kin_t *k, const pcw_params_t *p, const float phi[4])
+{
+    if (k == NULL || p == NULL || phi == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(phi, 4)) {
+        return PCW_ERR_NONFINITE;
+    }
+    pcw_kin_t t;
+    memset(&t, 0, sizeof(t));
+    for (size_t i = 0; i < PCW_NUM_WHEELS; i++) {
+        const float psi = p->beta[i] - phi[i];
+        const float cp = cosf(psi), sp = sinf(psi);
+        t.phi[i] = phi[i];
+        t.psi[i] = psi;
+        t.u[i][0] = cp;
+        t.u[i][1] = sp;
+        t.n[i][0] = -sp;
+        t.n[i][1] = cp;
+        t.ps[i][0] = p->h * cosf(p->beta[i]);
+        t.ps[i][1] = p->h * sinf(p->beta[i]);
+        t.pc[i][0] = t.ps[i][0] + p->b * cp;
+        t.pc[i][1] = t.ps[i][1] + p->b * sp;
+        /* A_i = [[1, 0, -p_Cy], [0, 1, p_Cx]] */
+        t.A.m[2 * i][0] = 1.0f;
+        t.A.m[2 * i][2] = -t.pc[i][1];
+        t.A.m[2 * i + 1][1] = 1.0f;
+        t.A.m[2 * i + 1][2] = t.pc[i][0];
+        t.B.b[i][0][0] = p->r * cp;
+        t.B.b[i][0][1] = -p->b * sp;
+        t.B.b[i][1][0] = p->r * sp;
+        t.B.b[i][1][1] = p->b * cp;
+        /* B_i^-1 = [[C/r, S/r], [-S/b, C/b]] in closed form (det B_i = r b > 0 always):
+         * rho_dot = u.v_c / r, phi_dot = n.v_c / b with v_c = A_i xdot. */
+        const float ir = 1.0f / p->r, ib = 1.0f / p->b;
+        const float pcxu = t.pc[i][0] * sp - t.pc[i][1] * cp; /* p_C x u */
+        const float pcxn = t.pc[i][0] * cp + t.pc[i][1] * sp; /* p_C x n */
+        t.J_I.m[2 * i][0] = cp * ir;
+        t.J_I.m[2 * i][1] = sp * ir;
+        t.J_I.m[2 * i][2] = pcxu * ir;
+        t.J_I.m[2 * i + 1][0] = -sp * ib;
+        t.J_I.m[2 * i + 1][1] = cp * ib;
+        t.J_I.m[2 * i + 1][2] = pcxn * ib;
+    }
+    /* J_F = (A^T A)^-1 A^T B; A^T A is SPD (rank 3 with two distinct contact points). */
+    pcw_mat3_t ata, l;
+    pcw_mat8x3_gram(&t.A, &ata);
+    pcw_status_t st = pcw_mat3_chol(&ata, PCW_MAT_CHOL_RTOL, &l);
+    if (st != PCW_OK) {
+        return st;
+    }
+    /* rows of (A^T B): (A^T B)_{r, c} = sum_k A_{k r} B_{k c} = (B^T A)^T */
+    pcw_mat3x8_t atb;
+    for (size_t c = 0; c < 8; c++) {
+        const size_t i = c / 2, cc = c % 2;
+        for (size_t r = 0; r < 3; r++) {
+            atb.m[r][c] = t.A.m[2 * i][r] * t.B.b[i][0][cc] + t.A.m[2 * i + 1][r] * t.B.b[i][1][cc];
+        }
+    }
+    for (size_t c = 0; c < 8; c++) {
+        pcw_vec3_t col = {{atb.m[0][c], atb.m[1][c], atb.m[2][c]}};
+        pcw_vec3_t x;
+        pcw_mat3_chol_solve(&l, &col, &x);
+        t.J_F.m[0][c] = x.v[0];
+        t.J_F.m[1][c] = x.v[1];
+        t.J_F.m[2][c] = x.v[2];
+    }
+    *k = t;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_joint_rates(const pcw_kin_t *k, const pcw_vec3_t *xdot, float qa_dot[8],
+                                 float sigma_dot[4])
+{
+    if (k == NULL || xdot == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(xdot->v, 3)) {
+        return PCW_ERR_NONFINITE;
+    }
+    pcw_vec8_t q;
+    pcw_mat8x3_mulv(&k->J_I, xdot, &q);
+    if (qa_dot != NULL) {
+        memcpy(qa_dot, q.v, sizeof(q.v));
+    }
+    if (sigma_dot != NULL) {
+        for (size_t i = 0; i < 4; i++) {
+            sigma_dot[i] = xdot->v[2] - q.v[2 * i + 1];
+        }
+    }
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_twist(const pcw_kin_t *k, const float qa_dot[8], pcw_vec3_t *xdot)
+{
+    if (k == NULL || qa_dot == NULL || xdot == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(qa_dot, 8)) {
+        return PCW_ERR_NONFINITE;
+    }
+    pcw_vec8_t q;
+    memcpy(q.v, qa_dot, sizeof(q.v));
+    pcw_mat3x8_mulv(&k->J_F, &q, xdot);
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_slip_residual(const pcw_kin_t *k, const float qa_dot[8], float e[8],
+                                   float slip[4])
+{
+    if (k == NULL || qa_dot == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(qa_dot, 8)) {
+        return PCW_ERR_NONFINITE;
+    }
+    pcw_vec8_t q, bq, ax;
+    pcw_vec3_t x;
+    memcpy(q.v, qa_dot, sizeof(q.v));
+    pcw_blk8_mulv(&k->B, &q, &bq);
+    pcw_mat3x8_mulv(&k->J_F, &q, &x);
+    pcw_mat8x3_mulv(&k->A, &x, &ax);
+    for (size_t i = 0; i < 4; i++) {
+        const float e0 = bq.v[2 * i] - ax.v[2 * i];
+        const float e1 = bq.v[2 * i + 1] - ax.v[2 * i + 1];
+        if (e != NULL) {
+            e[2 * i] = e0;
+            e[2 * i + 1] = e1;
+        }
+        if (slip != NULL) {
+            slip[i] = sqrtf(e0 * e0 + e1 * e1);
+        }
+    }
+    return PCW_OK;
+}
+
+pcw_status_t pcw_kin_odom_step(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float dt)
+{
+    if (pose == NULL || xdot == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(pose->v, 3) || !pcw_isfinite_n(xdot->v, 3) || !isfinite(dt)) {
+        return PCW_ERR_NONFINITE;
+    }
+    if (dt < 0.0f) {
+        return PCW_ERR_RANGE;
+    }
+    /* Exact integration of a constant body twist: displacement in B is
+     * [sin(a)/w * vx - (1-cos a)/w * vy, (1-cos a)/w * vx + sin(a)/w * vy], a = w dt. */
+    const float a = xdot->v[2] * dt;
+    float s_over, c_over; /* sin(a)/a and (1 - cos a)/a, series near 0 */
+    if (fabsf(a) < 1.0e-3f) {
+        s_over = 1.0f - a * a / 6.0f;
+        c_over = 0.5f * a;
+    } else {
+        s_over = sinf(a) / a;
+        c_over = (1.0f - cosf(a)) / a;
+    }
+    const float dx = (s_over * xdot->v[0] - c_over * xdot->v[1]) * dt;
+    const float dy = (c_over * xdot->v[0] + s_over * xdot->v[1]) * dt;
+    const float th = pose->v[2];
+    const float ct = cosf(th), st = sinf(th);
+    pose->v[0] += ct * dx - st * dy;
+    pose->v[1] += st * dx + ct * dy;
+    pose->v[2] = pcw_kin_wrap_angle(th + a);
+    return PCW_OK;
+}
