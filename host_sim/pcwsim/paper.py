@@ -1,0 +1,352 @@
+"""The paper's simulations (Sec. V, Fig. 5-8) in SIL, as `make demo`.
+
+    python -m pcwsim.paper --out out/paper
+
+Runs, each the firmware (libpcw_sil.so) against the plant, commanded over CAN only:
+- MTN-1, MTN-2, MIF-1, MIF-2 (Fig. 6): the Fig. 5 move (2 m in x, 1 m in y, theta held,
+  7th-order polynomial). -1 = compensation of the wheel-ground resistances on, -2 = off; the
+  plant always has them. All four run one trajectory: its duration is the firmware planner's
+  shortest safe duration (HostMoveGoal Duration = 0) for each scheme, found in a planning pass,
+  and the longer of the two (rounded up to the goal frame's 0.1 s) is then requested explicitly
+  (the firmware checks it again and accepts it).
+- MTN-lim, MIF-lim, MIF28-lim (Fig. 7-8): the torque-limit redistribution on, for MTN, MIFDC
+  (consistent projector) and MIFDC with the paper's Eq. 28 projector; see `limit_setup()` for
+  the limits and why.
+- the low-friction slip scenario (pcwsim.slip).
+
+Output in --out: results.json, slip.json, PNG figures, and the table on the terminal.
+Metrics (all from the plant's ground truth and the frames; see `metrics()`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import json
+import math
+import multiprocessing as mp
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .scenario import MoveRun, MoveSpec
+
+FIG5_GOAL = (2.0, 1.0, 0.0)
+SETTLE_S = 1.0
+# DriveCmd torques are quantised to 0.005 N m: a sample counts as over its limit only beyond
+# half a step, so rounding of an exactly-at-limit torque is not counted as a violation.
+TORQUE_LSB = 0.005
+RUN_ORDER = ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim")
+SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
+
+
+# ----- metrics ---------------------------------------------------------------------------------
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def window(run: MoveRun) -> np.ndarray:
+    """Cycles from the start of the move to the end of the settle time (before DISABLE)."""
+    t = run.arrays["t"]
+    t1 = run.t_start + run.move_duration + run.spec.settle_s
+    return (t > run.t_start) & (t <= t1 + 1e-9)
+
+
+def metrics(run: MoveRun) -> dict:
+    """The results.json entry of one run.
+
+    Tracking error: the firmware's reference (its trajectory, read from its info accessor) vs
+    the PLANT's true pose, not the odometry. Torques: what the drives received (DriveCmd).
+    """
+    a = run.arrays
+    w = window(run)
+    n = int(w.sum())
+    if n < 2:
+        raise RuntimeError(f"{run.spec.name}: the move never ran (goal {run.goal_status}, "
+                           f"state {run.final_state})")
+    dt = float(a["t"][1] - a["t"][0])
+    ref, pose = a["ref"][w], a["pose"][w]
+    e_pos = np.hypot(ref[:, 0] - pose[:, 0], ref[:, 1] - pose[:, 1])
+    e_th = wrap(ref[:, 2] - pose[:, 2])
+    goal = np.asarray(run.spec.goal, dtype=float)
+    final = pose[-1]
+    g = a["gamma"][w]
+    ratio = np.abs(g) / run.t_lim
+    over = np.abs(g) > run.t_lim + TORQUE_LSB / 2
+    tv = float(np.abs(np.diff(g, axis=0)).sum()) / (dt * (n - 1))
+    slipping = a["slipping"][w].any(axis=1)
+    return {
+        "rms_pos_err_m": float(np.sqrt(np.mean(e_pos ** 2))),
+        "max_pos_err_m": float(e_pos.max()),
+        "rms_theta_err_rad": float(np.sqrt(np.mean(e_th ** 2))),
+        "final_pos_err_m": float(np.hypot(*(goal[:2] - final[:2]))),
+        "final_theta_err_rad": float(abs(wrap(goal[2] - final[2]))),
+        "max_torque_ratio": float(ratio.max()),
+        "limit_violation_samples": int(over.sum()),
+        "torque_tv_nm_per_s": tv,
+        "min_delivered": float(a["delivered"][w].min()),
+        "limited_cycles": int((a["limited"][w] != 0).sum()),
+        "slip_time_s": float(slipping.sum() * dt),
+        "duration_s": float(run.move_duration),
+        "goal_status": run.goal_status,
+        "window_s": float(n * dt),
+    }
+
+
+# ----- the runs --------------------------------------------------------------------------------
+
+def limit_setup() -> dict:
+    """The -lim runs: what is changed and why (also written to results.json's params)."""
+    return LIMITS
+
+
+# Chosen, not tuned to a claim: see RESULTS.md. The limits themselves are the firmware's
+# defaults, T_lim = min(actuator, non-slip) = (10.25, 3.73) N m. The firmware's planner never
+# plans a move whose feed-forward torques exceed plan_margin * T_lim, so on the planned move the
+# redistribution would only ever see the feedback's share. A payload the user did not declare
+# (the firmware keeps payload_mass = 0) makes the real robot 60 % heavier than the model, the
+# feedback demands the difference, and the joints the planner kept at 80 % of T_lim are pushed
+# past it: the redistribution has real work to do, on every scheme's own shortest safe move.
+LIMITS = {
+    "mechanism": "undeclared payload in the plant; firmware limits and model unchanged",
+    "plant_payload_kg": 76.0,
+    "plant_payload_izz_kgm2": 7.6,
+    "fw_params": {},
+    "duration": "each scheme's own shortest safe duration (HostMoveGoal Duration = 0)",
+}
+
+
+def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> list[MoveSpec]:
+    out = []
+    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+        fam, var = name.split("-")
+        out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=(var == "1"),
+                            torque_limits=False, goal=tuple(goal), duration=duration,
+                            settle_s=settle_s))
+    return out
+
+
+def lim_specs(goal=FIG5_GOAL, settle_s: float = SETTLE_S, limits: dict | None = None) -> list[MoveSpec]:
+    lim = LIMITS if limits is None else limits
+    plant = {"m_payload": lim["plant_payload_kg"], "i_payload": lim["plant_payload_izz_kgm2"]}
+    out = []
+    for name in ("MTN-lim", "MIF-lim", "MIF28-lim"):
+        fam = name.split("-")[0]
+        out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=True,
+                            torque_limits=True, goal=tuple(goal), duration=0.0,
+                            settle_s=settle_s, fw_params=dict(lim["fw_params"]),
+                            plant_params=plant))
+    return out
+
+
+_PROGRESS = None
+
+
+def _init_worker(q):
+    global _PROGRESS
+    _PROGRESS = q
+
+
+def _report(n: int) -> None:
+    if _PROGRESS is not None:
+        _PROGRESS.put(n)
+
+
+def _run_one(spec: MoveSpec):
+    from .scenario import run_move
+    t0 = time.perf_counter()
+    acc = [0]
+
+    def prog(k):
+        acc[0] += k
+        if acc[0] >= 50:
+            _report(acc[0])
+            acc[0] = 0
+
+    run = run_move(spec, progress=prog)
+    _report(acc[0])
+    run.frames = []  # the demo does not ship the frames back across processes
+    return run, time.perf_counter() - t0
+
+
+def _plan_one(scheme: str, goal) -> float:
+    from .scenario import plan_duration
+    return plan_duration(scheme, goal)
+
+
+def run_all(specs: list[MoveSpec], jobs: int, desc: str) -> dict[str, tuple[MoveRun, float]]:
+    """Run specs in `jobs` processes with one tqdm bar in sim-time cycles."""
+    from tqdm import tqdm
+    est = sum(int((s.timeout_s if s.duration == 0 else s.duration + 1.5) / 0.002) for s in specs)
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    q = ctx.Queue()
+    out = {}
+    with tqdm(total=est, desc=desc, unit="cyc", leave=True, dynamic_ncols=True) as bar, \
+            cf.ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(q,)) as ex:
+        futs = {ex.submit(_run_one, s): s.name for s in specs}
+        pending = set(futs)
+        while pending:
+            done, pending = cf.wait(pending, timeout=0.2)
+            while not q.empty():
+                bar.update(q.get_nowait())
+            for f in done:
+                out[futs[f]] = f.result()
+                bar.set_postfix_str(f"{futs[f]} done")
+        while not q.empty():
+            bar.update(q.get_nowait())
+        bar.total = bar.n
+        bar.refresh()
+    return out
+
+
+# ----- the table -------------------------------------------------------------------------------
+
+COLUMNS = (("rms_pos_err_m", "rms e_p [mm]", 1e3, "{:8.2f}"),
+           ("max_pos_err_m", "max e_p [mm]", 1e3, "{:8.2f}"),
+           ("rms_theta_err_rad", "rms e_th [mrad]", 1e3, "{:8.2f}"),
+           ("final_pos_err_m", "final e_p [mm]", 1e3, "{:8.2f}"),
+           ("max_torque_ratio", "max |G|/Tlim", 1, "{:7.3f}"),
+           ("limit_violation_samples", "viol.", 1, "{:6d}"),
+           ("torque_tv_nm_per_s", "TV [Nm/s]", 1, "{:8.1f}"),
+           ("min_delivered", "min deliv.", 1, "{:6.3f}"),
+           ("slip_time_s", "slip [s]", 1, "{:6.3f}"),
+           ("duration_s", "T [s]", 1, "{:5.2f}"))
+
+
+def table(results: dict) -> str:
+    head = f"{'run':10s} " + " ".join(f"{h:>{max(8, len(h))}s}" for _, h, _, _ in COLUMNS)
+    lines = [head, "-" * len(head)]
+    for name in RUN_ORDER:
+        if name not in results:
+            continue
+        r = results[name]
+        cells = []
+        for key, h, scale, fmt in COLUMNS:
+            v = r[key] * scale if scale != 1 else r[key]
+            cells.append(f"{fmt.format(v):>{max(8, len(h))}s}")
+        lines.append(f"{name:10s} " + " ".join(cells))
+    return "\n".join(lines)
+
+
+def markdown_table(results: dict) -> str:
+    head = "| run | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
+    sep = "|---|" + "---:|" * len(COLUMNS)
+    rows = [head, sep]
+    for name in RUN_ORDER:
+        if name in results:
+            r = results[name]
+            rows.append(f"| {name} | " + " | ".join(
+                fmt.format(r[k] * s if s != 1 else r[k]).strip() for k, _, s, fmt in COLUMNS) + " |")
+    return "\n".join(rows)
+
+
+# ----- main ------------------------------------------------------------------------------------
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m pcwsim.paper",
+        description="Reproduce the paper's simulations (Sec. V, Fig. 5-8) and the slip scenario "
+                    "in SIL: the firmware library against the plant, over CAN frames.")
+    ap.add_argument("--out", default="out/paper", help="output folder (default: %(default)s)")
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                    help="runs in parallel processes (default: %(default)s)")
+    ap.add_argument("--goal", default="2,1,0", help="X,Y,THETA of the move (default: %(default)s)")
+    ap.add_argument("--settle", type=float, default=SETTLE_S,
+                    help="seconds after the move's end counted in the metrics (default: %(default)s)")
+    ap.add_argument("--no-slip", action="store_true", help="skip the slip scenario")
+    ap.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    args = ap.parse_args(argv)
+    goal = tuple(float(v) for v in args.goal.split(","))
+    if len(goal) != 3:
+        ap.error("--goal needs X,Y,THETA")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from .sil import find_library
+    lib = find_library()
+    wall0 = time.perf_counter()
+
+    # 1. the planner's shortest safe durations for the two schemes (Duration = 0)
+    planned = {s: _plan_one(s, goal) for s in ("MTN", "MIFDC")}
+    common = math.ceil(max(planned.values()) * 10.0 - 1e-6) / 10.0
+    print(f"firmware planner, shortest safe duration of the Fig. 5 move: "
+          + ", ".join(f"{k} {v:.3f} s" for k, v in planned.items())
+          + f"; Fig. 6 runs use {common:.1f} s for all schemes")
+
+    specs = fig6_specs(common, goal, args.settle) + lim_specs(goal, args.settle)
+    runs = run_all(specs, args.jobs, "SIL runs")
+    results = {}
+    sim_s = 0.0
+    cpu_s = 0.0
+    for name in RUN_ORDER:
+        run, wall = runs[name]
+        results[name] = metrics(run)
+        sim_s += run.sim_time_s
+        cpu_s += wall
+    slip_res = None
+    if not args.no_slip:
+        from . import slip
+        slip_res, slip_run, slip_wall = slip.run_and_analyse(progress_desc="slip scenario")
+        sim_s += slip_run.sim_time_s
+        cpu_s += slip_wall
+        (out / "slip.json").write_text(json.dumps(slip_res, indent=2) + "\n")
+    wall = time.perf_counter() - wall0
+    params = {
+        "goal": list(goal),
+        "planned_duration_s": planned,
+        "fig6_duration_s": common,
+        "settle_s": args.settle,
+        "limits": LIMITS,
+        "specs": {s.name: s.as_dict() for s in specs},
+        "fw_params": {name: runs[name][0].fw_params for name in RUN_ORDER},
+        "t_lim": {name: runs[name][0].t_lim.tolist() for name in RUN_ORDER},
+        "control_period_s": 0.002,
+        "plant_substeps": 10,
+        "plant_defaults": _plant_defaults(),
+        "sil_library": str(lib),
+        "torque_lsb_nm": TORQUE_LSB,
+        "metric_notes": {
+            "window": "from the first MOVING cycle to the move's end plus settle_s",
+            "pos_err": "firmware reference vs plant true pose (not odometry)",
+            "limit_violation_samples": "(cycle, joint) samples with |Gamma| > T_lim + LSB/2",
+            "torque_tv_nm_per_s": "sum over joints and cycles of |dGamma|, per second",
+        },
+    }
+    timing = {"wall_s": wall, "sim_s": sim_s, "cpu_s": cpu_s,
+              "realtime_factor_per_process": sim_s / cpu_s if cpu_s > 0 else None,
+              "realtime_factor_wall": sim_s / wall, "jobs": args.jobs,
+              "machine": platform.machine(), "python": platform.python_version()}
+    doc = dict(results)
+    doc["params"] = params
+    doc["timing"] = timing
+    (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
+    if not args.no_plots:
+        all_figures(out, {n: runs[n][0] for n in RUN_ORDER}, slip_run if slip_res else None)
+    print()
+    print(table(results))
+    if slip_res is not None:
+        from . import slip
+        print()
+        print(slip.table(slip_res))
+    print()
+    print(f"simulated {sim_s:.1f} s in {wall:.1f} s wall ({args.jobs} processes): real-time factor "
+          f"{sim_s / wall:.2f} overall, {timing['realtime_factor_per_process']:.2f} per process")
+    print(f"wrote {out}/results.json" + (f", {out}/slip.json" if slip_res else "")
+          + ("" if args.no_plots else f" and the figures in {out}/"))
+    return 0
+
+
+def _plant_defaults() -> dict:
+    import dataclasses
+    from .plant.params import PlantParams
+    return {k: (list(v) if isinstance(v, tuple) else v)
+            for k, v in dataclasses.asdict(PlantParams()).items()}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

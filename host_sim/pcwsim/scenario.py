@@ -1,0 +1,152 @@
+"""Scenarios on the SIL runner: a point-to-point move the way a user runs one, over CAN only.
+
+`run_move(spec)`:
+1. boot the firmware (BOOT -> IDLE) against the plant at rest;
+2. set the firmware parameters of the spec through the CAN parameter service (HostParamRequest
+   SET, answered by CtrlParamResponse; a non-OK result aborts the scenario), then read back every
+   parameter the metrics need (GET), so the record holds what the firmware really used;
+3. HostCommand ENABLE with the scheme, compensation and torque-limit flags; wait for ENABLED;
+4. HostMoveGoal (Duration 0 = the firmware's planner picks the shortest safe duration); wait
+   until GoalStatus is DONE (or the move fails), then `settle_s` more;
+5. HostCommand DISABLE.
+The host heartbeat runs all along in sim time. Everything the metrics use comes from the CAN
+frames, the plant's ground truth, and the firmware's read-only info accessor (for the reference
+trajectory, which is not in the telemetry).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from .sil import SilRunner
+
+# Firmware parameters read back after set-up (names of the parameter service).
+READBACK = ("r", "b", "m_wheel", "m_fork", "m_base", "payload_mass", "g", "mu",
+            "tau_roll_max", "tau_steer_max", "reg_fraction", "plan_margin", "slip_threshold")
+
+
+@dataclasses.dataclass
+class MoveSpec:
+    """One run: what the user commands and what the world is like."""
+    name: str
+    scheme: str = "MTN"                  # MTN, MIFDC, MIFDC_EQ28
+    compensation: bool = True
+    torque_limits: bool = False
+    goal: tuple = (2.0, 1.0, 0.0)        # world [X, Y, theta], m, m, rad
+    duration: float = 0.0                # 0 = the firmware's planner chooses
+    settle_s: float = 1.0                # after GoalStatus DONE
+    fw_params: dict = dataclasses.field(default_factory=dict)     # name -> value, via CAN
+    plant_params: dict = dataclasses.field(default_factory=dict)  # PlantParams overrides
+    timeout_s: float = 30.0              # sim time for the move before giving up
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["goal"] = list(self.goal)
+        return d
+
+
+@dataclasses.dataclass
+class MoveRun:
+    spec: MoveSpec
+    arrays: dict            # per control cycle: SilRunner channels + fw reference/info
+    telemetry: dict
+    fw_params: dict         # name -> value read back from the firmware
+    t_lim: np.ndarray       # (8,) T_lim per joint, from the read-back parameters
+    t_goal: float           # sim time the goal was sent
+    t_start: float          # first cycle in MOVING
+    t_end: float            # GoalStatus DONE (or the failure)
+    move_duration: float    # T the firmware's planner used
+    goal_status: str
+    final_state: str
+    frames: list
+    sim_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        return self.goal_status == "DONE"
+
+
+def torque_limits(fw: dict) -> np.ndarray:
+    """T_lim per joint (MATH.md §5): min(actuator limit, mu Q r) roll, min(actuator, mu Q b) steer.
+
+    Q per wheel as pcw_params.h defines it, from the firmware's own read-back parameters.
+    """
+    q = (fw["m_wheel"] + fw["m_fork"] + fw["m_base"]) * fw["g"] + fw["payload_mass"] * fw["g"] / 4
+    roll = min(fw["tau_roll_max"], fw["mu"] * q * fw["r"])
+    steer = min(fw["tau_steer_max"], fw["mu"] * q * fw["b"])
+    return np.tile([roll, steer], 4).astype(float)
+
+
+def make_runner(spec: MoveSpec, **kw) -> SilRunner:
+    from .plant.params import PlantParams
+    return SilRunner(PlantParams(**spec.plant_params), **kw)
+
+
+def setup(r: SilRunner, fw_params: dict) -> dict:
+    """Boot to IDLE, apply fw_params over CAN, return the read-back parameters."""
+    r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE after boot")
+    for name, value in fw_params.items():
+        res, _ = r.param("SET", r.param_index(name), value)
+        if res != "OK":
+            raise RuntimeError(f"parameter {name} = {value}: firmware answered {res}")
+    out = {}
+    for name in sorted(set(READBACK) | set(fw_params)):
+        res, value = r.param("GET", r.param_index(name))
+        if res != "OK":
+            raise RuntimeError(f"GET {name}: firmware answered {res}")
+        out[name] = value
+    return out
+
+
+def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
+             runner: SilRunner | None = None) -> MoveRun:
+    r = runner if runner is not None else make_runner(spec)
+    fw = setup(r, spec.fw_params)
+    r.command("ENABLE", spec.scheme, spec.compensation, spec.torque_limits)
+    r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
+    t_goal = r.t
+    r.move_goal(*spec.goal, duration=spec.duration)
+    terminal = {"DONE", "REJECTED_UNSAFE", "REJECTED_STATE", "ABORTED"}
+
+    def finished(s: SilRunner) -> bool:
+        return s.info.goal_status_name in terminal or s.state() in ("FAULT", "ESTOP")
+
+    r.run(spec.timeout_s, until=finished, progress=progress)
+    t_end = r.t
+    goal_status = r.info.goal_status_name
+    if goal_status == "DONE":
+        r.run(spec.settle_s, progress=progress)
+    r.command("DISABLE")
+    r.run(0.1, progress=progress)
+    arrays = r.rec.arrays()
+    moving = np.flatnonzero(arrays["fw_state"] == 3)
+    t_start = float(arrays["t"][moving[0]] - r.period_s) if moving.size else float("nan")
+    return MoveRun(spec=spec, arrays=arrays, telemetry=r.rec.telemetry, fw_params=fw,
+                   t_lim=torque_limits(fw), t_goal=t_goal, t_start=t_start, t_end=t_end,
+                   move_duration=float(r.info.move_duration), goal_status=goal_status,
+                   final_state=str(r.state()), frames=r.rec.frames, sim_time_s=r.t)
+
+
+def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = None,
+                  plant_params: dict | None = None, timeout_s: float = 10.0) -> float:
+    """The firmware planner's shortest safe duration for a move from rest at the origin.
+
+    A planning pass in SIL: ENABLE with ``scheme``, HostMoveGoal with Duration = 0, cycle until
+    the planner has finished (the move starts, or the goal is rejected), read the duration from
+    the firmware, stop. Raises RuntimeError if the planner finds no safe duration.
+    """
+    r = make_runner(MoveSpec(name="plan", scheme=scheme, plant_params=plant_params or {}),
+                    keep_frames=False)
+    setup(r, fw_params or {})
+    r.command("ENABLE", scheme, True, False)
+    r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
+    r.move_goal(*goal, duration=0.0)
+    r.wait_for(lambda s: s.info.goal_status_name not in ("NONE",) and not s.info.planning
+               and s.info.move_duration > 0 or s.info.goal_status_name.startswith("REJECTED"),
+               timeout_s, "a planner result")
+    if r.info.goal_status_name.startswith("REJECTED"):
+        raise RuntimeError(f"the firmware planner rejected the move: {r.info.goal_status_name}")
+    return float(r.info.move_duration)

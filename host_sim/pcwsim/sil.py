@@ -1,0 +1,414 @@
+"""Software-in-the-loop: the firmware application (libpcw_sil.so) against the plant, in lockstep.
+
+One control cycle of `SilRunner` is, in this order:
+
+1. host frames due now (HostHeartbeat at its period in sim time, queued commands, goals, parameter
+   requests) go into the firmware;
+2. a SimTick frame goes in and the firmware steps: it drains its receive ring, runs exactly one
+   control period and queues its transmit frames;
+3. the firmware's frames are popped: DriveCmd12/34 go to the drives, everything else is the
+   host's telemetry (decoded with pcwproto and recorded);
+4. the drives apply the commanded torques and the plant integrates one control period in 5 kHz
+   substeps;
+5. the drives answer with Drive1State..Drive4State, which the firmware receives at the start of
+   the next cycle.
+
+Every frame crossing the firmware boundary is real CAN bytes (the same DBC as the board), and
+nothing reads a clock: the same inputs give the same frames, bit for bit.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import os
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+LIB_ENV = "PCW_SIL_LIB"
+DEFAULT_LIB = REPO / "build" / "host" / "libpcw_sil.so"
+
+CTRL_PERIOD_S = 0.002
+HEARTBEAT_PERIOD_S = 0.050
+
+
+class SilLibraryError(RuntimeError):
+    """libpcw_sil.so is missing or does not offer the API this wrapper expects."""
+
+
+def find_library(path: str | os.PathLike | None = None) -> Path:
+    """The SIL library: explicit path, else $PCW_SIL_LIB, else build/host/libpcw_sil.so."""
+    cand = Path(path) if path else Path(os.environ.get(LIB_ENV, DEFAULT_LIB))
+    if not cand.is_file():
+        raise SilLibraryError(
+            f"SIL firmware library not found at {cand}. Build it with "
+            f"`make build/host/libpcw_sil.so` (or set {LIB_ENV} to its path).")
+    return cand
+
+
+@dataclasses.dataclass(frozen=True)
+class Frame:
+    """One CAN frame as it crossed a boundary of the simulation, stamped in sim time."""
+    t: float          # sim time of the cycle in which it was sent [s]
+    can_id: int
+    data: bytes
+    src: str          # "host", "sim", "ctrl", "drv"
+
+    def key(self) -> tuple:
+        """What determinism compares: everything (sim time is part of the simulation)."""
+        return (round(self.t * 1e6), self.can_id, self.data, self.src)
+
+
+# ----- protocol glue (every encode/decode goes through pcwproto) --------------------------------
+
+class Codec:
+    """Encoder/decoder of the simulated nodes: pcwproto, with one alive counter per ID."""
+
+    def __init__(self):
+        import pcwproto
+        self._p = pcwproto
+        self._senders: dict[int, "pcwproto.CounterSender"] = {}
+
+    def frame_id(self, name: str) -> int:
+        return self._p.message(name).frame_id
+
+    def encode(self, name: str, values: dict | None = None) -> tuple[int, bytes]:
+        """(id, payload) with the next alive counter of that ID and its CRC."""
+        fid = self.frame_id(name)
+        snd = self._senders.setdefault(fid, self._p.CounterSender())
+        return fid, self._p.encode_data(name, dict(values or {}), snd.next())
+
+    def decode(self, can_id: int, data: bytes) -> tuple[str, dict]:
+        """(name, signals), validated (CRC, length, ranges); raises pcwproto.ProtocolError."""
+        import can
+        fr = self._p.decode(can.Message(arbitration_id=can_id, is_extended_id=False,
+                                        data=data, dlc=len(data)))
+        return fr.name, fr.signals
+
+
+# ----- the firmware instance ------------------------------------------------------------------
+
+class Firmware:
+    """One firmware instance inside libpcw_sil.so (caller-owned memory, lockstep time)."""
+
+    def __init__(self, lib_path: str | os.PathLike | None = None, period_s: float = CTRL_PERIOD_S):
+        path = find_library(lib_path)
+        lib = ctypes.CDLL(str(path))
+        self._bind(lib)
+        self.lib = lib
+        self.path = path
+        self.period_s = float(period_s)
+        self._mem = ctypes.create_string_buffer(int(lib.pcw_sil_sizeof()))
+        self._inst = ctypes.cast(self._mem, ctypes.c_void_p)
+        st = lib.pcw_sil_init(self._inst, ctypes.c_uint32(int(round(period_s * 1e6))))
+        if st != 0:
+            raise SilLibraryError(f"pcw_sil_init failed with status {st}")
+        self._id = ctypes.c_uint32()
+        self._len = ctypes.c_uint8()
+        self._buf = (ctypes.c_uint8 * 8)()
+
+    @staticmethod
+    def _bind(lib) -> None:
+        try:
+            lib.pcw_sil_sizeof.restype = ctypes.c_size_t
+            lib.pcw_sil_sizeof.argtypes = []
+            lib.pcw_sil_init.restype = ctypes.c_int
+            lib.pcw_sil_init.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+            lib.pcw_sil_rx.restype = ctypes.c_int
+            lib.pcw_sil_rx.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
+                                       ctypes.POINTER(ctypes.c_uint8), ctypes.c_uint8]
+            lib.pcw_sil_step.restype = ctypes.c_int
+            lib.pcw_sil_step.argtypes = [ctypes.c_void_p]
+            lib.pcw_sil_tx_pop.restype = ctypes.c_int
+            lib.pcw_sil_tx_pop.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32),
+                                           ctypes.POINTER(ctypes.c_uint8),
+                                           ctypes.POINTER(ctypes.c_uint8)]
+        except AttributeError as exc:
+            raise SilLibraryError(f"libpcw_sil.so lacks a symbol this wrapper needs: {exc}. "
+                                  "Rebuild it with `make build/host/libpcw_sil.so`.") from exc
+
+    def rx(self, can_id: int, data: bytes) -> int:
+        buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
+        return int(self.lib.pcw_sil_rx(self._inst, can_id, buf, len(data)))
+
+    def step(self) -> int:
+        return int(self.lib.pcw_sil_step(self._inst))
+
+    def tx(self) -> Iterator[tuple[int, bytes]]:
+        """Pop every queued transmit frame, in order."""
+        while self.lib.pcw_sil_tx_pop(self._inst, ctypes.byref(self._id), self._buf,
+                                      ctypes.byref(self._len)) > 0:
+            yield int(self._id.value), bytes(self._buf[: self._len.value])
+
+
+# ----- the host node --------------------------------------------------------------------------
+
+class Host:
+    """The host side in sim time: HostHeartbeat at its period, queued frames at their spacing.
+
+    Frames are queued by name (encoded when sent, so their alive counters are in send order)
+    or raw (bytes as given, for fault-injection tests). The DBC asks for minimum gaps between
+    event frames of one kind; the host keeps them, as pcwtool does.
+    """
+
+    MIN_GAP_S = {"HostCommand": 0.050, "HostMoveGoal": 0.050, "HostParamRequest": 0.020}
+
+    def __init__(self, codec: Codec, heartbeat: bool = True,
+                 heartbeat_period_s: float = HEARTBEAT_PERIOD_S):
+        self.codec = codec
+        self.heartbeat = heartbeat
+        self.heartbeat_period_s = heartbeat_period_s
+        self._next_hb = 0.0
+        self._queue: list[tuple[str | None, dict | int, bytes | None]] = []
+        self._last: dict[str, float] = {}
+
+    def queue(self, name: str, values: dict | None = None) -> None:
+        self._queue.append((name, dict(values or {}), None))
+
+    def queue_raw(self, can_id: int, data: bytes) -> None:
+        self._queue.append((None, can_id, bytes(data)))
+
+    def pending(self) -> int:
+        return len(self._queue)
+
+    def due(self, t: float) -> list[tuple[int, bytes]]:
+        out = []
+        eps = 1e-9
+        if self.heartbeat and t + eps >= self._next_hb:
+            out.append(self.codec.encode("HostHeartbeat"))
+            self._next_hb += self.heartbeat_period_s
+        keep = []
+        blocked: set[str] = set()
+        for name, val, raw in self._queue:
+            if name is None:
+                out.append((val, raw))
+                continue
+            gap = self.MIN_GAP_S.get(name, 0.0)
+            last = self._last.get(name)
+            # one frame of a kind per cycle, and FIFO within a kind
+            if name in blocked or (last is not None and t + eps < last + gap):
+                blocked.add(name)
+                keep.append((name, val, raw))
+                continue
+            out.append(self.codec.encode(name, val))
+            self._last[name] = t
+            blocked.add(name)
+        self._queue = keep
+        return out
+
+
+# ----- the recording --------------------------------------------------------------------------
+
+class Recording:
+    """Everything a run produced: frames, decoded telemetry, plant truth and firmware commands.
+
+    Per-cycle channels (one row per control cycle, sampled after the plant integrated it):
+    ``t``, ``pose`` (plant truth, world), ``twist_world``, ``slip_speed`` / ``slipping`` (4,
+    truth), ``friction_ratio`` (4), ``internal_norm``, ``gamma`` (8, the torques the drives
+    received in that cycle, decoded from DriveCmd12/34).
+    ``telemetry[name]`` is a list of ``(t, signals)`` of every host-bound frame.
+    """
+
+    CHANNELS = ("t", "pose", "twist_world", "slip_speed", "slipping", "friction_ratio",
+                "internal_norm", "gamma")
+
+    def __init__(self, keep_frames: bool = True):
+        self.keep_frames = keep_frames
+        self.frames: list[Frame] = []
+        self.telemetry: dict[str, list[tuple[float, dict]]] = {}
+        self._rows: dict[str, list] = {k: [] for k in self.CHANNELS}
+        self.rx_status: list[tuple[float, int, int]] = []  # non-OK pcw_sil_rx returns
+
+    def frame(self, fr: Frame) -> None:
+        if self.keep_frames:
+            self.frames.append(fr)
+
+    def row(self, **values) -> None:
+        for k in self.CHANNELS:
+            self._rows[k].append(values[k])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self._rows.items()}
+
+    def series(self, name: str, signal: str) -> tuple[np.ndarray, np.ndarray]:
+        """(t, values) of one telemetry signal."""
+        rows = self.telemetry.get(name, [])
+        return (np.array([t for t, _ in rows]),
+                np.array([float(s[signal]) for _, s in rows]))
+
+    def last(self, name: str) -> dict | None:
+        rows = self.telemetry.get(name)
+        return rows[-1][1] if rows else None
+
+
+# ----- the lockstep runner --------------------------------------------------------------------
+
+DRIVE_CMD_NAMES = ("DriveCmd12", "DriveCmd34")
+DRIVE_STATE_NAMES = ("Drive1State", "Drive2State", "Drive3State", "Drive4State")
+SIM_TICK = "SimTick"
+
+
+class SilRunner:
+    """Firmware + drives + plant + host, one control cycle per `cycle()`, deterministic.
+
+    ``plant_params``: a ``pcwsim.plant.params.PlantParams`` (default: Table I, mu = 0.6).
+    ``substeps``: plant steps per control period (10 = 5 kHz at 2 ms).
+    ``host_heartbeat``: send HostHeartbeat every 50 ms of sim time (the interface turns this
+    off: there, the user is the host).
+    ``on_host_frame(frame)`` is called for every frame the firmware sends to the host.
+    """
+
+    def __init__(self, plant_params=None, *, period_s: float = CTRL_PERIOD_S, substeps: int = 10,
+                 lib_path=None, host_heartbeat: bool = True, keep_frames: bool = True,
+                 on_host_frame: Callable[[Frame], None] | None = None,
+                 drive_options: dict | None = None):
+        from .plant.drives_can import DrivesCan
+        from .plant.params import PlantParams
+        from .plant.plant import Plant
+
+        self.period_s = float(period_s)
+        self.substeps = int(substeps)
+        self.codec = Codec()
+        self.fw = Firmware(lib_path, self.period_s)
+        self.plant_params = plant_params if plant_params is not None else PlantParams()
+        self.plant = Plant(self.plant_params, dt=self.period_s / self.substeps)
+        self.drives = DrivesCan(self.plant, **(drive_options or {}))
+        self.host = Host(self.codec, heartbeat=host_heartbeat)
+        self.rec = Recording(keep_frames)
+        self.on_host_frame = on_host_frame
+        self.tick = 0
+        self._drive_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
+        self._pending_drive_states: list[tuple[int, bytes]] = []
+        self._gamma = np.zeros(8)
+        self._decode_cache: dict[int, str] = {}
+
+    @property
+    def t(self) -> float:
+        """Sim time at the start of the next cycle [s]."""
+        return self.tick * self.period_s
+
+    # -- host actions (sent in the next cycle, spaced as the DBC asks) --
+    def command(self, command: str, scheme: str = "MTN", compensation: bool = True,
+                torque_limits: bool = False) -> None:
+        self.host.queue("HostCommand", {"Command": command, "Scheme": scheme,
+                                        "Compensation": int(compensation),
+                                        "TorqueLimits": int(torque_limits)})
+
+    def move_goal(self, x: float, y: float, theta: float, duration: float = 0.0) -> None:
+        self.host.queue("HostMoveGoal", {"X": x, "Y": y, "Theta": theta, "Duration": duration})
+
+    def send_raw(self, can_id: int, data: bytes) -> None:
+        self.host.queue_raw(can_id, data)
+
+    # -- one control cycle --
+    def cycle(self) -> None:
+        t = self.t
+        fw, rec = self.fw, self.rec
+        # 1. drive states of the last cycle, then host frames, then the tick
+        for can_id, data in self._pending_drive_states:
+            self._to_fw(t, can_id, data, "drv")
+        self._pending_drive_states = []
+        for can_id, data in self.host.due(t):
+            self._to_fw(t, can_id, data, "host")
+        tick_id, tick = self.codec.encode(SIM_TICK, {"SimTime": int(self.tick * round(self.period_s * 1e6)) & 0xFFFFFFFF})
+        self._to_fw(t, tick_id, tick, "sim")
+        # 2. one control period in the firmware
+        fw.step()
+        # 3. route what it sent
+        for can_id, data in fw.tx():
+            fr = Frame(t, can_id, data, "ctrl")
+            rec.frame(fr)
+            if can_id in self._drive_ids:
+                self.drives.rx(can_id, data)
+                self._note_gamma(can_id, data)
+            else:
+                self._telemetry(fr)
+        # 4. the plant integrates the control period under the drives' torques
+        self.drives.advance(self.period_s)
+        # 5. the drives' answers, delivered at the start of the next cycle
+        self._pending_drive_states = list(self.drives.tx())
+        for can_id, data in self._pending_drive_states:
+            rec.frame(Frame(t, can_id, data, "drv"))
+        self._record_truth(t + self.period_s)
+        self.tick += 1
+
+    def run(self, seconds: float, until: Callable[["SilRunner"], bool] | None = None,
+            progress: Callable[[int], None] | None = None) -> bool:
+        """Run whole cycles for ``seconds`` of sim time, or until ``until(self)`` is true."""
+        n = int(round(seconds / self.period_s))
+        for k in range(n):
+            self.cycle()
+            if progress is not None:
+                progress(1)
+            if until is not None and until(self):
+                return True
+        return until is None
+
+    # -- internals --
+    def _to_fw(self, t: float, can_id: int, data: bytes, src: str) -> None:
+        self.rec.frame(Frame(t, can_id, data, src))
+        st = self.fw.rx(can_id, data)
+        if st != 0:
+            self.rec.rx_status.append((t, can_id, st))
+
+    def _note_gamma(self, can_id: int, data: bytes) -> None:
+        name, sig = self.codec.decode(can_id, data)
+        off = 0 if name == "DriveCmd12" else 4
+        w = 1 if name == "DriveCmd12" else 3
+        self._gamma[off + 0] = sig[f"TorqueRoll{w}"]
+        self._gamma[off + 1] = sig[f"TorqueSteer{w}"]
+        self._gamma[off + 2] = sig[f"TorqueRoll{w + 1}"]
+        self._gamma[off + 3] = sig[f"TorqueSteer{w + 1}"]
+
+    def _telemetry(self, fr: Frame) -> None:
+        try:
+            name, sig = self.codec.decode(fr.can_id, fr.data)
+        except Exception as exc:  # a frame we cannot decode is a firmware bug: keep it visible
+            name, sig = "UNDECODABLE", {"id": fr.can_id, "data": fr.data.hex(), "error": str(exc)}
+        self.rec.telemetry.setdefault(name, []).append((fr.t, sig))
+        if self.on_host_frame is not None:
+            self.on_host_frame(fr)
+
+    def _record_truth(self, t: float) -> None:
+        tr = self.plant.truth()
+        self.rec.row(t=t, pose=tr["pose"], twist_world=tr["twist_world"],
+                     slip_speed=tr["slip_speed"], slipping=tr["slipping"],
+                     friction_ratio=tr["friction_ratio"], internal_norm=tr["internal_norm"],
+                     gamma=self._gamma.copy())
+
+    # -- blocking helpers on top of cycles (sim time only) --
+    def wait_for(self, pred: Callable[["SilRunner"], bool], timeout_s: float, what: str) -> None:
+        """Cycle until ``pred(self)``; raise TimeoutError naming ``what`` after timeout_s."""
+        if pred(self):
+            return
+        if not self.run(timeout_s, until=pred):
+            st = self.rec.last("CtrlStatus")
+            raise TimeoutError(f"SIL: no {what} within {timeout_s} s of sim time "
+                               f"(t = {self.t:.3f} s, last CtrlStatus {st})")
+
+    def status(self) -> dict | None:
+        return self.rec.last("CtrlStatus")
+
+    def state(self) -> str | None:
+        st = self.status()
+        return None if st is None else str(st["State"])
+
+    def param(self, op: str, index: int, value: float = 0.0, field: str = "VALUE",
+              timeout_s: float = 0.5) -> tuple[str, float]:
+        """One parameter-service exchange: (Result, Value) of the matching CtrlParamResponse."""
+        seen = len(self.rec.telemetry.get("CtrlParamResponse", []))
+        self.host.queue("HostParamRequest", {"Op": op, "Field": field, "Index": int(index),
+                                             "Value": float(value)})
+
+        def answered(r: "SilRunner") -> bool:
+            rows = r.rec.telemetry.get("CtrlParamResponse", [])[seen:]
+            return any(int(s["Index"]) == int(index) and str(s["Op"]) == op for _, s in rows)
+
+        self.wait_for(answered, timeout_s, f"CtrlParamResponse to {op} {index}")
+        for _, s in self.rec.telemetry["CtrlParamResponse"][seen:]:
+            if int(s["Index"]) == int(index) and str(s["Op"]) == op:
+                return str(s["Result"]), float(s["Value"])
+        raise AssertionError("unreachable")
