@@ -89,3 +89,48 @@ ifeq ($(STM32_FLASH_TOOL),openocd)
 else
 	st-flash --reset write $(STM_OUT)/pcw_fw.bin 0x08000000
 endif
+
+# ---- Target verification in QEMU (tests/target) ------------------------------------------------
+# The core is linked from the very objects of the firmware build (same compiler and flags).
+TGT_DIR     := tests/target
+TGT_OUT     := $(BUILD)/target
+QEMU_ARM    := qemu-system-arm
+QEMU_TIMEOUT := 120
+QEMU_RUN    := timeout --foreground -k 5 $(QEMU_TIMEOUT) $(QEMU_ARM) -M mps2-an386 -nographic \
+               -monitor none -serial none -semihosting-config enable=on,target=native \
+               -icount shift=0 -kernel
+TGT_CFLAGS  := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common
+TGT_INC     := -I$(TGT_DIR) -Ifirmware/core/include -I$(BUILD)/gen
+TGT_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
+               -Wl,--no-warn-rwx-segments -Wl,-T,$(TGT_DIR)/mps2/mps2_an386.ld
+TGT_RT_OBJ  := $(TGT_OUT)/obj/startup_mps2.o $(TGT_OUT)/obj/semihost.o
+STM_CORE_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_CORE_SRC))
+
+$(TGT_OUT)/obj/startup_mps2.o: $(TGT_DIR)/mps2/startup_mps2.c $(TGT_DIR)/semihost.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -c $< -o $@
+$(TGT_OUT)/obj/%.o: $(TGT_DIR)/%.c $(TGT_DIR)/semihost.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -MMD -MP -c $< -o $@
+-include $(wildcard $(TGT_OUT)/obj/*.d)
+
+$(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+
+.PHONY: bench-m4 test-target test-target-host test-target-qemu
+BENCH_STEPS += bench-m4
+bench-m4: $(TGT_OUT)/bench_m4.elf
+	@mkdir -p $(OUT)
+	@$(QEMU_RUN) $< > $(TGT_OUT)/bench_m4.txt 2>&1 && rc=0 || rc=$$?; cat $(TGT_OUT)/bench_m4.txt; \
+	  if [ $$rc -ne 0 ]; then echo "FAIL: bench_m4 exited with $$rc"; exit 1; fi
+	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(OUT)/bench.json
+
+# Flat profile of the benchmark from QEMU's trace (a developer tool, not part of bench or test).
+$(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -c $< -o $@
+$(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+.PHONY: profile-m4
+profile-m4: $(TGT_OUT)/bench_m4_prof.elf
+	@python3 $(TGT_DIR)/profile_m4.py $(filter-out -kernel,$(QEMU_RUN)) -- $< 30 | tee $(TGT_OUT)/profile_m4.txt
