@@ -123,6 +123,7 @@ class Kernel:
         r2 = -py * vx + px * vy + mww * w - dt * w * (px * vx + py * vy)
         hb, bb, hh, rr = h * b, b * b, h * h, r * r
         geo = []          # per wheel, constants of this step
+        z0 = []
         for i in range(4):
             f = nu[3 + i]
             c, s, cpi, spi = cs[i], sn[i], cp[i], sp[i]
@@ -134,6 +135,10 @@ class Kernel:
             cphi = -s1 * (w * (c * vx + s * vy) - w2 * h * spi)
             rphi = s1 * s * vx - s1 * c * vy + bw * w + dphi * f + dt * (g_phi[i] - cphi)
             rrho = ispin * nu[7 + i] + dt * g_rho[i]
+            # Dissipative velocities at the start of the step (for the energy account).
+            rdi = nu[7 + i]
+            z0.append((vx - w * pwy[i] + b * s * f - r * c * rdi,
+                       vy + w * pwx[i] - b * c * f - r * s * rdi, rdi, w - f))
             geo.append((s1 * s, -s1 * c, bw, b * s, b * c, hh + 2.0 * hb * cpi + bb,
                         hb * cpi + bb, r * c, r * s, r * h * spi, pwx[i], pwy[i], rphi, rrho))
         kc, kr, kt = self.kc, self.kr, self.kt
@@ -220,13 +225,17 @@ class Kernel:
                 break
             kc, kr, kt = nkc, nkr, nkt
         # Forces applied in this step: the weights of the final solve times its velocities.
-        # Their power, and the motors', for the energy account.
+        # Energy account: the work of these (constant) forces over the step, with the velocity
+        # going linearly from nu_n to nu_n+1, i.e. at the mean velocity. With it the kinetic
+        # energy identity of the discrete step is exact up to the configuration terms.
         p_diss = 0.0
         p_mot = 0.0
         for i in range(4):
             zx, zy, rd, zt = z[i]
-            p_diss += kc[i] * (zx * zx + zy * zy) + kr[i] * rd * rd + kt[i] * zt * zt
-            p_mot += g_rho[i] * rd + g_phi[i] * out[3 + i]
+            ax, ay, ar, at = z0[i]
+            p_diss += 0.5 * (kc[i] * (zx * (zx + ax) + zy * (zy + ay)) + kr[i] * rd * (rd + ar)
+                             + kt[i] * zt * (zt + at))
+            p_mot += 0.5 * (g_rho[i] * (rd + ar) + g_phi[i] * (out[3 + i] + nu[3 + i]))
         self.work_diss += dt * p_diss
         self.work_motor += dt * p_mot
         self.z = z

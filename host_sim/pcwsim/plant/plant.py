@@ -193,8 +193,9 @@ class Plant:
                 th0 + dt * nu[2]]
         wd, wm = kn.work_diss, kn.work_motor
         kn.set_state(pose, phi0 + dt * nu[3:7], np.array(kn.rho) + dt * nu[7:11], nu)
-        kn.work_diss = wd + dt * float(k @ (z * z))
-        kn.work_motor = wm + dt * float(gen @ nu)
+        z0 = jd @ nu0
+        kn.work_diss = wd + dt * float(k @ (z * (0.5 * (z + z0))))
+        kn.work_motor = wm + dt * float(gen @ (0.5 * (nu + nu0)))
         kn.kc = [float(v) for v in k_new[0:8:2]]
         kn.kr = [float(v) for v in k_new[8:12]]
         kn.kt = [float(v) for v in k_new[12:16]]
