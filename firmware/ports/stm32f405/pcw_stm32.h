@@ -107,6 +107,8 @@ pcw_status_t pcw_stm32_tick_init(uint32_t period_us);
 /* True once per elapsed tick since the last call (ticks missed while busy are counted in
  * pcw_stm32_tick_overruns()). */
 bool pcw_stm32_tick_take(void);
+/* True if a tick is waiting (does not take it). */
+bool pcw_stm32_tick_pending(void);
 uint32_t pcw_stm32_tick_overruns(void);
 
 /* Independent watchdog; once started it cannot be stopped (RM0090 §21.3). */

@@ -123,6 +123,11 @@ bool pcw_stm32_tick_take(void)
     return true;
 }
 
+bool pcw_stm32_tick_pending(void)
+{
+    return s_tick_pending != 0u;
+}
+
 uint32_t pcw_stm32_tick_overruns(void)
 {
     return s_tick_overruns;
