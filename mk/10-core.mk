@@ -62,7 +62,7 @@ $(CORE_SO): $(CORE_OBJ) $(FFI_OBJ)
 
 $(BUILD)/host/tests/core/%: tests/c/core/%.c tests/c/core/core_test_util.h $(CORE_LIB) $(CORE_HDR)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOST_CFLAGS) -Wno-conversion $(CORE_INC) -Itests/c/core $< $(CORE_LIB) $(CORE_TEST_LIBS) -o $@
+	$(HOSTCC) $(HOST_CFLAGS) -Wno-conversion -Wno-double-promotion $(CORE_INC) -Itests/c/core $< $(CORE_LIB) $(CORE_TEST_LIBS) -o $@
 
 test-core: $(CORE_TEST_BIN)
 	@set -e; for t in $(CORE_TEST_BIN); do echo "--- $$t"; $$t; done
@@ -75,7 +75,7 @@ $(CORE_SAN_DIR)/core/%.o: firmware/core/src/%.c
 
 $(CORE_SAN_DIR)/tests/core/%: tests/c/core/%.c tests/c/core/core_test_util.h $(CORE_SAN_OBJ) $(CORE_HDR)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(CWARN) -Wno-conversion -O1 -g $(CORE_SAN_FLAGS) $(CORE_INC) -Itests/c/core $< $(CORE_SAN_OBJ) $(CORE_TEST_LIBS) -o $@
+	$(HOSTCC) $(CWARN) -Wno-conversion -Wno-double-promotion -O1 -g $(CORE_SAN_FLAGS) $(CORE_INC) -Itests/c/core $< $(CORE_SAN_OBJ) $(CORE_TEST_LIBS) -o $@
 
 test-core-sanitize: $(CORE_SAN_BIN)
 	@set -e; for t in $(CORE_SAN_BIN); do echo "--- $$t"; ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $$t; done
