@@ -7,6 +7,7 @@ import pkgutil
 import sys
 
 from pcwtool import subcommands
+from pcwtool.errors import ToolError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +36,11 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except ToolError as exc:
+        if args.debug:
+            raise
+        print(f"pcwtool {args.subcommand}: {exc}", file=sys.stderr)
+        return exc.exit_code
     except Exception as exc:  # noqa: BLE001 - a CLI reports, --debug shows the traceback
         if args.debug:
             raise

@@ -1,0 +1,64 @@
+"""pcwtool busload: the worst-case bus load of the protocol, from the DBC, per message and total."""
+from __future__ import annotations
+
+import argparse
+
+
+def _table(bl) -> list[str]:
+    lines = [f"{'ID':>5}  {'message':<18} {'sender':<6} {'len':>3} {'kind':<8} {'period':>9} "
+             f"{'frame':>9} {'load':>7}"]
+    for r in bl.rows:
+        lines.append(f"0x{r.frame_id:03X}  {r.name:<18} {r.sender:<6} {r.length:>3} {r.kind:<8} "
+                     f"{r.period_s * 1e3:>6.1f} ms {r.frame_time_s * 1e6:>6.1f} us {r.load * 100:>6.2f}%")
+    lines.append(f"{'':5}  {'control cycle':<18} {'':<6} {'':>3} {'':<8} {'':>9} {'':>9} "
+                 f"{(bl.by_kind('control') + bl.by_kind('sim')) * 100:>6.2f}%")
+    lines.append(f"{'':5}  {'total':<18} {'':<6} {'':>3} {'':<8} {'':>9} {'':>9} {bl.total * 100:>6.2f}%")
+    return lines
+
+
+def _run(args: argparse.Namespace) -> int:
+    import pcwproto
+
+    kw = {"include_sim": args.include_sim}
+    bl = pcwproto.bus_load(args.control_rate, args.bitrate, fd=args.fd,
+                           data_bitrate=args.data_bitrate if args.fd else None, **kw)
+    mode = (f"CAN FD {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s" if args.fd
+            else f"classic CAN {args.bitrate / 1e6:g} Mbit/s")
+    print(f"worst-case bus load, {mode}, control rate {args.control_rate:g} Hz "
+          f"(bit stuffing worst case, event messages at their minimum gap)")
+    print("\n".join(_table(bl)))
+    classic = pcwproto.max_control_rate(args.bitrate, budget=args.budget, **kw)
+    classic_full = pcwproto.max_control_rate(args.bitrate, budget=1.0, **kw)
+    fd = pcwproto.max_control_rate(args.bitrate, budget=args.budget, fd=True,
+                                   data_bitrate=args.data_bitrate, **kw)
+    fd_full = pcwproto.max_control_rate(args.bitrate, budget=1.0, fd=True,
+                                        data_bitrate=args.data_bitrate, **kw)
+    print(f"highest control rate, classic CAN {args.bitrate / 1e6:g} Mbit/s: {classic:.0f} Hz at "
+          f"{args.budget * 100:.0f}% load ({classic_full:.0f} Hz at 100%)")
+    print(f"highest control rate, CAN FD {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s: "
+          f"{fd:.0f} Hz at {args.budget * 100:.0f}% load ({fd_full:.0f} Hz at 100%)")
+    verdict = "within" if bl.total <= args.budget else "OVER"
+    print(f"total {bl.total * 100:.2f}% is {verdict} the {args.budget * 100:.0f}% budget")
+    return 1 if args.check and bl.total > args.budget else 0
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "busload", help="worst-case bus load from the DBC (classic CAN or CAN FD)",
+        description="Compute the worst-case bus load of protocol/pcw.dbc: cyclic messages at "
+        "their GenMsgCycleTime, drive commands and states once per control period, event messages "
+        "at their minimum gap (GenMsgDelayTime), worst-case bit stuffing. Prints one line per "
+        "message, the total, and the highest control rate for classic CAN and CAN FD.")
+    p.add_argument("--bitrate", type=float, default=1_000_000,
+                   help="(nominal) bit rate in bit/s (default: 1000000)")
+    p.add_argument("--control-rate", type=float, default=500.0,
+                   help="control rate in Hz (default: 500, a 2 ms period)")
+    p.add_argument("--fd", action="store_true", help="CAN FD with bit-rate switch")
+    p.add_argument("--data-bitrate", type=float, default=5_000_000,
+                   help="CAN FD data-phase bit rate (default: 5000000)")
+    p.add_argument("--include-sim", action="store_true",
+                   help="count SimTick too (simulated buses in lockstep mode)")
+    p.add_argument("--budget", type=float, default=0.5,
+                   help="load ceiling as a fraction, for the verdict and the highest rate (default: 0.5)")
+    p.add_argument("--check", action="store_true", help="exit 1 when the total exceeds the budget")
+    p.set_defaults(func=_run)

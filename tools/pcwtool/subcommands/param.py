@@ -1,0 +1,174 @@
+"""pcwtool param list|get|set: the controller's parameter service (HostParamRequest/Response).
+
+Parameters are addressed by index on the bus. Names and units come from the control core's
+descriptor table (firmware/core pcw_params.h: pcw_params_count/describe) through pcwsim.native
+when the core library is built; without it pcwtool falls back to indices. The controller itself
+answers the ranges and defaults (DESCRIBE), so those never depend on the host's copy.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+from pcwtool.args import add_session_args
+
+REQUEST_GAP_S = 0.02  # HostParamRequest's GenMsgDelayTime
+
+
+@dataclasses.dataclass(frozen=True)
+class Descriptor:
+    name: str
+    unit: str
+
+
+def host_descriptors() -> list[Descriptor] | None:
+    """Names and units by index from the core library, or None when it is not available."""
+    try:
+        from pcwsim import native  # the core library over ctypes (another part of the project)
+    except Exception:  # noqa: BLE001 - not built, or not importable: fall back to indices
+        return None
+    for fn_name in ("param_descriptors", "params_descriptors"):
+        fn = getattr(native, fn_name, None)
+        if fn is None:
+            continue
+        try:
+            out = []
+            for d in fn():
+                get = (lambda k: d[k]) if isinstance(d, dict) else (lambda k: getattr(d, k))
+                out.append(Descriptor(str(get("name")), str(get("unit"))))
+            return out
+        except Exception:  # noqa: BLE001
+            return None
+    count, describe = getattr(native, "params_count", None), getattr(native, "params_describe", None)
+    if count is None or describe is None:
+        return None
+    try:
+        out = []
+        for i in range(int(count())):
+            d = describe(i)
+            get = (lambda k: d[k]) if isinstance(d, dict) else (lambda k: getattr(d, k))
+            out.append(Descriptor(str(get("name")), str(get("unit"))))
+        return out
+    except Exception:  # noqa: BLE001
+        return None
+
+
+class ParamClient:
+    """Request/response over a Session, one request in flight, paced at REQUEST_GAP_S."""
+
+    def __init__(self, session, timeout: float) -> None:
+        self.session = session
+        self.timeout = timeout
+        self._last = 0.0
+
+    def request(self, op: str, index: int = 0, field: str = "VALUE", value: float = 0.0):
+        from pcwtool.common import choice_name
+        from pcwtool.errors import CommandFailed, NoResponse
+
+        gap = self._last + REQUEST_GAP_S - time.monotonic()
+        if gap > 0:
+            time.sleep(gap)
+        s = self.session
+        with s._lock:
+            seen = s.received.get("CtrlParamResponse", 0)
+        s.send("HostParamRequest", {"Op": op, "Field": field, "Index": index, "Value": value})
+        self._last = time.monotonic()
+
+        def answer():
+            if s.received.get("CtrlParamResponse", 0) <= seen:
+                return None
+            r = s.latest["CtrlParamResponse"]
+            if choice_name(r["Op"]) == op and int(r["Index"]) == index and choice_name(r["Field"]) == field:
+                return r
+            return None
+
+        resp = s.wait_for(answer, self.timeout)
+        if resp is None:
+            raise NoResponse(f"no CtrlParamResponse to {op} {index} within {self.timeout:g} s")
+        result = choice_name(resp["Result"])
+        if result != "OK":
+            raise CommandFailed(f"{op} of parameter {index} refused: {result}")
+        return resp
+
+    def count(self) -> int:
+        return int(round(float(self.request("COUNT")["Value"])))
+
+
+def _resolve(key: str, names: list[Descriptor] | None) -> int:
+    from pcwtool.errors import ToolError
+
+    if key.isdigit():
+        return int(key)
+    if names is None:
+        raise ToolError(f"no parameter names here (core library not built): use an index, not {key!r}")
+    for i, d in enumerate(names):
+        if d.name == key:
+            return i
+    raise ToolError(f"no parameter {key!r}; `pcwtool param list` shows them")
+
+
+def _label(index: int, names: list[Descriptor] | None) -> tuple[str, str]:
+    if names is not None and index < len(names):
+        return names[index].name, names[index].unit
+    return f"#{index}", ""
+
+
+def _run(args: argparse.Namespace) -> int:
+    import sys
+
+    from pcwtool.common import Session, open_bus
+
+    with open_bus(args) as bus, Session(bus) as session:
+        session.check_version(args.info_timeout)
+        client = ParamClient(session, args.timeout)
+        names = host_descriptors()
+        n = client.count()
+        if names is not None and len(names) != n:
+            print(f"pcwtool: warning: the host's descriptor table has {len(names)} parameters, the "
+                  f"controller {n}: showing indices only", file=sys.stderr)
+            names = None
+        if args.action == "list":
+            print(f"{'index':>5}  {'name':<20} {'value':>12} {'min':>12} {'max':>12} {'default':>12}  unit")
+            for i in range(n):
+                name, unit = _label(i, names)
+                value = float(client.request("GET", i)["Value"])
+                if args.values_only:
+                    print(f"{i:>5}  {name:<20} {value:>12.6g}")
+                    continue
+                lo, hi, de = (float(client.request("DESCRIBE", i, f)["Value"])
+                              for f in ("MIN", "MAX", "DEFAULT"))
+                print(f"{i:>5}  {name:<20} {value:>12.6g} {lo:>12.6g} {hi:>12.6g} {de:>12.6g}  {unit}")
+            return 0
+        index = _resolve(args.name, names)
+        if index >= n:
+            from pcwtool.errors import ToolError
+            raise ToolError(f"parameter index {index} out of range: the controller has {n}")
+        name, unit = _label(index, names)
+        if args.action == "get":
+            value = float(client.request("GET", index)["Value"])
+        else:
+            value = float(client.request("SET", index, "VALUE", args.value)["Value"])
+        print(f"{name} = {value:.9g} {unit}".rstrip())
+    return 0
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "param", help="list, get or set controller parameters",
+        description="The parameter service: list (value, range, default of every parameter), get "
+        "or set one, by name (when the core library is built) or index. SET is accepted only in "
+        "IDLE and validated with the whole set; a refusal (BAD_VALUE, REJECTED_STATE, "
+        "INVALID_SET...) exits non-zero (2).")
+    actions = p.add_subparsers(dest="action", metavar="ACTION")
+    actions.required = True
+    lst = actions.add_parser("list", help="every parameter with value, min, max, default")
+    lst.add_argument("--values-only", action="store_true", help="only the values (faster)")
+    get = actions.add_parser("get", help="one parameter's value")
+    get.add_argument("name", metavar="NAME|INDEX")
+    st = actions.add_parser("set", help="set one parameter (controller IDLE)")
+    st.add_argument("name", metavar="NAME|INDEX")
+    st.add_argument("value", type=float, metavar="VALUE")
+    for sp in (lst, get, st):
+        add_session_args(sp)
+        sp.set_defaults(func=_run)
