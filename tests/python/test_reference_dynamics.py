@@ -23,7 +23,7 @@ def test_check_values():
 @given(phis, payloads)
 def test_body_model_equals_sum_of_chain_models(phi, par):
     # Body by body (this module) against J_i^-T M_i J_i^-1 from MATH.md's M_i, plus the payload.
-    chain = sum(dyn.Lambda_chain(par, b, f) for b, f in zip(par.beta, phi))
+    chain = sum(dyn.Lambda_chain(par, b, f) for b, f in zip(par.beta_arr, phi))
     chain = chain + np.diag([par.payload_mass, par.payload_mass, par.payload_izz])
     np.testing.assert_allclose(dyn.lambda_star(par, phi), chain, rtol=1e-10, atol=1e-10)
 
@@ -34,7 +34,7 @@ def test_wheel_centre_velocity_is_rolling(phi):
     bd = dyn.bodies(P, phi)
     _, u, _, _, _ = kin.geometry(P, phi)
     JI = kin.J_I(P, phi)
-    np.testing.assert_allclose(bd.Jv[8:12], P.r * u[:, :, None] * JI[0::2][:, None, :], atol=1e-12)
+    np.testing.assert_allclose(bd.Jv[dyn.WHEEL], P.r * u[:, :, None] * JI[0::2][:, None, :], atol=1e-12)
 
 
 # ---- the bodies' motion computed from the geometry alone ---------------------------------------
@@ -44,8 +44,10 @@ def body_world(p, pose, phi):
     X, Y, th = pose
     R = kin.rot(th)
     psi, u, _, pS, pC = kin.geometry(p, phi)
-    local = np.concatenate([0.5 * pS, pS + 0.5 * p.b * u, pC, np.zeros((1, 2))])
-    yaw = np.concatenate([np.full(4, th), th + psi, th + psi, [th]])
+    local = np.zeros((dyn.N_BODIES, 2))
+    local[dyn.BASE], local[dyn.FORK], local[dyn.WHEEL] = 0.5 * pS, pS + 0.5 * p.b * u, pC
+    yaw = np.full(dyn.N_BODIES, th)
+    yaw[dyn.FORK] = yaw[dyn.WHEEL] = th + psi
     return np.array([X, Y]) + local @ R.T, yaw
 
 

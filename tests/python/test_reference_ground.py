@@ -36,8 +36,8 @@ def test_patch_radius_is_the_mean_distance_of_the_patch():
 @SET
 @given(phis, twists, payloads, st.sampled_from([0.0, 0.05, 0.5]))
 def test_F_res_power_is_minus_the_dissipated_power(phi, xd, par, eps):
-    F = ground.F_res(par, phi, xd, eps)
-    diss = ground.dissipated_power(par, phi, xd, eps)
+    F = ground.F_res(par, phi, xd, eps, eps)
+    diss = ground.dissipated_power(par, phi, xd, eps, eps)
     assert diss >= 0.0
     assert np.isclose(F @ xd, -diss, rtol=1e-10, atol=1e-10)
 
@@ -52,15 +52,15 @@ def test_eq11_differs_by_the_lateral_force_of_the_turning_resistance(phi, xd):
     s = np.sign(sig)
     f = (P.M_T * s / P.b)[:, None] * n
     lost = np.array([f[:, 0].sum(), f[:, 1].sum(), np.sum(pC[:, 0] * f[:, 1] - pC[:, 1] * f[:, 0])])
-    np.testing.assert_allclose(ground.F_res(P, phi, xd, eps) - ground.F_res_eq11(P, phi, xd, eps),
+    np.testing.assert_allclose(ground.F_res(P, phi, xd, eps, eps) - ground.F_res_eq11(P, phi, xd, eps, eps),
                                lost, atol=1e-9)
 
 
 def test_eq11_does_not_conserve_power_when_wheels_swivel():
     phi = np.array([0.3, -1.0, 2.0, 0.1])
     xd = np.array([0.4, 0.1, 0.9])
-    diss = ground.dissipated_power(P, phi, xd, 0.0)
-    p11 = ground.F_res_eq11(P, phi, xd, 0.0) @ xd
+    diss = ground.dissipated_power(P, phi, xd, 0.0, 0.0)
+    p11 = ground.F_res_eq11(P, phi, xd, 0.0, 0.0) @ xd
     assert abs(p11 + diss) > 0.05 * diss
 
 
@@ -69,9 +69,9 @@ def test_eq11_does_not_conserve_power_when_wheels_swivel():
 def test_compensation_is_minus_F_res_and_smooth_sign_is_bounded(phi, xd):
     np.testing.assert_allclose(ground.F_comp(P, phi, xd), -ground.F_res(P, phi, xd))
     v = np.linspace(-1, 1, 101)
-    s = ground.smooth_sign(v, P.sign_eps)
+    s = ground.smooth_sign(v, P.eps_roll)
     assert np.all(np.abs(s) <= 1) and np.all(np.diff(s) >= 0)
-    assert ground.smooth_sign(0.0, P.sign_eps) == 0.0
+    assert ground.smooth_sign(0.0, P.eps_roll) == 0.0
 
 
 def test_resistance_at_rest_is_zero_with_smooth_sign():

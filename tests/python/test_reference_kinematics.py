@@ -92,7 +92,7 @@ def test_wheels_roll_without_slip_under_J_I(phi, xdot, theta):
     ahead = wheel_centres_world(P, kin.odometry_step(pose, xdot, h), phi + h * qd[1::2])
     back = wheel_centres_world(P, kin.odometry_step(pose, xdot, -h), phi - h * qd[1::2])
     v = (ahead - back) / (2 * h)
-    psi_w = theta + P.beta - phi
+    psi_w = theta + P.beta_arr - phi
     u = np.stack([np.cos(psi_w), np.sin(psi_w)], axis=1)
     np.testing.assert_allclose(v, (P.r * qd[0::2])[:, None] * u, atol=1e-7)
 

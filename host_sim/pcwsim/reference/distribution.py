@@ -7,9 +7,9 @@ Every scheme is a particular solution Gp of F = J_I^T Gamma and a null projector
   MIFDC_EQ28   Gp = J_F^T F,               N = E - J_F^T Jbar_F^T,
                Jbar_F^T = (J_F M_a J_I)^-T J_I^T M_a^T   (Eq. 28 as printed; its null space leaks)
 
-Singularity rules are the C core's documented ones (pcw_mat.h), so branch decisions agree:
-a Cholesky pivot d_k is singular when d_k <= CHOL_RTOL * max_j |A_jj|; a 3x3 inverse when
-|det| <= INV_RTOL * (product of the row norms).
+Singularity rules are the C core's documented ones (pcw_mat.h, pcw_dist.h), so branch decisions
+agree: a Cholesky pivot d_k of N_S N_S^T is singular when d_k <= REDIST_RTOL * max_j |A_jj|;
+J_F M_a J_I when |det| <= eq28_tol * (product of its row norms), eq28_tol a parameter.
 """
 from __future__ import annotations
 
@@ -22,10 +22,12 @@ from .dynamics import M_actuated
 from .kinematics import J_F as _J_F, J_I as _J_I
 from .params import Params
 
-CHOL_RTOL = 1.0e-5
-INV_RTOL = 1.0e-6
-MAX_PASSES = 8
-NULL_RANK = 5
+REDIST_RTOL = 1.0e-4    # PCW_DIST_REDIST_RTOL
+MAX_PASSES = 8          # PCW_DIST_MAX_PASSES
+NULL_RANK = 5           # rank of every scheme's N
+FLAG_SCALED = 0x01
+FLAG_INFEASIBLE = 0x02
+FLAG_EQ28_SINGULAR = 0x04
 
 
 class Scheme(enum.IntEnum):
@@ -38,7 +40,7 @@ class SingularError(ArithmeticError):
     """A matrix is singular to the documented tolerance (PCW_ERR_SINGULAR)."""
 
 
-def chol_solve(A: np.ndarray, b: np.ndarray, rtol: float = CHOL_RTOL) -> np.ndarray:
+def chol_solve(A: np.ndarray, b: np.ndarray, rtol: float = REDIST_RTOL) -> np.ndarray:
     """Solve SPD A x = b by Cholesky, rejecting pivots d_k <= rtol * max |A_jj|."""
     n = A.shape[0]
     L = np.zeros_like(A)
@@ -54,7 +56,7 @@ def chol_solve(A: np.ndarray, b: np.ndarray, rtol: float = CHOL_RTOL) -> np.ndar
     return np.linalg.solve(L.T, y)
 
 
-def inv3_guarded(M: np.ndarray, rtol: float = INV_RTOL) -> tuple[np.ndarray, float]:
+def inv3_guarded(M: np.ndarray, rtol: float) -> tuple[np.ndarray, float]:
     """3x3 inverse with |det| <= rtol * prod(row norms) rejected; returns (inverse, det)."""
     det = float(np.linalg.det(M))
     scale = float(np.prod(np.linalg.norm(M, axis=1)))
@@ -82,7 +84,7 @@ def particular_and_null(p: Params, phi, F, scheme: Scheme):
         return JF.T @ F, E - JF.T @ JI.T
     if scheme == Scheme.MIFDC_EQ28:
         Ma = M_actuated(p, phi)
-        K, _ = inv3_guarded(JF @ Ma @ JI)
+        K, _ = inv3_guarded(JF @ Ma @ JI, p.eq28_tol)
         JbarT = K.T @ JI.T @ Ma.T
         return JF.T @ F, E - JF.T @ JbarT
     raise ValueError(f"unknown scheme {scheme!r}")
@@ -93,9 +95,13 @@ class Result:
     gamma: np.ndarray        # (8) joint torques, MATH.md order
     limited: int             # bit j: joint j regulated (all bits when scaled)
     delivered: float         # scale factor k applied (1 unless scaled)
-    scaled: bool             # infeasible: scaled down to the limits
+    scaled: bool             # infeasible: scaled down to the limits (flags SCALED|INFEASIBLE)
     achieved: np.ndarray     # (3) J_I^T gamma: the wrench actually produced
     passes: int              # redistribution passes used
+
+    @property
+    def flags(self) -> int:
+        return FLAG_SCALED | FLAG_INFEASIBLE if self.scaled else 0
 
     @property
     def limited_mask(self) -> list[bool]:

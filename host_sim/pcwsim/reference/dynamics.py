@@ -25,7 +25,12 @@ import numpy as np
 from .kinematics import J_chain, J_I, dJ_I_dphi, geometry
 from .params import Params
 
-N_BODIES = 13  # 4 base links, 4 forks, 4 wheels, payload
+N_BODIES = 13
+# Body index as in the C core: 3i base link i, 3i+1 fork i, 3i+2 wheel i, 12 payload.
+BASE = np.arange(0, 12, 3)
+FORK = BASE + 1
+WHEEL = BASE + 2
+PAYLOAD = 12
 
 
 def M_chain(p: Params, phi_i: float) -> np.ndarray:
@@ -59,8 +64,7 @@ def M_actuated(p: Params, phi) -> np.ndarray:
 
 @dataclass
 class Bodies:
-    """Every body's partial velocities and inertia. Index k: 0-3 base links, 4-7 forks,
-    8-11 wheels, 12 payload. Jv (13,2,3), Jw (13,3), mass (13,), izz (13,); the wheel spin
+    """Every body's partial velocities and inertia, index k as BASE/FORK/WHEEL/PAYLOAD. Jv (13,2,3), Jw (13,3), mass (13,), izz (13,); the wheel spin
     has Js (4,3) = J_I rho rows and spin inertia i_spin. Velocity-dependent accelerations
     (only with xdot): av (13,2) = Jdot xdot + w x v, aw (13,), as_ (4,) spin."""
     Jv: np.ndarray
@@ -81,9 +85,9 @@ def bodies(p: Params, phi, xdot=None) -> Bodies:
     JI = J_I(p, phi)
     g_rho, g_phi = JI[0::2], JI[1::2]                   # (4,3) each
     pos = np.zeros((N_BODIES, 2))
-    pos[0:4] = 0.5 * pS
-    pos[4:8] = pS + 0.5 * p.b * u
-    pos[8:12] = pC
+    pos[BASE] = 0.5 * pS
+    pos[FORK] = pS + 0.5 * p.b * u
+    pos[WHEEL] = pC
     # Rigid-body part: velocity of the point of B at pos is [vx - w y, vy + w x].
     Jv = np.zeros((N_BODIES, 2, 3))
     Jv[:, 0, 0] = 1.0
@@ -91,19 +95,19 @@ def bodies(p: Params, phi, xdot=None) -> Bodies:
     Jv[:, 0, 2] = -pos[:, 1]
     Jv[:, 1, 2] = pos[:, 0]
     # Forks and wheels move in B as psi = beta - phi turns: d(pos)/dt|_B = -l phi_dot n.
-    for sl, lever in ((slice(4, 8), 0.5 * p.b), (slice(8, 12), p.b)):
+    for sl, lever in ((FORK, 0.5 * p.b), (WHEEL, p.b)):
         Jv[sl] -= lever * n[:, :, None] * g_phi[:, None, :]
     Jw = np.zeros((N_BODIES, 3))
     Jw[:, 2] = 1.0
-    Jw[4:8] -= g_phi
-    Jw[8:12] -= g_phi
+    Jw[FORK] -= g_phi
+    Jw[WHEEL] -= g_phi
     mass = np.empty(N_BODIES)
-    mass[0:4], mass[4:8], mass[8:12], mass[12] = p.m_base, p.m_fork, p.m_wheel, p.payload_mass
+    mass[BASE], mass[FORK], mass[WHEEL], mass[PAYLOAD] = p.m_base, p.m_fork, p.m_wheel, p.payload_mass
     izz = np.empty(N_BODIES)
-    izz[0:4] = p.m_base * p.h ** 2 / 12.0
-    izz[4:8] = p.m_fork * p.b ** 2 / 12.0
-    izz[8:12] = p.m_wheel * p.r ** 2 / 4.0
-    izz[12] = p.payload_izz
+    izz[BASE] = p.m_base * p.h ** 2 / 12.0
+    izz[FORK] = p.m_fork * p.b ** 2 / 12.0
+    izz[WHEEL] = p.m_wheel * p.r ** 2 / 4.0
+    izz[PAYLOAD] = p.payload_izz
     bd = Bodies(Jv, Jw, mass, izz, g_rho.copy(), p.m_wheel * p.r ** 2 / 2.0, pos)
     if xdot is None:
         return bd
@@ -117,15 +121,15 @@ def bodies(p: Params, phi, xdot=None) -> Bodies:
     av = np.empty((N_BODIES, 2))
     av[:, 0] = -w * v[:, 1]                              # w x v, rotation of B
     av[:, 1] = w * v[:, 0]
-    for sl, lever in ((slice(4, 8), 0.5 * p.b), (slice(8, 12), p.b)):
+    for sl, lever in ((FORK, 0.5 * p.b), (WHEEL, p.b)):
         # Jdot xdot of the rigid part: lever arm turns, d(pos)/dt = -lever phid n.
         av[sl, 0] += lever * phid * n[:, 1] * w
         av[sl, 1] -= lever * phid * n[:, 0] * w
         # d/dt(-lever n phid), dn/dt = phid u.
         av[sl] -= lever * (u * (phid * phid)[:, None] + n * gdot_phi[:, None])
     aw = np.zeros(N_BODIES)
-    aw[4:8] = -gdot_phi
-    aw[8:12] = -gdot_phi
+    aw[FORK] = -gdot_phi
+    aw[WHEEL] = -gdot_phi
     bd.av, bd.aw, bd.as_ = av, aw, gdot_rho
     return bd
 

@@ -5,6 +5,10 @@ passive twist sigma_i (rate sigma_dot_i = w - phi_dot_i). Their operational wren
 work, with s(.) the sign (or its smooth version tanh(v/eps) used in control):
 
     F_res = - sum_i [ M_R s(rho_dot_i) J_I,rho_i^T + M_T s(sigma_dot_i) (e3 - J_I,phi_i^T) ]
+
+eps_roll applies to rho_dot, eps_twist to sigma_dot (both rad/s); eps = 0 is the exact sign.
+The ``*_joints`` functions take measured joint rates (what the controller does); the others take
+a base twist and use qa_dot = J_I xdot (planner, diagnostics).
 """
 from __future__ import annotations
 
@@ -15,9 +19,14 @@ from .params import Params, patch_radius  # noqa: F401  (re-exported)
 
 
 def smooth_sign(v, eps: float):
-    """tanh(v / eps); eps <= 0 gives the exact sign (plant and power checks)."""
+    """tanh(v / eps); eps <= 0 gives the exact sign (0 at 0)."""
     v = np.asarray(v, dtype=float)
     return np.sign(v) if eps <= 0.0 else np.tanh(v / eps)
+
+
+def _eps(p: Params, eps_roll, eps_twist):
+    return (p.eps_roll if eps_roll is None else eps_roll,
+            p.eps_twist if eps_twist is None else eps_twist)
 
 
 def joint_rates(p: Params, phi, xdot):
@@ -27,39 +36,57 @@ def joint_rates(p: Params, phi, xdot):
     return q[0::2], xdot[2] - q[1::2]
 
 
-def F_res(p: Params, phi, xdot, eps: float | None = None) -> np.ndarray:
-    """Operational wrench of the resistances (3) by virtual work; eps None = p.sign_eps."""
-    eps = p.sign_eps if eps is None else eps
-    xdot = np.asarray(xdot, dtype=float)
+def joint_resistance(p: Params, rho_dot, sigma_dot, eps_roll=None, eps_twist=None) -> np.ndarray:
+    """Resistance torques opposing the motion, qa order: [-M_R s(rho_dot_i), -M_T s(sigma_dot_i)]
+    (the second acts on the passive twist, listed in the phi slot)."""
+    er, et = _eps(p, eps_roll, eps_twist)
+    out = np.empty(8)
+    out[0::2] = -p.M_R * smooth_sign(rho_dot, er)
+    out[1::2] = -p.M_T * smooth_sign(sigma_dot, et)
+    return out
+
+
+def F_res_joints(p: Params, phi, rho_dot, sigma_dot, eps_roll=None, eps_twist=None) -> np.ndarray:
+    """F_res (3) by virtual work at given wheel spin and twist rates."""
+    er, et = _eps(p, eps_roll, eps_twist)
     JI = J_I(p, phi)
-    q = JI @ xdot
-    s_rho = smooth_sign(q[0::2], eps)
-    s_sig = smooth_sign(xdot[2] - q[1::2], eps)
+    s_rho = smooth_sign(rho_dot, er)
+    s_sig = smooth_sign(sigma_dot, et)
     F = -p.M_R * (JI[0::2].T @ s_rho)
     F += p.M_T * (JI[1::2].T @ s_sig)
     F[2] -= p.M_T * np.sum(s_sig)
     return F
 
 
-def F_comp(p: Params, phi, xdot, eps: float | None = None) -> np.ndarray:
+def F_res(p: Params, phi, xdot, eps_roll=None, eps_twist=None) -> np.ndarray:
+    """F_res (3) at the joint rates of the base twist xdot (qa_dot = J_I xdot)."""
+    rho_d, sig_d = joint_rates(p, phi, xdot)
+    return F_res_joints(p, phi, rho_d, sig_d, eps_roll, eps_twist)
+
+
+def F_comp(p: Params, phi, xdot, eps_roll=None, eps_twist=None) -> np.ndarray:
     """What the actuators must add to overcome the resistances: -F_res."""
-    return -F_res(p, phi, xdot, eps)
+    return -F_res(p, phi, xdot, eps_roll, eps_twist)
 
 
-def F_res_eq11(p: Params, phi, xdot, eps: float | None = None) -> np.ndarray:
+def F_res_eq11_joints(p: Params, phi, rho_dot, sigma_dot, eps_roll=None, eps_twist=None):
     """The paper's Eq. 11, for comparison only: rolling force f_o Q along -s(rho_dot) u_i at the
     contact with its moment, turning resistance as a pure moment. Loses the M_T / b lateral force."""
-    eps = p.sign_eps if eps is None else eps
+    er, et = _eps(p, eps_roll, eps_twist)
     _, u, _, _, pC = geometry(p, phi)
-    rho_d, sig_d = joint_rates(p, phi, xdot)
-    f = -(p.F_R * smooth_sign(rho_d, eps))[:, None] * u          # (4,2)
-    moment = np.sum(pC[:, 0] * f[:, 1] - pC[:, 1] * f[:, 0]) - p.M_T * np.sum(smooth_sign(sig_d, eps))
+    f = -(p.F_R * smooth_sign(rho_dot, er))[:, None] * u          # (4,2)
+    moment = np.sum(pC[:, 0] * f[:, 1] - pC[:, 1] * f[:, 0]) - p.M_T * np.sum(smooth_sign(sigma_dot, et))
     return np.array([f[:, 0].sum(), f[:, 1].sum(), moment])
 
 
-def dissipated_power(p: Params, phi, xdot, eps: float | None = None) -> float:
-    """Power the resistances take out of the motion (>= 0)."""
-    eps = p.sign_eps if eps is None else eps
+def F_res_eq11(p: Params, phi, xdot, eps_roll=None, eps_twist=None) -> np.ndarray:
     rho_d, sig_d = joint_rates(p, phi, xdot)
-    return float(p.M_R * np.sum(smooth_sign(rho_d, eps) * rho_d)
-                 + p.M_T * np.sum(smooth_sign(sig_d, eps) * sig_d))
+    return F_res_eq11_joints(p, phi, rho_d, sig_d, eps_roll, eps_twist)
+
+
+def dissipated_power(p: Params, phi, xdot, eps_roll=None, eps_twist=None) -> float:
+    """Power the resistances take out of the motion (>= 0)."""
+    er, et = _eps(p, eps_roll, eps_twist)
+    rho_d, sig_d = joint_rates(p, phi, xdot)
+    return float(p.M_R * np.sum(smooth_sign(rho_d, er) * rho_d)
+                 + p.M_T * np.sum(smooth_sign(sig_d, et) * sig_d))

@@ -14,7 +14,7 @@ from .params import Params
 def geometry(p: Params, phi):
     """psi (4,), u (4,2), n (4,2), p_S (4,2), p_C (4,2) for steering angles phi (4,)."""
     phi = np.asarray(phi, dtype=float)
-    beta = p.beta
+    beta = p.beta_arr
     psi = beta - phi
     c, s = np.cos(psi), np.sin(psi)
     u = np.stack([c, s], axis=-1)
@@ -61,7 +61,7 @@ def J_I(p: Params, phi, out: np.ndarray | None = None) -> np.ndarray:
     row rho_i = [cos psi, sin psi, -h sin phi] / r, row phi_i = [-sin psi, cos psi, b + h cos phi] / b.
     """
     phi = np.asarray(phi, dtype=float)
-    psi = p.beta - phi
+    psi = p.beta_arr - phi
     c, s = np.cos(psi), np.sin(psi)
     J = np.empty((8, 3)) if out is None else out
     J[0::2, 0] = c / p.r
@@ -76,7 +76,7 @@ def J_I(p: Params, phi, out: np.ndarray | None = None) -> np.ndarray:
 def dJ_I_dphi(p: Params, phi, out: np.ndarray | None = None) -> np.ndarray:
     """Row-wise derivative of J_I: rows 2i, 2i+1 differentiated by their own phi_i."""
     phi = np.asarray(phi, dtype=float)
-    psi = p.beta - phi
+    psi = p.beta_arr - phi
     c, s = np.cos(psi), np.sin(psi)
     D = np.empty((8, 3)) if out is None else out
     D[0::2, 0] = s / p.r
@@ -98,6 +98,12 @@ def twist_from_joints(p: Params, phi, qa_dot) -> np.ndarray:
     return J_F(p, phi) @ np.asarray(qa_dot, dtype=float)
 
 
+def slip_per_wheel(p: Params, phi, qa_dot) -> np.ndarray:
+    """|(e_2i, e_2i+1)| per wheel (4,), m/s."""
+    e = slip_residual(p, phi, qa_dot)
+    return np.hypot(e[0::2], e[1::2])
+
+
 def slip_residual(p: Params, phi, qa_dot) -> np.ndarray:
     """e = B qa_dot - A J_F qa_dot (8): zero when the wheels agree on one rigid motion."""
     qa_dot = np.asarray(qa_dot, dtype=float)
@@ -114,7 +120,8 @@ def sigma_dot(p: Params, phi, xdot) -> np.ndarray:
 
 def odometry_step(pose, xdot, dt: float) -> np.ndarray:
     """Integrate the world pose [X, Y, theta] over dt with the body twist held constant
-    (exact SE(2) exponential: no drift for arcs, and exactly Euler when w = 0)."""
+    (exact SE(2) exponential: no drift for arcs, and exactly Euler when w = 0); theta is
+    wrapped to (-pi, pi]."""
     X, Y, th = (float(v) for v in pose)
     vx, vy, w = (float(v) for v in xdot)
     dth = w * dt
@@ -128,7 +135,12 @@ def odometry_step(pose, xdot, dt: float) -> np.ndarray:
     dx = (a * vx - c * vy) * dt
     dy = (c * vx + a * vy) * dt
     ct, st = np.cos(th), np.sin(th)
-    return np.array([X + ct * dx - st * dy, Y + st * dx + ct * dy, th + dth])
+    return np.array([X + ct * dx - st * dy, Y + st * dx + ct * dy, wrap_angle(th + dth)])
+
+
+def wrap_angle(a: float) -> float:
+    """To (-pi, pi]."""
+    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
 
 
 def rot(theta: float) -> np.ndarray:

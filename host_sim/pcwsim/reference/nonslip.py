@@ -32,7 +32,7 @@ def friction_circle_ok(p: Params, gamma, margin: float = 1.0) -> np.ndarray:
 def eq13_torques(p: Params, phi, xddot) -> np.ndarray:
     """[J_i^T Lambda_i]_a xddot per wheel (4,2): actuated torques, Coriolis ignored (Eq. 13)."""
     out = np.empty((4, 2))
-    for i, (bi, ph) in enumerate(zip(p.beta, np.asarray(phi, dtype=float))):
+    for i, (bi, ph) in enumerate(zip(p.beta_arr, np.asarray(phi, dtype=float))):
         out[i] = (J_chain(p, bi, ph).T @ Lambda_chain(p, bi, ph))[1:] @ np.asarray(xddot, float)
     return out
 
@@ -42,7 +42,7 @@ def eq14_bound(p: Params, phi) -> np.ndarray:
     M_res_i = [M_R, M_T]. An element-wise bound pushed through a pseudo-inverse: a heuristic."""
     rhs = np.array([p.nonslip_roll + p.M_R, p.nonslip_steer + p.M_T])
     out = np.empty((4, 3))
-    for i, (bi, ph) in enumerate(zip(p.beta, np.asarray(phi, dtype=float))):
+    for i, (bi, ph) in enumerate(zip(p.beta_arr, np.asarray(phi, dtype=float))):
         Ja = (J_chain(p, bi, ph).T @ Lambda_chain(p, bi, ph))[1:]
         out[i] = np.linalg.pinv(Ja) @ rhs
     return out

@@ -33,7 +33,7 @@ class Params:
     r: float = 0.055            # wheel radius
     b: float = 0.020            # caster offset (steering axis to contact point)
     h: float = 0.219            # robot centre to steering axis
-    beta_deg: tuple[float, float, float, float] = BETA_DEG
+    beta: tuple[float, float, float, float] = tuple(math.radians(d) for d in BETA_DEG)  # rad
     # Masses per module (MATH.md §3: wheel thin disc, fork and base link slender rods), kg.
     m_wheel: float = 0.65
     m_fork: float = 2.0
@@ -53,19 +53,28 @@ class Params:
     tau_steer_max: float = 10.0
     # Torque-limit redistribution: regulated joints are driven to p * T_lim (0 < p < 1).
     reg_fraction: float = 0.9
-    # Operational-space gains, per axis [x, y, theta] (1/s^2, 1/s, 1/s^3).
+    # Operational-space gains, per world axis [X, Y, theta] (1/s^2, 1/s, 1/s^3). The integral
+    # removes the Coulomb dead band at rest (MATH.md §4); its state is clamped to int_limit.
     kp: tuple[float, float, float] = _tuple3(100.0)
     kv: tuple[float, float, float] = _tuple3(20.0)
-    ki: tuple[float, float, float] = _tuple3(0.0)
-    # Smooth sign tanh(v / eps) for the resistances in control, rad/s (joint rates).
-    sign_eps: float = 0.05
+    ki: tuple[float, float, float] = _tuple3(200.0)
+    int_limit: tuple[float, float, float] = _tuple3(0.01)   # m s, m s, rad s
+    # Smooth sign tanh(v / eps) of the resistances in control and planning, rad/s:
+    # eps_roll on rho_dot (0.5 rad/s is about 27 mm/s at the contact), eps_twist on sigma_dot.
+    eps_roll: float = 0.5
+    eps_twist: float = 0.5
+    # Slip detection: per-wheel |e_i| of the slip residual above this, m/s.
+    slip_threshold: float = 0.02
     # Planner: fraction of T_lim, of the friction circle and of mu*g a plan may use.
     plan_margin: float = 0.8
+    plan_t_max: float = 120.0   # s
+    # Eq. 28: J_F M_a J_I singular when |det| <= eq28_tol * product of its row norms.
+    eq28_tol: float = 1.0e-4
 
     # ---- derived -------------------------------------------------------------------------
     @property
-    def beta(self) -> np.ndarray:
-        return np.radians(np.asarray(self.beta_deg, dtype=float))
+    def beta_arr(self) -> np.ndarray:
+        return np.asarray(self.beta, dtype=float)
 
     @property
     def module_mass(self) -> float:
@@ -133,7 +142,8 @@ class Params:
                 if not math.isfinite(x):
                     raise ValueError(f"{f.name}: not finite")
         pos = ("r", "b", "h", "m_wheel", "m_fork", "m_base", "g", "patch_a", "patch_b",
-               "tau_roll_max", "tau_steer_max", "sign_eps")
+               "tau_roll_max", "tau_steer_max", "eps_roll", "eps_twist", "slip_threshold",
+               "plan_t_max", "eq28_tol")
         for name in pos:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"{name}: must be > 0")
@@ -146,7 +156,7 @@ class Params:
             raise ValueError("plan_margin: must be in (0, 1]")
         if self.b >= self.h:
             raise ValueError("b: caster offset must be smaller than h")
-        for name in ("kp", "kv", "ki"):
+        for name in ("kp", "kv", "ki", "int_limit"):
             if any(x < 0.0 for x in getattr(self, name)):
                 raise ValueError(f"{name}: gains must be >= 0")
 

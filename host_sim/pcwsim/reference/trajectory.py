@@ -1,40 +1,43 @@
 """Point-to-point trajectory and the shortest-safe-duration planner (MATH.md §5, §7), float64.
 
-Each coordinate of [X, Y, theta] (world) follows x0 + (x1 - x0) s(t/T) with the 7th-order
+Each world coordinate of [X, Y, theta] follows x0 + (x1 - x0) s(t/T) with the 7th-order
 s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7: velocity, acceleration and jerk are zero at
-both ends. The heading change is taken the short way (wrapped to (-pi, pi]).
+both ends. theta is interpolated literally (no wrapping: goal = start + 2 pi is a full turn);
+before t = 0 the start holds, after T the goal (as the C core, pcw_traj.h).
 
-Planner: the smallest T (to PLAN_TOL) such that along the motion, sampled at PLAN_SAMPLES
-instants with the steering angles integrated from phi_dot = J_I,phi xdot (RK4 between samples),
-the torques the chosen scheme needs for F* = Lambda* xddot + mu* + F_comp (no feedback, no
-limits) stay within margin * T_lim (which includes Eq. 12), every wheel within margin of its
-friction circle, and the planar acceleration within margin * mu * g. Bisection on T: below the
-mu*g bound every T fails, so the search starts there.
+Planner: the smallest T such that along the motion the torques the scheme needs (no limits) for
+F* = Lambda* xdd + mu* + F_comp stay within margin * T_lim, Eq. 12 and the friction circle hold
+with the margin, and the planar acceleration stays within margin * mu * g. Checked at
+CHECKS + 1 evenly spaced instants; the steering angles are integrated between them from
+phi_dot = J_I,phi xdot (RK4, steps of at most 0.1 b of contact travel, the travel bounded by the
+base's path plus (h + b) times the turn). Search: a lower bound from margin * mu * g, doubling
+until feasible (up to plan_t_max), bisection until hi - lo <= REL_TOL * hi; the result is hi.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import distribution as dist
-from .control import wrap_angle, world_to_base_accel
-from .dynamics import model
-from .ground import F_res
+from .control import inverse_dynamics, world_to_base_accel, world_to_base_vel
 from .kinematics import J_I
-from .nonslip import friction_use
+from .nonslip import eq12_ok, friction_use
 from .params import Params
 
-PLAN_SAMPLES = 64
-PLAN_TOL = 1.0e-3      # s, bisection stops when the bracket is this narrow
-PLAN_T_MAX = 60.0      # s, longest duration considered
-# max |s''| of the 7th-order profile, reached where s''' = 0: tau = 1/2 -/+ sqrt(5)/10.
+CHECKS = 128           # PCW_TRAJ_CHECKS: checked at CHECKS + 1 instants
+REL_TOL = 0.01         # PCW_TRAJ_REL_TOL
+T_MIN = 0.05           # PCW_TRAJ_T_MIN, s
+MAX_STEPS = 32768      # PCW_TRAJ_MAX_STEPS
+STEP_TRAVEL_B = 0.1    # integration step: at most 0.1 b of contact travel
+# max |s''| of the profile, where the third derivative vanishes: tau = 1/2 -/+ sqrt(5)/10.
 S2_MAX = 7.513188404399293
 S1_MAX = 35.0 / 16.0   # s'(1/2)
 
 
 def s_profile(tau):
-    """(s, s', s'', s''') in tau, clipped to [0, 1]."""
+    """(s, ds, dds, ddds) with respect to tau, tau clipped to [0, 1]."""
     t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
     t2, t3 = t * t, t * t * t
     s = t2 * t2 * (35.0 - 84.0 * t + 70.0 * t2 - 20.0 * t3)
@@ -52,58 +55,60 @@ class Trajectory:
 
     @property
     def delta(self) -> np.ndarray:
-        d = np.asarray(self.goal, dtype=float) - np.asarray(self.start, dtype=float)
-        d[2] = wrap_angle(d[2])
-        return d
+        return np.asarray(self.goal, dtype=float) - np.asarray(self.start, dtype=float)
 
     def eval(self, t: float):
-        """(pose, vel, acc) in the world at time t (clamped to [0, T])."""
+        """(pose, vel, acc) in the world at time t; the ends hold outside [0, T]."""
         d = self.delta
         x0 = np.asarray(self.start, dtype=float)
         if self.T <= 0.0:
             return x0 + d, np.zeros(3), np.zeros(3)
         s, s1, s2, _ = s_profile(t / self.T)
-        inside = 0.0 <= t <= self.T
+        inside = float(0.0 <= t <= self.T)
         return x0 + d * s, d * s1 / self.T * inside, d * s2 / self.T ** 2 * inside
 
 
-def _base_twist(theta: float, vel_w) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([c * vel_w[0] + s * vel_w[1], -s * vel_w[0] + c * vel_w[1], vel_w[2]])
+def n_steps(p: Params, traj: Trajectory) -> int:
+    """Integration steps of one candidate: contact travel / (0.1 b), a multiple of CHECKS."""
+    d = traj.delta
+    travel = math.hypot(d[0], d[1]) + (p.h + p.b) * abs(d[2])
+    per = max(1, math.ceil(travel / (STEP_TRAVEL_B * p.b) / CHECKS))
+    return min(CHECKS * per, MAX_STEPS)
 
 
 def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.MIFDC,
-          compensation: bool = True, samples: int = PLAN_SAMPLES, margin: float | None = None):
-    """(ok, worst) for one candidate: worst is the largest used fraction of any bound."""
+          compensation: bool = True, margin: float | None = None):
+    """(passed, worst): worst is the largest used fraction of any bound (1 = at the margin)."""
     margin = p.plan_margin if margin is None else margin
     phi = np.array(phi0, dtype=float)
-    T = traj.T
-    h = T / (samples - 1)
+    n = n_steps(p, traj)
+    every = n // CHECKS
+    h = traj.T / n
     tl = margin * p.T_lim
     worst = 0.0
 
     def phidot(t, ph):
         pose, vel, _ = traj.eval(t)
-        return J_I(p, ph)[1::2] @ _base_twist(pose[2], vel)
+        return J_I(p, ph)[1::2] @ world_to_base_vel(pose[2], vel)
 
-    for k in range(samples):
+    for k in range(n + 1):
         t = k * h
-        pose, vel, acc = traj.eval(t)
-        xd = _base_twist(pose[2], vel)
-        xdd = world_to_base_accel(pose[2], xd, acc)
-        Lam, mu = model(p, phi, xd)
-        F = Lam @ xdd + mu
-        if compensation:
-            F -= F_res(p, phi, xd)
-        try:
-            Gp, _ = dist.particular_and_null(p, phi, F, scheme)
-        except dist.SingularError:
-            return False, np.inf
-        used = max(np.max(np.abs(Gp) / tl),
-                   np.max(friction_use(p, Gp)) / margin,
-                   np.hypot(acc[0], acc[1]) / (margin * p.mu * p.g))
-        worst = max(worst, float(used))
-        if k + 1 < samples:  # RK4 for phi over [t, t + h]
+        if k % every == 0:
+            pose, vel, acc = traj.eval(t)
+            xd = world_to_base_vel(pose[2], vel)
+            xdd = world_to_base_accel(pose[2], xd, acc)
+            F = inverse_dynamics(p, phi, xd, xdd, compensation)
+            try:
+                Gp, _ = dist.particular_and_null(p, phi, F, scheme)
+            except dist.SingularError:
+                return False, math.inf
+            used = max(float(np.max(np.abs(Gp) / tl)),
+                       float(np.max(friction_use(p, Gp))) / margin,
+                       math.hypot(acc[0], acc[1]) / (margin * p.mu * p.g))
+            worst = max(worst, used)
+            if not np.all(eq12_ok(p, Gp, margin)):
+                worst = max(worst, 1.0 + 1e-12)
+        if k < n:
             k1 = phidot(t, phi)
             k2 = phidot(t + h / 2, phi + h / 2 * k1)
             k3 = phidot(t + h / 2, phi + h / 2 * k2)
@@ -112,31 +117,31 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
     return worst <= 1.0, worst
 
 
+def accel_lower_bound(p: Params, start, goal) -> float:
+    """Below this duration the peak planar acceleration exceeds margin * mu * g."""
+    d = np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
+    return math.sqrt(math.hypot(d[0], d[1]) * S2_MAX / (p.plan_margin * p.mu * p.g))
+
+
 def plan_duration(p: Params, start, goal, phi0, scheme: dist.Scheme = dist.Scheme.MIFDC,
-                  compensation: bool = True, samples: int = PLAN_SAMPLES,
-                  tol: float = PLAN_TOL, t_max: float = PLAN_T_MAX) -> float:
-    """Shortest safe duration of the move start -> goal; raises ValueError if none <= t_max."""
-    d = Trajectory(tuple(start), tuple(goal), 1.0).delta
-    lin = float(np.hypot(d[0], d[1]))
-    if lin == 0.0 and d[2] == 0.0:
+                  compensation: bool = True) -> float:
+    """Shortest safe duration of start -> goal (s); ValueError if none up to plan_t_max."""
+    start, goal = tuple(map(float, start)), tuple(map(float, goal))
+
+    def ok(T):
+        return check(p, Trajectory(start, goal, T), phi0, scheme, compensation)[0]
+
+    if start == goal:
         return 0.0
-    margin = p.plan_margin
-    # Necessary: peak planar acceleration lin * S2_MAX / T^2 <= margin mu g.
-    lo = np.sqrt(lin * S2_MAX / (margin * p.mu * p.g)) if lin > 0 else 0.0
-    hi = max(2.0 * lo, 0.5)
-    while not check(p, Trajectory(tuple(start), tuple(goal), hi), phi0, scheme, compensation,
-                    samples)[0]:
-        lo, hi = hi, 2.0 * hi
-        if hi > t_max:
-            if check(p, Trajectory(tuple(start), tuple(goal), t_max), phi0, scheme,
-                     compensation, samples)[0]:
-                hi = t_max
-                break
-            raise ValueError("no safe duration up to t_max")
-    while hi - lo > tol:
+    lo = 0.0
+    hi = max(accel_lower_bound(p, start, goal), T_MIN)
+    while not ok(hi):
+        if hi >= p.plan_t_max:
+            raise ValueError("no safe duration up to plan_t_max")
+        lo, hi = hi, min(2.0 * hi, p.plan_t_max)
+    while hi - lo > REL_TOL * hi:
         mid = 0.5 * (lo + hi)
-        if check(p, Trajectory(tuple(start), tuple(goal), mid), phi0, scheme, compensation,
-                 samples)[0]:
+        if ok(mid):
             hi = mid
         else:
             lo = mid
