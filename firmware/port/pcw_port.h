@@ -7,8 +7,8 @@
  *     CAN RX (ISR or reader)  -> pcw_app_rx_push(app, &frame, pcw_port_time_us())
  *     control tick            -> pcw_app_set_bus_status(app, &st)   (st from pcw_port_can_status)
  *                                pcw_app_step(app, pcw_port_time_us())
- *                                while (pcw_app_tx_pop(app, &f) == PCW_STATUS_OK)
- *                                    pcw_port_can_send(&f)          (keep f on PCW_STATUS_BUSY)
+ *                                while (pcw_app_tx_pop(app, &f) == PCW_OK)
+ *                                    pcw_port_can_send(&f)          (keep f on PCW_ERR_BUSY)
  *                                pcw_port_watchdog_kick()           (only after a completed step)
  *
  * Ports: firmware/ports/linux (pcw-fw on SocketCAN), firmware/ports/sil (in-process shared library),
@@ -35,15 +35,15 @@ uint64_t pcw_port_time_us(void);
 
 /*
  * Queue one frame for transmission without blocking.
- * Returns PCW_STATUS_OK when queued, PCW_STATUS_BUSY when the controller's TX queue is full
- * (the caller keeps the frame and retries later), PCW_STATUS_IO when the controller is stopped
- * or bus-off, PCW_STATUS_INVALID_ARG for a NULL frame or a length above 8.
+ * Returns PCW_OK when queued, PCW_ERR_BUSY when the controller's TX queue is full
+ * (the caller keeps the frame and retries later), PCW_ERR_NOT_READY when the controller is stopped
+ * or bus-off, PCW_ERR_ARG for a NULL frame or a length above 8.
  */
 pcw_status_t pcw_port_can_send(const pcw_can_frame_t *frame);
 
 /*
  * Read the controller's state, error counters and statistics into *status.
- * Returns PCW_STATUS_OK, or PCW_STATUS_INVALID_ARG for a NULL pointer.
+ * Returns PCW_OK, or PCW_ERR_ARG for a NULL pointer.
  */
 pcw_status_t pcw_port_can_status(pcw_can_status_t *status);
 

@@ -20,11 +20,11 @@
 pcw_status_t pcw_linux_canerr_reset(pcw_can_status_t *status)
 {
     if (status == NULL) {
-        return PCW_STATUS_INVALID_ARG;
+        return PCW_ERR_ARG;
     }
     *status = (pcw_can_status_t){0};
     status->state = PCW_CAN_STATE_ERROR_ACTIVE;
-    return PCW_STATUS_OK;
+    return PCW_OK;
 }
 
 /* The state the two error counters imply (ISO 11898-1 thresholds). */
@@ -43,7 +43,7 @@ pcw_status_t pcw_linux_canerr_apply(pcw_can_status_t *status, uint32_t can_id,
                                     const uint8_t data[8])
 {
     if (status == NULL || data == NULL || (can_id & CAN_ERR_FLAG) == 0u) {
-        return PCW_STATUS_INVALID_ARG;
+        return PCW_ERR_ARG;
     }
     const uint32_t cls = can_id & CAN_ERR_MASK;
 
@@ -101,7 +101,7 @@ pcw_status_t pcw_linux_canerr_apply(pcw_can_status_t *status, uint32_t can_id,
         }
         status->state = PCW_CAN_STATE_BUS_OFF;
     }
-    return PCW_STATUS_OK;
+    return PCW_OK;
 }
 
 const char *pcw_linux_canerr_state_name(pcw_can_state_t state)

@@ -20,7 +20,7 @@ pcw_status_t pcw_linux_canerr_reset(pcw_can_status_t *status);
  * Fold one error frame (can_id with CAN_ERR_FLAG set, 8 data bytes) into *status: statistics are
  * incremented, the error counters copied when the frame carries them (CAN_ERR_CNT), the state
  * updated from the controller class bits, bus-off and restart.
- * Returns PCW_STATUS_INVALID_ARG (and changes nothing) if can_id is not an error frame.
+ * Returns PCW_ERR_ARG (and changes nothing) if can_id is not an error frame.
  */
 pcw_status_t pcw_linux_canerr_apply(pcw_can_status_t *status, uint32_t can_id,
                                     const uint8_t data[8]);
