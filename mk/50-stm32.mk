@@ -14,8 +14,10 @@ STM_SIZE   := arm-none-eabi-size
 STM_NM     := arm-none-eabi-nm
 STM_OBJDUMP := arm-none-eabi-objdump
 STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+# -fno-tree-switch-conversion: GCC would turn a switch of calls into a table of function pointers
+# (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
 STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
-              -fstack-usage -fcallgraph-info=su
+              -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su
 STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
               -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 STM_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
@@ -134,3 +136,34 @@ $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM
 .PHONY: profile-m4
 profile-m4: $(TGT_OUT)/bench_m4_prof.elf
 	@python3 $(TGT_DIR)/profile_m4.py $(filter-out -kernel,$(QEMU_RUN)) -- $< 30 | tee $(TGT_OUT)/profile_m4.txt
+
+# ---- make test-target ---------------------------------------------------------------------------
+TEST_STEPS += test-target
+TGT_HOST_BIN := $(BUILD)/host/tests/test_stm32_can_calc
+
+$(TGT_HOST_BIN): $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c \
+                 $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include -o $@ \
+	  $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c -lcmocka
+
+# The bxCAN driver's pure parts on the host; the stack check must reject a budget it exceeds.
+test-target-host: $(TGT_HOST_BIN) firmware
+	@$(TGT_HOST_BIN)
+	@if [ -f $(STM_ELF) ]; then \
+	  if python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
+	       --budget 256 $(STM_OBJ:.o=.ci) > /dev/null; then \
+	    echo "FAIL: stack_report.py accepted a 256-byte budget"; exit 1; \
+	  else echo "stack_report.py: rejects an exceeded budget (as it must)"; fi; fi
+
+test-target: test-target-host test-target-qemu
+
+TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o
+$(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+
+# Exit code = failed checks; a fault or a hang (timeout) fails as well.
+test-target-qemu: $(TGT_OUT)/test_core_m4.elf
+	@$(QEMU_RUN) $< > $(TGT_OUT)/test_core_m4.txt 2>&1 && rc=0 || rc=$$?; \
+	  cat $(TGT_OUT)/test_core_m4.txt; \
+	  if [ $$rc -ne 0 ]; then echo "FAIL: test_core_m4 in QEMU exited with $$rc"; exit 1; fi
