@@ -105,13 +105,14 @@ static void base_motion(const pcw_traj_t *tr, float t, pcw_vec3_t *xb, pcw_vec3_
 }
 
 /* phi_dot_i = J_I,phi_i(phi_i) . xdot = (n . v_c) / b, v_c the base velocity at the contact */
-static void phi_rates(const pcw_params_t *p, const float phi[4], const pcw_vec3_t *xb, float out[4])
+static void phi_rates(const pcw_params_t *p, const float ps[4][2], const float phi[4],
+                      const pcw_vec3_t *xb, float out[4])
 {
     for (size_t i = 0; i < 4; i++) {
         const float psi = p->beta[i] - phi[i];
         const float cp = cosf(psi), sp = sinf(psi);
-        const float pcx = p->h * cosf(p->beta[i]) + p->b * cp;
-        const float pcy = p->h * sinf(p->beta[i]) + p->b * sp;
+        const float pcx = ps[i][0] + p->b * cp;
+        const float pcy = ps[i][1] + p->b * sp;
         const float vcx = xb->v[0] - xb->v[2] * pcy;
         const float vcy = xb->v[1] + xb->v[2] * pcx;
         out[i] = (-sp * vcx + cp * vcy) / p->b;
@@ -127,6 +128,10 @@ static pcw_status_t check_begin(pcw_traj_check_t *c, const pcw_params_t *p, cons
         return st;
     }
     memcpy(c->phi, phi0, sizeof(c->phi));
+    for (size_t i = 0; i < 4; i++) {
+        c->ps[i][0] = p->h * cosf(p->beta[i]);
+        c->ps[i][1] = p->h * sinf(p->beta[i]);
+    }
     const float dx = goal->v[0] - start->v[0], dy = goal->v[1] - start->v[1];
     const float travel = sqrtf(dx * dx + dy * dy) + fabsf(goal->v[2] - start->v[2]) * (p->h + p->b);
     const float steps_f = ceilf(travel / (PCW_TRAJ_STEP_B * p->b));
@@ -233,12 +238,12 @@ static void check_advance(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_s
         pcw_vec3_t xb;
         float k1[4], k2[4], mid[4];
         base_motion(&c->traj, t, &xb, NULL, NULL);
-        phi_rates(p, c->phi, &xb, k1);
+        phi_rates(p, c->ps, c->phi, &xb, k1);
         for (size_t i = 0; i < 4; i++) {
             mid[i] = c->phi[i] + 0.5f * dt * k1[i];
         }
         base_motion(&c->traj, t + 0.5f * dt, &xb, NULL, NULL);
-        phi_rates(p, mid, &xb, k2);
+        phi_rates(p, c->ps, mid, &xb, k2);
         for (size_t i = 0; i < 4; i++) {
             c->phi[i] += dt * k2[i];
         }

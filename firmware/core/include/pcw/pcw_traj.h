@@ -35,9 +35,15 @@
 extern "C" {
 #endif
 
+/* Work units per pcw_traj_plan_iterate() call. One unit (an RK2 step) is about 0.4 us on a
+ * 2020s x86 host and of the order of 20 us on a 168 MHz Cortex-M4F (about 20 sinf/cosf), so the
+ * default 64 keeps an iterate call around a millisecond on the target; a port may override it. */
+#ifndef PCW_CFG_TRAJ_BUDGET
+#define PCW_CFG_TRAJ_BUDGET 64
+#endif
+#define PCW_TRAJ_BUDGET PCW_CFG_TRAJ_BUDGET
 #define PCW_TRAJ_CHECKS 128
-#define PCW_TRAJ_BUDGET 256
-#define PCW_TRAJ_CHECK_COST 16
+#define PCW_TRAJ_CHECK_COST 8
 #define PCW_TRAJ_REL_TOL 0.01f
 #define PCW_TRAJ_MAX_STEPS 32768 /* integration steps per candidate */
 #define PCW_TRAJ_T_MIN 0.05f     /* shortest duration considered, s */
@@ -86,6 +92,7 @@ typedef enum {
 typedef struct {
     pcw_traj_t traj;
     float phi[4];
+    float ps[4][2];       /* steering axes in B (constant, cached) */
     uint32_t n_steps;     /* integration steps of this candidate */
     uint32_t check_every; /* steps between checks */
     uint32_t step;        /* next step index */
