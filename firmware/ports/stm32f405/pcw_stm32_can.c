@@ -105,6 +105,11 @@ static void pins_init(void)
 #endif
 }
 
+static void nvic_disable(uint32_t irq)
+{
+    CM4_NVIC_ICER[irq / 32u] = 1u << (irq % 32u);
+}
+
 static void nvic_enable(uint32_t irq, uint32_t prio)
 {
     CM4_NVIC_IPR[irq] = (uint8_t)(prio << 4);
@@ -152,6 +157,12 @@ pcw_status_t pcw_stm32_can_init(uint32_t bitrate)
     if (rc != PCW_OK) {
         return rc;
     }
+    /* A retry after a failed start: no CAN interrupt may run while the state is reset. */
+    nvic_disable(STM32_IRQ_CAN1_RX0);
+    nvic_disable(STM32_IRQ_CAN1_RX1);
+    nvic_disable(STM32_IRQ_CAN1_TX);
+    nvic_disable(STM32_IRQ_CAN1_SCE);
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
     s_can = (pcw_can_drv_t){0};
     s_can.backoff_ms = PCW_CFG_CAN_BACKOFF_MIN_MS;
 
@@ -289,6 +300,10 @@ static void rx_fifo(uint32_t n)
             f.data[i] = (uint8_t)(w[i / 4u] >> (8u * (i % 4u)));
         }
         *rfr = CAN_RFR_RFOM; /* release the output mailbox */
+        /* FMP is only updated once the release is done (RFOM back to 0); reading it earlier
+         * could see the old count and read the same frame twice. Bounded wait. */
+        for (uint32_t i = 0u; i < 64u && (*rfr & CAN_RFR_RFOM) != 0u; ++i) {
+        }
         pcw_stm32_can_on_rx(&f);
     }
 }
