@@ -55,8 +55,8 @@ class OutOfRange(ProtocolError):
 @dataclasses.dataclass(frozen=True)
 class Frame:
     """A decoded, validated frame. Enum signals are cantools NamedSignalValue objects, which
-    compare equal to their name (``frame.signals["State"] == "IDLE"``); ``int()`` gives the raw
-    value."""
+    compare equal to their name (``frame.signals["State"] == "IDLE"``); ``frame.num("State")``
+    gives the number."""
 
     name: str
     frame_id: int
@@ -67,6 +67,11 @@ class Frame:
 
     def __getitem__(self, key: str) -> Any:
         return self.signals[key]
+
+    def num(self, key: str) -> float | int:
+        """The signal's number, also for an enum signal (whose value is a NamedSignalValue)."""
+        value = self.signals[key]
+        return value.value if hasattr(value, "name") and hasattr(value, "value") else value
 
 
 def message(name_or_id: str | int) -> DbcMessage:

@@ -80,6 +80,7 @@ class Session:
         self._want_heartbeat = heartbeat
         self._notifier: can.Notifier | None = None
         self.heartbeats_sent = 0
+        self._commands_synced = False
 
     # -- life cycle -------------------------------------------------------------------------
     def __enter__(self) -> Session:
@@ -195,6 +196,42 @@ class Session:
             raise NoResponse(f"no CtrlStatus from the controller within {timeout:g} s")
         return st
 
+    def seed_counter(self, name: str, start: int) -> None:
+        """Start the counter of stream ``name`` at ``start`` (e.g. after what the controller saw)."""
+        self._senders[name] = e2e.CounterSender(start % e2e.COUNTER_MOD)
+
+    def frames_received(self, name: str) -> int:
+        with self._lock:
+            return self.received.get(name, 0)
+
+    def wait_heartbeat_established(self, beats: int = 3) -> None:
+        """Let a few heartbeats go out first: the controller enables only with a fresh heartbeat,
+        and its receiver may drop the first one of a new run as out of sequence."""
+        if self._heartbeat_task is None:
+            return
+        deadline = time.monotonic() + beats * self._heartbeat_period * 3
+        while self.heartbeats_sent < beats and time.monotonic() < deadline:
+            time.sleep(self._heartbeat_period / 5)
+
+    def sync_commands(self) -> None:
+        """Bring the HostCommand counter in sequence with the controller's receiver.
+
+        Each pcwtool run starts its counters at 0, and the controller still remembers the last
+        counter of the previous run: a first command could be taken as a repetition (or a wrong
+        sequence) and be rejected. A NOP first fixes that whatever the controller remembers:
+        accepted, or rejected as REPEATED (the reference stays, so the next counter is in
+        sequence) or WRONG_SEQUENCE (the receiver adopts it). The next status is awaited so that a
+        rejected NOP is not mistaken for a rejection of the real command.
+        """
+        if self._commands_synced:
+            return
+        st = self.status()
+        self.send("HostCommand", {"Command": "NOP", "Scheme": choice_name(st["Scheme"]),
+                                  "Compensation": int(st.num("Compensation")),
+                                  "TorqueLimits": int(st.num("TorqueLimits"))})
+        self.wait_new("CtrlStatus", 0.5)
+        self._commands_synced = True
+
     def reject_counts(self) -> dict[str, int]:
         """CtrlDiag's reject counters by reason, as last received."""
         with self._lock:
@@ -217,6 +254,9 @@ class Session:
         reject counters when they arrive), when the state becomes FAULT or ESTOP unasked, or when
         nothing happens within the timeout.
         """
+        self.status(timeout=max(timeout, 0.5))
+        self.wait_heartbeat_established()
+        self.sync_commands()
         before = self.status(timeout=max(timeout, 0.5))
         rejects_before = int(before["RxRejects"])
         # The reject pages of CtrlDiag come in turn; with them a rejection can say why.
@@ -224,20 +264,23 @@ class Session:
                       0.3)
         diag_before = self.reject_counts()
         signals = {"Command": command, "Scheme": choice_name(before["Scheme"]),
-                   "Compensation": int(before["Compensation"]),
-                   "TorqueLimits": int(before["TorqueLimits"])}
+                   "Compensation": int(before.num("Compensation")),
+                   "TorqueLimits": int(before.num("TorqueLimits"))}
         signals.update(extra or {})
+        sent_at = self.frames_received("CtrlStatus")
         self.send("HostCommand", signals)
 
         def settled():
             st = self.latest.get("CtrlStatus")
-            if st is None or st is before:
+            # The first status after sending may predate the command's processing: judge from
+            # the second one on (the controller acts within a control cycle, status is slower).
+            if st is None or self.received.get("CtrlStatus", 0) < sent_at + 2:
                 return None
             state = choice_name(st["State"])
-            if state in want_states:
-                return ("ok", st)
             if int(st["RxRejects"]) != rejects_before:
                 return ("rejected", st)
+            if state in want_states:
+                return ("ok", st)
             if state in ("FAULT", "ESTOP"):
                 return ("fault", st)
             return None

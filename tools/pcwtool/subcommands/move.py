@@ -14,7 +14,6 @@ def _run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from pcwproto import e2e
     from pcwtool.common import Session, choice_name, open_bus
     from pcwtool.errors import CommandFailed, NoResponse
 
@@ -33,7 +32,7 @@ def _run(args: argparse.Namespace) -> int:
                                 f" (fault {choice_name(st['FaultCode'])})")
         # Continue the controller's goal counter so this goal is in sequence and GoalCounter
         # cannot be mistaken for the previous goal's.
-        session._senders["HostMoveGoal"] = e2e.CounterSender((int(st["GoalCounter"]) + 1) % 16)
+        session.seed_counter("HostMoveGoal", int(st["GoalCounter"]) + 1)
         rejects_before = int(st["RxRejects"])
         counter = session.send("HostMoveGoal", goal)
 

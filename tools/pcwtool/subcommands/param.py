@@ -70,8 +70,7 @@ class ParamClient:
         if gap > 0:
             time.sleep(gap)
         s = self.session
-        with s._lock:
-            seen = s.received.get("CtrlParamResponse", 0)
+        seen = s.frames_received("CtrlParamResponse")
         s.send("HostParamRequest", {"Op": op, "Field": field, "Index": index, "Value": value})
         self._last = time.monotonic()
 
@@ -92,6 +91,18 @@ class ParamClient:
         return resp
 
     def count(self) -> int:
+        """The number of parameters. The first request of a run also brings the request counter
+        in sequence with the controller (see Session.sync_commands): if the controller drops it
+        as a repetition, it is asked again."""
+        from pcwtool.errors import NoResponse
+
+        full, self.timeout = self.timeout, min(self.timeout, 0.3)
+        try:
+            return int(round(float(self.request("COUNT")["Value"])))
+        except NoResponse:
+            pass
+        finally:
+            self.timeout = full
         return int(round(float(self.request("COUNT")["Value"])))
 
 
