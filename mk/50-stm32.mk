@@ -1,7 +1,8 @@
 # STM32F405 board port: cross build, size/heap/stack checks, flashing; QEMU Cortex-M4 tests and
 # the instruction-count benchmark (tests/target).
 #
-# make firmware     build/stm32f405/pcw_fw.{elf,bin,hex,map}, size report, heap check, stack report
+# make firmware     build/stm32f405/pcw_fw.{elf,bin,hex,map}, size report, heap check, image check
+#                   (vector table, memory map), worst-case stack report against the budget
 # make flash        write pcw_fw.bin to the board (STM32_FLASH_TOOL=st-flash|openocd)
 # make test-target  QEMU mps2-an386 (Cortex-M4F): golden vectors on the target ISA, via semihosting
 # make bench-m4     instructions per pcw_ctrl_step in QEMU (-icount shift=0) -> out/bench.json
@@ -74,6 +75,7 @@ firmware: $(STM_ELF) $(STM_OUT)/pcw_fw.bin $(STM_OUT)/pcw_fw.hex
 	@heap=$$($(STM_NM) $(STM_ELF) | awk '{print $$NF}' | grep -xE '$(STM_HEAP_RE)' || true); \
 	  if [ -n "$$heap" ]; then echo "FAIL: heap symbols linked into $(STM_ELF): $$heap"; exit 1; fi; \
 	  echo "heap check: no allocator symbol linked"
+	@python3 $(STM_DIR)/tools/check_image.py --objdump $(STM_OBJDUMP) $(STM_ELF)
 	@python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
 	  --budget $(STM_STACK_BUDGET) --out $(STM_OUT)/stack.txt $(STM_OBJ:.o=.ci)
 else
