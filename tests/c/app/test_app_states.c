@@ -1,0 +1,622 @@
+/*
+ * test_app_states.c - every transition of the state machine (allowed and refused), the host and
+ * drive watchdogs at their limits, moves, the controlled stop, lockstep.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "app_test_util.h"
+
+static int setup(void **state)
+{
+    *state = tu_new(NULL);
+    return 0;
+}
+
+static int setup_lockstep(void **state)
+{
+    pcw_app_cfg_t cfg;
+    pcw_app_cfg_default(&cfg);
+    cfg.lockstep = true;
+    *state = tu_new(&cfg);
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    tu_free(*state);
+    return 0;
+}
+
+static void assert_zero_torque(const tu_fx_t *fx)
+{
+    for (size_t j = 0; j < 8; j++) {
+        assert_true(fx->last_torque[j] == 0.0f);
+    }
+}
+
+static uint32_t rej(const tu_fx_t *fx, pcw_app_reject_t r)
+{
+    return tu_counters(fx).rejects[r];
+}
+
+static void test_app_states_boot_to_idle(void **state)
+{
+    tu_fx_t *fx = *state;
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_BOOT);
+    tu_step(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_NONE);
+    /* The first tick sends zero torque and the first telemetry. */
+    assert_int_equal(fx->tx_count[PCW_CAN_DRIVE_CMD12_FRAME_ID], 1);
+    assert_int_equal(fx->tx_count[PCW_CAN_DRIVE_CMD34_FRAME_ID], 1);
+    assert_true(fx->have_status);
+    assert_int_equal(fx->status.state, PCW_APP_STATE_IDLE);
+    assert_int_equal(fx->info.protocol_version, PCW_PROTOCOL_VERSION);
+    assert_int_equal(fx->info.control_period, 2000);
+    assert_int_equal(fx->tx_bad_crc, 0);
+    assert_false(fx->nonzero_torque_seen);
+}
+
+static void test_app_states_enable_refused_without_heartbeat(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->plant_on = true;
+    tu_cycles(fx, 3);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    assert_int_equal(tu_counters(fx).rx_rejects, 1);
+}
+
+static void test_app_states_enable_refused_without_drives(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->hb_on = true;
+    fx->plant_on = true;
+    fx->drive_mute[2] = true; /* drive 3 never speaks */
+    tu_cycles(fx, 3);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+static void test_app_states_enable_refused_with_stale_drives(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->hb_on = true;
+    fx->plant_on = true;
+    tu_cycles(fx, 3);
+    fx->plant_on = false; /* drives fall silent: stale after drive_timeout_cycles */
+    tu_cycles(fx, fx->cfg.drive_timeout_cycles + 1);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+static void test_app_states_enable_refused_with_drive_not_ok(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->hb_on = true;
+    fx->plant_on = true;
+    fx->drive_status[1] = 1; /* DISABLED */
+    tu_cycles(fx, 3);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+static void test_app_states_enable_refused_when_bus_off(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->hb_on = true;
+    fx->plant_on = true;
+    tu_cycles(fx, 3);
+    pcw_can_status_t bus = {0};
+    bus.state = PCW_CAN_STATE_BUS_OFF;
+    pcw_app_set_bus_status(&fx->app, &bus);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+static void test_app_states_enable_and_mode(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->plant_on = true;
+    fx->hb_on = true;
+    tu_cycles(fx, 3);
+    tu_command(fx, PCW_APP_CMD_ENABLE, PCW_DIST_SCHEME_MTN, 0, 1);
+    tu_cycles(fx, 30);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    pcw_app_info_t info = tu_info(fx);
+    assert_int_equal(info.mode.scheme, PCW_DIST_SCHEME_MTN);
+    assert_false(info.mode.compensation);
+    assert_true(info.mode.torque_limits);
+    assert_int_equal(fx->status.state, PCW_APP_STATE_ENABLED);
+    assert_int_equal(fx->status.scheme, PCW_DIST_SCHEME_MTN);
+    assert_int_equal(fx->status.compensation, 0);
+    assert_int_equal(fx->status.torque_limits, 1);
+    assert_int_equal(tu_counters(fx).rx_rejects, 0);
+    /* ENABLE again is refused and changes nothing. */
+    tu_command(fx, PCW_APP_CMD_ENABLE, PCW_DIST_SCHEME_MIFDC, 1, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    assert_int_equal(tu_info(fx).mode.scheme, PCW_DIST_SCHEME_MTN);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+static void test_app_states_disable(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_zero_torque(fx);
+    /* DISABLE in IDLE is accepted and changes nothing. */
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(tu_counters(fx).rx_rejects, 0);
+}
+
+static void test_app_states_estop_and_clear(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
+    /* Zero torque goes out in the same step, before the next tick. */
+    tu_step(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_ESTOP);
+    assert_zero_torque(fx);
+    /* Refused in ESTOP: ENABLE, DISABLE, RESET_POSE. */
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_command(fx, PCW_APP_CMD_RESET_POSE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 3);
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_NONE);
+    /* CLEAR_FAULT in IDLE is refused. */
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 4);
+    /* ESTOP from IDLE too. */
+    tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+}
+
+static void test_app_states_reset_pose(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_command(fx, PCW_APP_CMD_RESET_POSE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_command(fx, PCW_APP_CMD_RESET_POSE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    pcw_app_info_t info = tu_info(fx);
+    assert_true(fabsf(info.pose.v[0]) < 1e-3f && fabsf(info.pose.v[1]) < 1e-3f);
+}
+
+static void test_app_states_nop_everywhere(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_step(fx);
+    tu_command(fx, PCW_APP_CMD_NOP, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(tu_counters(fx).rx_rejects, 0);
+}
+
+static void test_app_states_move_to_goal(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_goal(fx, 0.2f, 0.1f, 0.0f, 0.0f);
+    tu_cycle(fx);
+    assert_true(tu_info(fx).planning || tu_state(fx) == PCW_APP_STATE_MOVING);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_ACCEPTED);
+    /* A second goal while planning or moving is refused. */
+    tu_goal(fx, 1.0f, 0.0f, 0.0f, 0.0f);
+    tu_cycle(fx);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_REJECTED_STATE);
+    /* Let the first one run: planning is bounded, the move reaches its goal. */
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 2000));
+    const pcw_app_info_t mv = tu_info(fx);
+    assert_true(mv.move_duration > 0.0f && mv.move_duration < 30.0f);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_ENABLED,
+                                   (uint32_t)(mv.move_duration / 0.002f) + 10u));
+    tu_cycles(fx, 30);
+    const pcw_app_info_t done = tu_info(fx);
+    assert_int_equal(done.goal_status, PCW_APP_GOAL_DONE);
+    assert_true(fabsf(done.pose.v[0] - 0.2f) < 0.01f);
+    assert_true(fabsf(done.pose.v[1] - 0.1f) < 0.01f);
+    assert_int_equal(fx->status.goal_status, PCW_APP_GOAL_DONE);
+    float t_lim[8];
+    tu_torque_limits(fx, t_lim);
+    for (size_t j = 0; j < 8; j++) {
+        assert_true(fx->max_abs_torque[j] <= t_lim[j] + 0.0025f);
+    }
+}
+
+static void test_app_states_goal_refused_outside_enabled(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->plant_on = true;
+    fx->hb_on = true;
+    tu_cycles(fx, 3);
+    tu_goal(fx, 0.5f, 0.0f, 0.0f, 0.0f);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_REJECTED_STATE);
+    assert_false(tu_info(fx).planning);
+}
+
+static void test_app_states_goal_too_fast_stretched(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_goal(fx, 2.0f, 1.0f, 0.0f, 0.1f); /* 2.2 m in 0.1 s: far beyond mu g */
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 3000));
+    const pcw_app_info_t i = tu_info(fx);
+    assert_int_equal(i.goal_status, PCW_APP_GOAL_STRETCHED);
+    assert_true(i.move_duration > 0.5f);
+}
+
+static void test_app_states_goal_too_fast_rejected_without_stretch(void **state)
+{
+    tu_fx_t *fx = *state;
+    uint32_t idx = 0;
+    while (idx < pcw_app_param_count() && strcmp(pcw_app_param_name(idx), "app_goal_stretch") != 0) {
+        idx++;
+    }
+    tu_step(fx);
+    assert_int_equal(pcw_app_param_set(&fx->app, idx, 0.0f), PCW_APP_PARAM_OK);
+    tu_enable(fx);
+    tu_goal(fx, 2.0f, 1.0f, 0.0f, 0.1f);
+    for (uint32_t n = 0; n < 3000 && (tu_info(fx).planning || n == 0); n++) {
+        tu_cycle(fx);
+    }
+    assert_false(tu_info(fx).planning);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_REJECTED_UNSAFE);
+    assert_int_equal(tu_info(fx).plan_outcome, PCW_TRAJ_OUTCOME_REJECTED);
+    tu_cycles(fx, 30);
+    assert_int_equal(fx->status.goal_status, PCW_APP_GOAL_REJECTED_UNSAFE);
+}
+
+static void start_move(tu_fx_t *fx, float x, float dur)
+{
+    tu_enable(fx);
+    tu_goal(fx, x, 0.0f, 0.0f, dur);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 3000));
+}
+
+static void test_app_states_disable_while_moving_stops(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 1.0f, 4.0f);
+    tu_cycles(fx, 1000); /* mid-move, at speed */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_MOVING);
+    assert_true(fabsf(tu_info(fx).ref.xd.v[0]) > 0.2f);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_STOPPING);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_ABORTED);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_IDLE, 2000));
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_NONE);
+    tu_cycle(fx);
+    assert_zero_torque(fx);
+}
+
+static void test_app_states_host_timeout_enabled(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->hb_on = false;
+    tu_cycles(fx, fx->cfg.host_timeout_us / fx->cfg.control_period_us + 3u);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
+    assert_zero_torque(fx);
+    tu_cycles(fx, 30);
+    assert_int_equal(fx->status.state, PCW_APP_STATE_FAULT);
+    assert_int_equal(fx->status.fault_code, PCW_APP_FAULT_HOST_TIMEOUT);
+    /* CLEAR_FAULT needs nothing but is allowed; ENABLE stays refused until the host is back. */
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+}
+
+/* The exact boundary, on the step-level API: a tick at age == timeout keeps ENABLED, the
+ * first tick past it faults. */
+static void test_app_states_host_timeout_boundary(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->hb_on = false;
+    const uint32_t period = fx->cfg.control_period_us;
+    /* Align a heartbeat to a tick: push it and step at the same time. */
+    tu_drive_states(fx);
+    tu_heartbeat(fx);
+    tu_step(fx);
+    const uint64_t hb = fx->now_us;
+    fx->now_us += period;
+    /* host_timeout_us is a multiple of the period: a tick lands exactly on the limit. */
+    assert_int_equal(fx->cfg.host_timeout_us % period, 0);
+    while (fx->now_us <= hb + fx->cfg.host_timeout_us) {
+        tu_drive_states(fx);
+        tu_step(fx);
+        assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+        fx->now_us += period;
+    }
+    tu_drive_states(fx);
+    tu_step(fx); /* age = timeout + one period */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
+}
+
+/* Only valid HostHeartbeat frames feed the watchdog: other valid frames, or heartbeats with a
+ * bad CRC or a repeated counter, do not. */
+static void test_app_states_only_valid_heartbeats_feed(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->hb_on = false;
+    uint8_t b[8];
+    const uint8_t n = tu_build_heartbeat(fx, b);
+    tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, n);
+    fx->hb_last_us = fx->now_us;
+    tu_cycle(fx);
+    const uint32_t cycles = fx->cfg.host_timeout_us / fx->cfg.control_period_us + 2u;
+    for (uint32_t i = 0; i < cycles && tu_state(fx) == PCW_APP_STATE_ENABLED; i++) {
+        tu_command(fx, PCW_APP_CMD_NOP, 0, 0, 0);      /* valid, but not a heartbeat */
+        tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, n); /* repeated counter */
+        uint8_t c[8];
+        tu_build_heartbeat(fx, c);
+        c[1] ^= 0x01u; /* bad CRC */
+        tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, c, n);
+        tu_cycle(fx);
+    }
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
+    assert_true(rej(fx, PCW_APP_REJ_BAD_CRC) > 0);
+    assert_true(rej(fx, PCW_APP_REJ_BAD_COUNTER) > 0);
+}
+
+static void test_app_states_drive_timeout(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->drive_mute[3] = true;
+    /* drive_timeout_cycles ticks without a state are tolerated... */
+    for (uint32_t i = 0; i < fx->cfg.drive_timeout_cycles; i++) {
+        tu_cycle(fx);
+        assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    }
+    /* ...the next one faults, with zero torque in that very tick. */
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_DRIVE_TIMEOUT);
+    assert_zero_torque(fx);
+    tu_cycles(fx, 80);
+    assert_true(fx->have_diag[6]);
+    assert_true(fx->diag[6].drive_missed4 >= fx->cfg.drive_timeout_cycles + 1);
+    assert_int_equal(fx->diag[6].drive_missed1, 0);
+}
+
+static void test_app_states_drive_fault_and_disabled(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->drive_status[0] = 3; /* OVERCURRENT */
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_DRIVE_FAULT);
+    assert_zero_torque(fx);
+    fx->drive_status[0] = 0;
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    fx->drive_status[2] = 1; /* DISABLED */
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_DRIVE_DISABLED);
+}
+
+static void test_app_states_bus_off_faults(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    pcw_can_status_t bus = {0};
+    bus.state = PCW_CAN_STATE_BUS_OFF;
+    bus.tx_err_cnt = 255;
+    bus.bus_off_count = 1;
+    pcw_app_set_bus_status(&fx->app, &bus);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_BUS_OFF);
+    tu_cycles(fx, 80);
+    assert_int_equal(fx->diag[4].can_state, PCW_CAN_STATE_BUS_OFF);
+    assert_int_equal(fx->diag[4].tx_err_count, 255);
+    assert_int_equal(fx->diag[4].bus_off_count, 1);
+}
+
+/* Heartbeat lost at speed: a controlled stop (reference deceleration within stop_decel, torques
+ * within T_lim, the robot comes to rest), then zero torque and FAULT HOST_TIMEOUT. */
+static void test_app_states_host_loss_while_moving_stops_safely(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 2.0f, 5.0f);
+    tu_cycles(fx, 1200);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_MOVING);
+    const float v_before = tu_info(fx).ref.xd.v[0];
+    assert_true(v_before > 0.3f);
+    fx->hb_on = false;
+    memset(fx->max_abs_torque, 0, sizeof fx->max_abs_torque);
+    float t_lim[8];
+    tu_torque_limits(fx, t_lim);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_STOPPING, 200));
+    const uint64_t t_stop = fx->now_us;
+    float v_prev = tu_info(fx).ref.xd.v[0];
+    uint32_t n = 0;
+    while (tu_state(fx) == PCW_APP_STATE_STOPPING && n++ < 5000) {
+        tu_cycle(fx);
+        const pcw_app_info_t i = tu_info(fx);
+        if (i.state != PCW_APP_STATE_STOPPING) {
+            break;
+        }
+        const float v = i.ref.xd.v[0];
+        const float a = (v_prev - v) / 0.002f;
+        assert_true(a <= fx->cfg.stop_decel * 1.01f + 1e-3f); /* decelerates at the safe rate */
+        assert_true(v <= v_prev + 1e-6f);                     /* never speeds up */
+        assert_true(v >= -1e-6f);                             /* never reverses */
+        v_prev = v;
+        assert_true(i.mode.torque_limits);
+    }
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_ABORTED);
+    for (size_t j = 0; j < 8; j++) {
+        assert_true(fx->max_abs_torque[j] <= t_lim[j] + 0.0025f);
+    }
+    /* The stop took about v / stop_decel plus the settle time. */
+    const double t = (double)(fx->now_us - t_stop) * 1e-6;
+    const double expect = v_before / fx->cfg.stop_decel + fx->cfg.stop_settle_us * 1e-6;
+    assert_true(t < expect + 0.1);
+    tu_cycle(fx);
+    assert_zero_torque(fx);
+}
+
+static void test_app_states_lockstep_ticks_on_simtick(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->plant_on = true;
+    tu_step(fx); /* boot */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    const uint32_t ticks0 = tu_counters(fx).ticks;
+    const uint64_t t0 = tu_info(fx).now_us;
+    /* Without SimTick, time passing on the caller's clock does nothing. */
+    fx->now_us += 1000000u;
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).ticks, ticks0);
+    tu_cycles(fx, 10);
+    assert_int_equal(tu_counters(fx).ticks, ticks0 + 10);
+    assert_true(tu_info(fx).now_us == t0 + 10u * fx->cfg.control_period_us);
+    /* Two SimTicks in one step: one tick per step, the second waits in the ring. */
+    tu_simtick(fx);
+    tu_simtick(fx);
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).ticks, ticks0 + 11);
+    assert_int_equal(pcw_app_rx_pending(&fx->app), 1);
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).ticks, ticks0 + 12);
+    assert_int_equal(fx->info.lockstep, 1);
+    assert_int_equal(tu_counters(fx).rx_rejects, 0);
+}
+
+static void test_app_states_lockstep_enable_and_heartbeat_in_sim_time(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    /* Host silent in sim time: the watchdog counts SimTicks, not the caller's clock. */
+    fx->hb_on = false;
+    tu_heartbeat(fx);
+    /* The heartbeat is taken at sim time T, the k-th tick after it runs at T + k periods. */
+    const uint32_t limit = fx->cfg.host_timeout_us / fx->cfg.control_period_us;
+    tu_cycles(fx, limit);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
+}
+
+static void test_app_states_simtick_refused_free_running(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_step(fx);
+    const uint32_t ticks0 = tu_counters(fx).ticks;
+    tu_simtick(fx);
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).ticks, ticks0);
+    assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+}
+
+static void test_app_states_shutdown_zero_torque(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 1.0f, 3.0f);
+    tu_cycles(fx, 300);
+    assert_true(fx->nonzero_torque_seen);
+    assert_int_equal(pcw_app_shutdown(&fx->app), PCW_OK);
+    pcw_can_frame_t f;
+    int n = 0;
+    while (pcw_app_tx_pop(&fx->app, &f) == PCW_OK) {
+        n++;
+        struct pcw_can_drive_cmd12_t m;
+        assert_int_equal(pcw_can_drive_cmd12_unpack(&m, f.data, f.len), 0);
+        assert_int_equal(m.torque_roll1, 0);
+        assert_int_equal(m.torque_steer1, 0);
+        assert_int_equal(m.torque_roll2, 0);
+        assert_int_equal(m.torque_steer2, 0);
+    }
+    assert_int_equal(n, 2);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_app_states_boot_to_idle, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_refused_without_heartbeat, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_refused_without_drives, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_refused_with_stale_drives, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_refused_with_drive_not_ok, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_refused_when_bus_off, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_enable_and_mode, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_disable, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_estop_and_clear, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_reset_pose, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_nop_everywhere, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_move_to_goal, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_goal_refused_outside_enabled, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_stretched, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_rejected_without_stretch, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_disable_while_moving_stops, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_host_timeout_enabled, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_host_timeout_boundary, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_only_valid_heartbeats_feed, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_drive_timeout, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_drive_fault_and_disabled, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_bus_off_faults, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_host_loss_while_moving_stops_safely, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_lockstep_ticks_on_simtick, setup_lockstep, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_lockstep_enable_and_heartbeat_in_sim_time, setup_lockstep, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_simtick_refused_free_running, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_shutdown_zero_torque, setup, teardown),
+    };
+    return cmocka_run_group_tests_name("app_states", tests, NULL, NULL);
+}
