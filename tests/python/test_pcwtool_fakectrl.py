@@ -24,7 +24,8 @@ _channels = itertools.count()
 
 
 def new_channel() -> str:
-    return f"pcwtool-test-{next(_channels)}-{time.monotonic_ns()}"
+    # No trailing digits: the BLF writer would take them for a channel number.
+    return f"pcwtool-test-{next(_channels)}-{time.monotonic_ns()}-bus"
 
 
 @dataclasses.dataclass

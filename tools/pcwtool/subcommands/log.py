@@ -42,8 +42,7 @@ def _run(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
         finally:
-            notifier.stop()
-            logger.stop()
+            notifier.stop()  # also stops (flushes and closes) the logger
         elapsed = time.monotonic() - start
     print(f"{count} frames in {elapsed:.1f} s to {args.file}")
     return 0
