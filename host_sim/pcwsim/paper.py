@@ -246,6 +246,139 @@ def markdown_table(results: dict) -> str:
     return "\n".join(rows)
 
 
+# ----- figures ---------------------------------------------------------------------------------
+
+def _rel_t(run: MoveRun) -> np.ndarray:
+    return run.arrays["t"] - run.t_start
+
+
+def _fig_trajectory(out: Path, runs: dict) -> None:
+    import matplotlib.pyplot as plt
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    ref_run = runs["MIF-1"]
+    w = window(ref_run)
+    ax.plot(ref_run.arrays["ref"][w, 0], ref_run.arrays["ref"][w, 1], "k--", lw=2,
+            label="reference (firmware)")
+    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+        r = runs[name]
+        w = window(r)
+        ax.plot(r.arrays["pose"][w, 0], r.arrays["pose"][w, 1], lw=1, label=f"{name} (plant truth)")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Fig. 5 move: path")
+    t = _rel_t(ref_run)
+    w = window(ref_run)
+    for k, lab in enumerate(("X [m]", "Y [m]", "theta [rad]")):
+        ax2.plot(t[w], ref_run.arrays["ref"][w, k], label=lab)
+    ax2.set_xlabel("t since move start [s]")
+    ax2.set_title(f"reference, T = {ref_run.move_duration:.2f} s (7th-order polynomial)")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "trajectory.png", dpi=120)
+    plt.close(fig)
+
+
+def _fig_tracking(out: Path, runs: dict) -> None:
+    import matplotlib.pyplot as plt
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim"):
+        r = runs.get(name)
+        if r is None:
+            continue
+        w = window(r)
+        a = r.arrays
+        e = np.hypot(a["ref"][w, 0] - a["pose"][w, 0], a["ref"][w, 1] - a["pose"][w, 1])
+        eth = wrap(a["ref"][w, 2] - a["pose"][w, 2])
+        style = "-" if not name.endswith("lim") else ":"
+        ax.plot(_rel_t(r)[w], e * 1e3, style, lw=1, label=name)
+        ax2.plot(_rel_t(r)[w], eth * 1e3, style, lw=1, label=name)
+    ax.set_ylabel("position error [mm]")
+    ax2.set_ylabel("orientation error [mrad]")
+    ax2.set_xlabel("t since move start [s]")
+    ax.set_title("Tracking errors, firmware reference vs plant truth (Fig. 6; -lim: Fig. 7-8 runs)")
+    for a_ in (ax, ax2):
+        a_.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, ncol=4)
+    fig.tight_layout()
+    fig.savefig(out / "tracking_errors.png", dpi=120)
+    plt.close(fig)
+
+
+def _fig_torques(out: Path, runs: dict, names, fname: str, title: str) -> None:
+    import matplotlib.pyplot as plt
+    names = [n for n in names if n in runs]
+    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.6 * len(names)), sharex=True,
+                             squeeze=False)
+    for row, name in enumerate(names):
+        r = runs[name]
+        w = window(r)
+        t = _rel_t(r)[w]
+        g = r.arrays["gamma"][w]
+        for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
+            ax = axes[row, col]
+            for i in range(4):
+                ax.plot(t, g[:, first + 2 * i], lw=0.8, label=f"{lab} {i + 1}")
+            lim = r.t_lim[first]
+            ax.axhline(lim, color="r", ls="--", lw=1)
+            ax.axhline(-lim, color="r", ls="--", lw=1, label="T_lim")
+            ax.set_title(f"{name}: {lab} torques [N m]", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if row == 0:
+                ax.legend(fontsize=7, ncol=5)
+    for ax in axes[-1]:
+        ax.set_xlabel("t since move start [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out / fname, dpi=110)
+    plt.close(fig)
+
+
+def _fig_limited(out: Path, runs: dict) -> None:
+    import matplotlib.pyplot as plt
+    names = [n for n in ("MTN-lim", "MIF-lim", "MIF28-lim") if n in runs]
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names)), sharex=True,
+                             squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        r = runs[name]
+        w = window(r)
+        t = _rel_t(r)[w]
+        lim = r.arrays["limited"][w].astype(int)
+        for j in range(8):
+            on = (lim >> j) & 1
+            ax.fill_between(t, j, j + 0.8 * on, step="post", lw=0)
+        ax2 = ax.twinx()
+        ax2.plot(t, r.arrays["delivered"][w], "k", lw=0.8)
+        ax2.set_ylim(0, 1.05)
+        ax2.set_ylabel("delivered")
+        ax.set_yticks(np.arange(8) + 0.4)
+        ax.set_yticklabels(["rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4"],
+                           fontsize=7)
+        ax.set_title(f"{name}: joints regulated by the redistribution, delivered fraction", fontsize=9)
+    axes[-1, 0].set_xlabel("t since move start [s]")
+    fig.tight_layout()
+    fig.savefig(out / "limited_joints.png", dpi=110)
+    plt.close(fig)
+
+
+def all_figures(out: Path, runs: dict, slip_run=None) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    _fig_trajectory(out, runs)
+    _fig_tracking(out, runs)
+    _fig_torques(out, runs, ("MTN-1", "MIF-1"), "torques_unlimited.png",
+                 "Joint torques without limits (Fig. 7a / 8a)")
+    _fig_torques(out, runs, ("MTN-lim", "MIF-lim", "MIF28-lim"), "torques_limited.png",
+                 "Joint torques with the torque-limit redistribution (Fig. 7b / 8b)")
+    _fig_limited(out, runs)
+    if slip_run is not None:
+        from . import slip
+        slip.figure(out, slip_run)
+
+
 # ----- main ------------------------------------------------------------------------------------
 
 def main(argv=None) -> int:
@@ -292,7 +425,7 @@ def main(argv=None) -> int:
     if not args.no_slip:
         from . import slip
         slip_res, slip_run, slip_wall = slip.run_and_analyse(progress_desc="slip scenario")
-        sim_s += slip_run.sim_time_s
+        sim_s += slip_res["sim_s"]
         cpu_s += slip_wall
         (out / "slip.json").write_text(json.dumps(slip_res, indent=2) + "\n")
     wall = time.perf_counter() - wall0

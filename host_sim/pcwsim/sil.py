@@ -89,6 +89,45 @@ class Codec:
         return fr.name, fr.signals
 
 
+# ----- the firmware's read-only info (mirror of pcw_app_info_t, firmware/app/include/pcw/pcw_app.h)
+
+class _Vec3(ctypes.Structure):
+    _fields_ = [("v", ctypes.c_float * 3)]
+
+
+class _Mode(ctypes.Structure):
+    _fields_ = [("scheme", ctypes.c_int), ("compensation", ctypes.c_bool),
+                ("torque_limits", ctypes.c_bool)]
+
+
+class _Ref(ctypes.Structure):
+    _fields_ = [("x", _Vec3), ("xd", _Vec3), ("xdd", _Vec3)]
+
+
+class AppInfo(ctypes.Structure):
+    """pcw_app_info_t, field for field."""
+    _fields_ = [("state", ctypes.c_int), ("fault", ctypes.c_int), ("goal_status", ctypes.c_int),
+                ("goal_counter", ctypes.c_uint8), ("plan_outcome", ctypes.c_int),
+                ("plan_fail", ctypes.c_int), ("planning", ctypes.c_bool),
+                ("move_progress", ctypes.c_float), ("move_duration", ctypes.c_float),
+                ("mode", _Mode), ("ref", _Ref), ("pose", _Vec3), ("twist", _Vec3),
+                ("torque", ctypes.c_float * 8), ("limited", ctypes.c_uint8),
+                ("slip_mask", ctypes.c_uint8), ("delivered", ctypes.c_float),
+                ("now_us", ctypes.c_uint64), ("host_age_us", ctypes.c_uint32)]
+
+    STATES = ("BOOT", "IDLE", "ENABLED", "MOVING", "STOPPING", "FAULT", "ESTOP")
+    GOALS = ("NONE", "ACCEPTED", "STRETCHED", "DONE", "REJECTED_UNSAFE", "REJECTED_STATE",
+             "ABORTED")
+
+    @property
+    def state_name(self) -> str:
+        return self.STATES[self.state] if 0 <= self.state < len(self.STATES) else "?"
+
+    @property
+    def goal_status_name(self) -> str:
+        return self.GOALS[self.goal_status] if 0 <= self.goal_status < len(self.GOALS) else "?"
+
+
 # ----- the firmware instance ------------------------------------------------------------------
 
 class Firmware:
@@ -126,6 +165,12 @@ class Firmware:
             lib.pcw_sil_tx_pop.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32),
                                            ctypes.POINTER(ctypes.c_uint8),
                                            ctypes.POINTER(ctypes.c_uint8)]
+            lib.pcw_sil_get_info.restype = ctypes.c_int
+            lib.pcw_sil_get_info.argtypes = [ctypes.c_void_p, ctypes.POINTER(AppInfo)]
+            lib.pcw_app_param_count.restype = ctypes.c_uint32
+            lib.pcw_app_param_count.argtypes = []
+            lib.pcw_app_param_name.restype = ctypes.c_char_p
+            lib.pcw_app_param_name.argtypes = [ctypes.c_uint32]
         except AttributeError as exc:
             raise SilLibraryError(f"libpcw_sil.so lacks a symbol this wrapper needs: {exc}. "
                                   "Rebuild it with `make build/host/libpcw_sil.so`.") from exc
@@ -136,6 +181,19 @@ class Firmware:
 
     def step(self) -> int:
         return int(self.lib.pcw_sil_step(self._inst))
+
+    def info(self) -> AppInfo:
+        """A fresh snapshot of the application's read-only state."""
+        out = AppInfo()
+        st = self.lib.pcw_sil_get_info(self._inst, ctypes.byref(out))
+        if st != 0:
+            raise SilLibraryError(f"pcw_sil_get_info failed with status {st}")
+        return out
+
+    def param_names(self) -> list[str]:
+        """Names of the parameter service's indices (core parameters, then app_*)."""
+        n = int(self.lib.pcw_app_param_count())
+        return [self.lib.pcw_app_param_name(i).decode() for i in range(n)]
 
     def tx(self) -> Iterator[tuple[int, bytes]]:
         """Pop every queued transmit frame, in order."""
@@ -208,12 +266,15 @@ class Recording:
     Per-cycle channels (one row per control cycle, sampled after the plant integrated it):
     ``t``, ``pose`` (plant truth, world), ``twist_world``, ``slip_speed`` / ``slipping`` (4,
     truth), ``friction_ratio`` (4), ``internal_norm``, ``gamma`` (8, the torques the drives
-    received in that cycle, decoded from DriveCmd12/34).
+    received in that cycle, decoded from DriveCmd12/34); from the firmware's info accessor after
+    its step: ``ref`` (its reference pose), ``odom`` (its odometry pose), ``fw_state``,
+    ``limited`` (joint mask), ``delivered``, ``slip_mask``, ``goal_status``.
     ``telemetry[name]`` is a list of ``(t, signals)`` of every host-bound frame.
     """
 
     CHANNELS = ("t", "pose", "twist_world", "slip_speed", "slipping", "friction_ratio",
-                "internal_norm", "gamma")
+                "internal_norm", "gamma", "ref", "odom", "fw_state", "limited", "delivered",
+                "slip_mask", "goal_status")
 
     def __init__(self, keep_frames: bool = True):
         self.keep_frames = keep_frames
@@ -258,13 +319,17 @@ class SilRunner:
     ``substeps``: plant steps per control period (10 = 5 kHz at 2 ms).
     ``host_heartbeat``: send HostHeartbeat every 50 ms of sim time (the interface turns this
     off: there, the user is the host).
-    ``on_host_frame(frame)`` is called for every frame the firmware sends to the host.
+    ``on_host_frame(frame)`` is called for every frame the firmware sends to the host,
+    ``on_frame(frame)`` for every frame on the simulated bus (host, SimTick, firmware, drives).
+    ``decode_telemetry=False`` skips decoding the host-bound frames (the python-can interface
+    hands them on as bytes); the parameter helpers need it on.
     """
 
     def __init__(self, plant_params=None, *, period_s: float = CTRL_PERIOD_S, substeps: int = 10,
                  lib_path=None, host_heartbeat: bool = True, keep_frames: bool = True,
                  on_host_frame: Callable[[Frame], None] | None = None,
-                 drive_options: dict | None = None):
+                 on_frame: Callable[[Frame], None] | None = None,
+                 drive_options: dict | None = None, decode_telemetry: bool = True):
         from .plant.drives_can import DrivesCan
         from .plant.params import PlantParams
         from .plant.plant import Plant
@@ -279,11 +344,14 @@ class SilRunner:
         self.host = Host(self.codec, heartbeat=host_heartbeat)
         self.rec = Recording(keep_frames)
         self.on_host_frame = on_host_frame
+        self.on_frame = on_frame
+        self.decode_telemetry = decode_telemetry
         self.tick = 0
-        self._drive_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
+        self.drive_cmd_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
         self._pending_drive_states: list[tuple[int, bytes]] = []
         self._gamma = np.zeros(8)
-        self._decode_cache: dict[int, str] = {}
+        self.info = self.fw.info()
+        self._param_index = {n: i for i, n in enumerate(self.fw.param_names())}
 
     @property
     def t(self) -> float:
@@ -317,11 +385,12 @@ class SilRunner:
         self._to_fw(t, tick_id, tick, "sim")
         # 2. one control period in the firmware
         fw.step()
+        self.info = fw.info()
         # 3. route what it sent
         for can_id, data in fw.tx():
             fr = Frame(t, can_id, data, "ctrl")
-            rec.frame(fr)
-            if can_id in self._drive_ids:
+            self._emit(fr)
+            if can_id in self.drive_cmd_ids:
                 self.drives.rx(can_id, data)
                 self._note_gamma(can_id, data)
             else:
@@ -331,7 +400,7 @@ class SilRunner:
         # 5. the drives' answers, delivered at the start of the next cycle
         self._pending_drive_states = list(self.drives.tx())
         for can_id, data in self._pending_drive_states:
-            rec.frame(Frame(t, can_id, data, "drv"))
+            self._emit(Frame(t, can_id, data, "drv"))
         self._record_truth(t + self.period_s)
         self.tick += 1
 
@@ -348,8 +417,13 @@ class SilRunner:
         return until is None
 
     # -- internals --
+    def _emit(self, fr: Frame) -> None:
+        self.rec.frame(fr)
+        if self.on_frame is not None:
+            self.on_frame(fr)
+
     def _to_fw(self, t: float, can_id: int, data: bytes, src: str) -> None:
-        self.rec.frame(Frame(t, can_id, data, src))
+        self._emit(Frame(t, can_id, data, src))
         st = self.fw.rx(can_id, data)
         if st != 0:
             self.rec.rx_status.append((t, can_id, st))
@@ -364,6 +438,10 @@ class SilRunner:
         self._gamma[off + 3] = sig[f"TorqueSteer{w + 1}"]
 
     def _telemetry(self, fr: Frame) -> None:
+        if not self.decode_telemetry:
+            if self.on_host_frame is not None:
+                self.on_host_frame(fr)
+            return
         try:
             name, sig = self.codec.decode(fr.can_id, fr.data)
         except Exception as exc:  # a frame we cannot decode is a firmware bug: keep it visible
@@ -374,10 +452,13 @@ class SilRunner:
 
     def _record_truth(self, t: float) -> None:
         tr = self.plant.truth()
+        inf = self.info
         self.rec.row(t=t, pose=tr["pose"], twist_world=tr["twist_world"],
                      slip_speed=tr["slip_speed"], slipping=tr["slipping"],
                      friction_ratio=tr["friction_ratio"], internal_norm=tr["internal_norm"],
-                     gamma=self._gamma.copy())
+                     gamma=self._gamma.copy(), ref=list(inf.ref.x.v), odom=list(inf.pose.v),
+                     fw_state=inf.state, limited=inf.limited, delivered=inf.delivered,
+                     slip_mask=inf.slip_mask, goal_status=inf.goal_status)
 
     # -- blocking helpers on top of cycles (sim time only) --
     def wait_for(self, pred: Callable[["SilRunner"], bool], timeout_s: float, what: str) -> None:
@@ -392,9 +473,16 @@ class SilRunner:
     def status(self) -> dict | None:
         return self.rec.last("CtrlStatus")
 
+    def param_index(self, name: str) -> int:
+        """Index of a parameter-service name (as pcwtool param list shows them)."""
+        try:
+            return self._param_index[name]
+        except KeyError:
+            raise KeyError(f"no firmware parameter {name!r}; known: "
+                           f"{', '.join(self._param_index)}") from None
+
     def state(self) -> str | None:
-        st = self.status()
-        return None if st is None else str(st["State"])
+        return self.info.state_name
 
     def param(self, op: str, index: int, value: float = 0.0, field: str = "VALUE",
               timeout_s: float = 0.5) -> tuple[str, float]:

@@ -1,0 +1,217 @@
+"""Slip scenario: a slippery floor the firmware was not told about, and how well it notices.
+
+    python -m pcwsim.slip --out out/paper
+
+The plant's floor has mu = 0.2; the firmware keeps its configured mu = 0.6 (the user set it up
+for the nominal floor), so its planner picks a move that needs far more grip than there is and
+wheels really slip. The firmware's detector is the model-free residual of MATH.md §2,
+`e = B qa_dot - A J_F qa_dot`, per wheel |e_i| against `slip_threshold`; it reports the
+residuals in CtrlSlip (20 ms) and the flags in CtrlStatus.SlipWheels (50 ms). Ground truth is
+the plant's contact slip speed per wheel.
+
+Scoring, per wheel, on the frames the host receives:
+- truth: wheel i slips at time t if its contact slip speed exceeds `truth_threshold`
+  (default: the firmware's own slip_threshold, so both sides judge the same speed);
+- an episode is a maximal stretch of truth slip; episodes shorter than `min_episode_s` are
+  ignored (the regularised contact has sub-millisecond micro-slip at reversals);
+- detected: a flag for that wheel while the episode lasts or within `grace_s` after it ends
+  (the telemetry period); delay = first flag time - episode onset;
+- false alarm: a flagged telemetry sample with no truth slip on that wheel within `grace_s`.
+A second run on the nominal floor (mu = 0.6, same move) counts false alarms where nothing slips.
+Note what the residual cannot see: if all four wheels slip consistently with one rigid motion,
+`e` stays zero (it measures disagreement between wheels, not motion against the ground).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .scenario import MoveRun, MoveSpec, run_move
+
+SLIP_MU = 0.2
+NOMINAL_MU = 0.6
+MIN_EPISODE_S = 0.010
+SOURCES = (("SlipWheels", "CtrlStatus.SlipWheels (50 ms)"),
+           ("CtrlSlip", "CtrlSlip residual > slip_threshold (20 ms)"))
+
+
+def slip_spec(mu: float = SLIP_MU, goal=(2.0, 1.0, 0.0), scheme: str = "MIFDC",
+              settle_s: float = 1.0) -> MoveSpec:
+    return MoveSpec(name=f"slip-mu{mu:g}", scheme=scheme, compensation=True,
+                    torque_limits=False, goal=tuple(goal), duration=0.0, settle_s=settle_s,
+                    plant_params={"mu": mu})
+
+
+def _episodes(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) index pairs of the True runs of a 1-D mask."""
+    m = np.concatenate([[False], mask.astype(bool), [False]])
+    d = np.flatnonzero(np.diff(m.astype(int)))
+    return list(zip(d[0::2], d[1::2]))
+
+
+def flags_from_telemetry(run: MoveRun, source: str, threshold: float):
+    """(t, flags[n, 4]) of one telemetry source."""
+    if source == "SlipWheels":
+        rows = run.telemetry.get("CtrlStatus", [])
+        t = np.array([r[0] for r in rows])
+        bits = np.array([int(r[1]["SlipWheels"]) for r in rows], dtype=int)
+        return t, np.stack([(bits >> i) & 1 for i in range(4)], axis=1).astype(bool)
+    rows = run.telemetry.get("CtrlSlip", [])
+    t = np.array([r[0] for r in rows])
+    res = np.array([[float(r[1][f"Slip{i + 1}"]) for i in range(4)] for r in rows])
+    return t, res > threshold
+
+
+def analyse(run: MoveRun, truth_threshold: float | None = None,
+            min_episode_s: float = MIN_EPISODE_S) -> dict:
+    a = run.arrays
+    thr_fw = float(run.fw_params["slip_threshold"])
+    thr = thr_fw if truth_threshold is None else float(truth_threshold)
+    t = a["t"]
+    dt = float(t[1] - t[0])
+    truth = a["slip_speed"] > thr              # (n, 4)
+    out = {"truth_threshold_m_s": thr, "fw_slip_threshold_m_s": thr_fw,
+           "min_episode_s": min_episode_s, "plant_mu": run.spec.plant_params.get("mu", NOMINAL_MU),
+           "fw_mu": float(run.fw_params["mu"]), "move_duration_s": run.move_duration,
+           "goal_status": run.goal_status,
+           "final_pos_err_m": float(np.hypot(*(np.asarray(run.spec.goal[:2]) - a["pose"][-1, :2]))),
+           "truth_slip_time_s": [float(truth[:, i].sum() * dt) for i in range(4)],
+           "max_slip_speed_m_s": [float(a["slip_speed"][:, i].max()) for i in range(4)],
+           "sources": {}}
+    for src, label in SOURCES:
+        tf, flags = flags_from_telemetry(run, src, thr_fw)
+        period = float(np.median(np.diff(tf))) if tf.size > 1 else dt
+        grace = period
+        n_ep = n_det = 0
+        delays = []
+        fa = 0
+        flagged = 0
+        for i in range(4):
+            for s, e in _episodes(truth[:, i]):
+                if (e - s) * dt < min_episode_s:
+                    continue
+                n_ep += 1
+                t0, t1 = t[s] - dt, t[e - 1]
+                hit = np.flatnonzero((tf >= t0) & (tf <= t1 + grace) & flags[:, i])
+                if hit.size:
+                    n_det += 1
+                    delays.append(float(tf[hit[0]] - t0))
+            # false alarms: flagged samples with no truth slip of that wheel within +-grace
+            for k in np.flatnonzero(flags[:, i]):
+                flagged += 1
+                near = (t >= tf[k] - grace) & (t <= tf[k] + grace)
+                if not truth[near, i].any():
+                    fa += 1
+        dur = float(t[-1] - t[0] + dt)
+        out["sources"][src] = {
+            "label": label,
+            "period_s": period,
+            "episodes": n_ep,
+            "detected": n_det,
+            "detection_rate": (n_det / n_ep) if n_ep else None,
+            "delay_mean_s": float(np.mean(delays)) if delays else None,
+            "delay_median_s": float(np.median(delays)) if delays else None,
+            "delay_max_s": float(np.max(delays)) if delays else None,
+            "flagged_samples": flagged,
+            "false_alarm_samples": fa,
+            "false_alarms_per_s": fa / dur,
+        }
+    return out
+
+
+def run_and_analyse(progress_desc: str | None = "slip scenario", goal=(2.0, 1.0, 0.0)):
+    """Both runs (mu = 0.2 and the nominal floor): (result, the slippery run, wall seconds)."""
+    from tqdm import tqdm
+    t0 = time.perf_counter()
+    res = {}
+    runs = {}
+    with tqdm(total=2 * 2000, desc=progress_desc, unit="cyc", disable=progress_desc is None,
+              dynamic_ncols=True) as bar:
+        for key, mu in (("slippery", SLIP_MU), ("nominal", NOMINAL_MU)):
+            run = run_move(slip_spec(mu, goal), progress=bar.update)
+            runs[key] = run
+            res[key] = analyse(run)
+        bar.total = bar.n
+        bar.refresh()
+    res["params"] = {"slippery": runs["slippery"].spec.as_dict(),
+                     "nominal": runs["nominal"].spec.as_dict(),
+                     "min_episode_s": MIN_EPISODE_S,
+                     "scoring": "see pcwsim/slip.py docstring"}
+    res["sim_s"] = sum(r.sim_time_s for r in runs.values())
+    return res, runs["slippery"], time.perf_counter() - t0
+
+
+def table(res: dict) -> str:
+    lines = ["slip detection (firmware residual vs plant ground truth)",
+             f"{'floor':10s} {'source':44s} {'episodes':>8s} {'detected':>8s} {'rate':>6s} "
+             f"{'delay mean/max [ms]':>20s} {'false alarms':>12s}"]
+    for key in ("slippery", "nominal"):
+        r = res[key]
+        for src, s in r["sources"].items():
+            rate = "-" if s["detection_rate"] is None else f"{s['detection_rate']:.2f}"
+            dl = "-" if s["delay_mean_s"] is None else \
+                f"{s['delay_mean_s'] * 1e3:.0f} / {s['delay_max_s'] * 1e3:.0f}"
+            lines.append(f"{key + ' mu=' + format(r['plant_mu'], 'g'):10s} {s['label']:44s} "
+                         f"{s['episodes']:8d} {s['detected']:8d} {rate:>6s} {dl:>20s} "
+                         f"{s['false_alarm_samples']:12d}")
+    return "\n".join(lines)
+
+
+def figure(out: Path, run: MoveRun) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    a = run.arrays
+    t = a["t"] - run.t_start
+    tf, res = None, None
+    rows = run.telemetry.get("CtrlSlip", [])
+    if rows:
+        tf = np.array([r[0] for r in rows]) - run.t_start
+        res = np.array([[float(r[1][f"Slip{i + 1}"]) for i in range(4)] for r in rows])
+    ts, flags = flags_from_telemetry(run, "SlipWheels", 0.0)
+    ts = ts - run.t_start
+    thr = float(run.fw_params["slip_threshold"])
+    fig, axes = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, a["slip_speed"][:, i], lw=0.8, label="plant: contact slip speed")
+        if res is not None:
+            ax.step(tf, res[:, i], where="post", lw=0.8, label="firmware: residual |e_i| (CtrlSlip)")
+        ax.axhline(thr, color="r", ls="--", lw=0.8, label="slip_threshold")
+        top = max(float(a["slip_speed"][:, i].max()), thr * 2)
+        ax.fill_between(ts, 0, top * flags[:, i], step="post", color="orange", alpha=0.25,
+                        lw=0, label="SlipWheels flag (CtrlStatus)")
+        ax.set_ylabel(f"wheel {i + 1} [m/s]")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[0].set_title(f"Slip on a mu = {run.spec.plant_params.get('mu')} floor "
+                      f"(firmware configured for mu = {run.fw_params['mu']:g})")
+    axes[-1].set_xlabel("t since move start [s]")
+    fig.tight_layout()
+    fig.savefig(out / "slip.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pcwsim.slip",
+                                 description="Slip scenario in SIL: detection rate, false alarms "
+                                             "and delay of the firmware's slip flags.")
+    ap.add_argument("--out", default="out/paper", help="output folder (default: %(default)s)")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    res, run, wall = run_and_analyse()
+    (out / "slip.json").write_text(json.dumps(res, indent=2) + "\n")
+    figure(out, run)
+    print(table(res))
+    print(f"simulated {res['sim_s']:.1f} s in {wall:.1f} s; wrote {out}/slip.json, {out}/slip.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
