@@ -138,7 +138,7 @@ static size_t popcount8(uint8_t m)
 {
     size_t c = 0;
     for (size_t j = 0; j < 8; j++) {
-        c += (size_t)((m >> j) & 1u);
+        c += (size_t)(((unsigned)m >> j) & 1u);
     }
     return c;
 }
@@ -184,7 +184,7 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
         size_t idx[8];
         size_t m = 0;
         for (size_t j = 0; j < 8; j++) {
-            if ((s >> j) & 1u) {
+            if (((unsigned)s >> j) & 1u) {
                 idx[m++] = j;
             }
         }

@@ -1,0 +1,270 @@
+/* test_ctrl.c - the control step: frames, integral clamp, slip flags, invalid inputs, and a
+ * closed loop on the rigid no-slip model (the core's own model as the plant, resistances with a
+ * near-Coulomb sign): tracking, the effect of compensation, limits never exceeded. */
+#include "core_test_util.h"
+
+static pcw_ctrl_joints_t rest_joints(const float phi[4])
+{
+    pcw_ctrl_joints_t js;
+    memset(&js, 0, sizeof(js));
+    for (int i = 0; i < 4; i++)
+        js.q[2 * i + 1] = phi[i];
+    return js;
+}
+
+static void test_ctrl_rest_gives_zero_torque(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    const float phi[4] = {0.3f, -1.0f, 2.0f, 0.1f};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    const pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MIFDC, true, true};
+    pcw_ctrl_out_t o;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_OK);
+    for (int j = 0; j < 8; j++)
+        assert_true(o.gamma[j] == 0.0f);
+    assert_true(o.delivered == 1.0f && o.flags == 0 && o.slip_mask == 0);
+    assert_int_equal(s.steps, 1);
+}
+
+/* Feed-forward in a rotated pose: a world +X acceleration is -y in B at theta = 90 deg. */
+static void test_ctrl_world_to_base_conversion(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    const pcw_vec3_t pose = {{1.0f, 2.0f, (float)(PI_D / 2)}};
+    assert_int_equal(pcw_ctrl_set_pose(&s, &pose), PCW_OK);
+    const float phi[4] = {0, 0, 0, 0};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    ref.x = pose;
+    ref.xdd.v[0] = 1.0f;
+    const pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MTN, false, false};
+    pcw_ctrl_out_t o;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_OK);
+    assert_near(o.f_star.v[0], 0.0, 1e-3, 126, "F*_x");
+    assert_near(o.f_star.v[1], -125.74, 2e-3, 126, "F*_y = -Lambda_yy");
+    assert_near(o.f_star.v[2], 0.0, 1e-3, 1, "F*_w");
+    for (int j = 0; j < 3; j++)
+        assert_near(o.achieved.v[j], o.f_star.v[j], 1e-4, 126, "achieved");
+}
+
+static void test_ctrl_integral_clamped_and_reset(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    const float phi[4] = {0, 0, 0, 0};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    ref.x.v[0] = 0.5f; /* a big, constant error */
+    ref.x.v[2] = -0.2f;
+    const pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MIFDC, false, false};
+    pcw_ctrl_out_t o;
+    for (int n = 0; n < 2000; n++) {
+        assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_OK);
+        for (int j = 0; j < 3; j++)
+            assert_true(fabsf(s.integral.v[j]) <= p.int_limit[j]);
+    }
+    assert_near(s.integral.v[0], p.int_limit[0], 1e-7, 1, "integral saturates at the clamp");
+    assert_near(s.integral.v[2], -p.int_limit[2], 1e-7, 1, "integral saturates (theta)");
+    /* with limits on the command is scaled: the integral is frozen (anti-windup) */
+    pcw_ctrl_reset_integral(&s);
+    ref.x.v[0] = 50.0f;
+    const pcw_ctrl_mode_t lim = {PCW_DIST_SCHEME_MIFDC, false, true};
+    pcw_ctrl_step(&s, &p, &js, &ref, &lim, 0.002f, &o);
+    assert_true(o.flags & PCW_CTRL_FLAG_SCALED);
+    const float frozen = s.integral.v[0];
+    pcw_ctrl_step(&s, &p, &js, &ref, &lim, 0.002f, &o);
+    assert_true(s.integral.v[0] == frozen);
+    const pcw_vec3_t pose = {{3, 4, 5}};
+    pcw_ctrl_set_pose(&s, &pose);
+    assert_true(s.integral.v[0] == 0 && s.integral.v[1] == 0 && s.integral.v[2] == 0);
+    assert_near(s.pose.v[2], 5.0 - 2 * PI_D, 1e-6, 1, "pose theta wrapped");
+    pcw_ctrl_reset_odometry(&s);
+    assert_true(s.pose.v[0] == 0 && s.pose.v[1] == 0 && s.pose.v[2] == 0);
+}
+
+static void test_ctrl_slip_detected(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    const float phi[4] = {0.1f, 0.2f, 0.3f, 0.4f};
+    pcw_kin_t k;
+    pcw_kin_update(&k, &p, phi);
+    pcw_vec3_t x = {{0.5f, 0.2f, 0.3f}};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_kin_joint_rates(&k, &x, js.qd, NULL);
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    const pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MIFDC, true, true};
+    pcw_ctrl_out_t o;
+    pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o);
+    assert_int_equal(o.slip_mask, 0);
+    for (int j = 0; j < 3; j++)
+        assert_near(o.twist.v[j], x.v[j], 1e-4, 1, "twist estimate");
+    js.qd[4] += 3.0f; /* wheel 3 spins 3 rad/s too fast: 0.165 m/s */
+    pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o);
+    assert_true(o.slip_mask & (1u << 2));
+    assert_true(o.flags & PCW_CTRL_FLAG_SLIP);
+    assert_true(o.slip[2] > p.slip_threshold);
+}
+
+static void test_ctrl_rejects_invalid_inputs(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    pcw_ctrl_state_t s, before;
+    pcw_ctrl_init(&s);
+    const float phi[4] = {0, 0, 0, 0};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    ref.x.v[0] = 0.1f;
+    pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MIFDC, true, true};
+    pcw_ctrl_out_t o;
+    pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o);
+    before = s;
+    js.qd[5] = NAN;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_ERR_NONFINITE);
+    js.qd[5] = 0;
+    ref.xdd.v[1] = INFINITY;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_ERR_NONFINITE);
+    ref.xdd.v[1] = 0;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.0f, &o), PCW_ERR_RANGE);
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 1.0f, &o), PCW_ERR_RANGE);
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, NAN, &o), PCW_ERR_NONFINITE);
+    mode.scheme = (pcw_dist_scheme_t)9;
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, &o), PCW_ERR_ARG);
+    for (int j = 0; j < 8; j++)
+        assert_true(o.gamma[j] == 0.0f);
+    assert_memory_equal(&s, &before, sizeof(s)); /* state untouched by rejected steps */
+    assert_int_equal(pcw_ctrl_step(NULL, &p, &js, &ref, &mode, 0.002f, &o), PCW_ERR_ARG);
+    assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, NULL), PCW_ERR_ARG);
+}
+
+typedef struct {
+    double rms, max_err, final_err, max_torque_ratio;
+    int scaled_steps;
+} loop_result_t;
+
+/* Track the paper's move with the controller on the rigid model. */
+static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, float duration)
+{
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    pcw_traj_t tr;
+    const pcw_vec3_t a = {{0, 0, 0}}, b = {{2, 1, 0}};
+    pcw_traj_init(&tr, &a, &b, duration);
+    float phi[4] = {0, 0, 0, 0}, rho[4] = {0, 0, 0, 0};
+    pcw_vec3_t xb = {{0, 0, 0}}, pose = {{0, 0, 0}};
+    float tl[8];
+    pcw_params_torque_limits(p, tl);
+    const float dt = 0.002f;
+    const int sub = 10;
+    const int n = (int)((duration + 3.0f) / dt); /* 3 s to settle: stick-slip at rest is slow */
+    loop_result_t res = {0, 0, 0, 0, 0};
+    for (int it = 0; it < n; it++) {
+        const float t = it * dt;
+        pcw_kin_t k;
+        pcw_kin_update(&k, p, phi);
+        pcw_ctrl_joints_t js;
+        float qd[8];
+        pcw_kin_joint_rates(&k, &xb, qd, NULL);
+        for (int i = 0; i < 4; i++) {
+            js.q[2 * i] = rho[i];
+            js.q[2 * i + 1] = phi[i];
+        }
+        memcpy(js.qd, qd, sizeof(qd));
+        pcw_ctrl_ref_t ref;
+        pcw_traj_eval(&tr, t, &ref.x, &ref.xd, &ref.xdd);
+        pcw_ctrl_out_t o;
+        assert_int_equal(pcw_ctrl_step(&s, p, &js, &ref, &mode, dt, &o), PCW_OK);
+        for (int j = 0; j < 8; j++)
+            res.max_torque_ratio = fmax(res.max_torque_ratio, fabs((double)o.gamma[j]) / tl[j]);
+        res.scaled_steps += (o.flags & PCW_CTRL_FLAG_SCALED) ? 1 : 0;
+        /* odometry agrees with the plant (no slip) */
+        assert_near(o.pose.v[0], pose.v[0], 2e-3, 1, "odometry X vs plant");
+        const double e = hypot((double)ref.x.v[0] - pose.v[0], (double)ref.x.v[1] - pose.v[1]);
+        res.rms += e * e;
+        res.max_err = fmax(res.max_err, e);
+        res.final_err = e;
+        /* plant: Lambda* xdd + mu* + F_res = J_I^T gamma, with a near-Coulomb sign */
+        pcw_vec8_t g;
+        memcpy(g.v, o.gamma, sizeof(g.v));
+        pcw_vec3_t fj;
+        pcw_mat8x3_tmulv(&k.J_I, &g, &fj);
+        const float h = dt / sub;
+        for (int ss = 0; ss < sub; ss++) {
+            pcw_kin_t kk;
+            pcw_kin_update(&kk, p, phi);
+            pcw_mat3_t lam, li;
+            pcw_vec3_t mu, fr, rhs, acc;
+            float q8[8], sd[4];
+            pcw_dyn_model(p, &kk, &xb, &lam, &mu);
+            pcw_kin_joint_rates(&kk, &xb, q8, sd);
+            pcw_ground_fres_eps(p, &kk, q8, sd, 0.02f, 0.02f, &fr);
+            pcw_mat8x3_tmulv(&kk.J_I, &g, &fj);
+            for (int j = 0; j < 3; j++)
+                rhs.v[j] = fj.v[j] - mu.v[j] + fr.v[j];
+            pcw_mat3_inv_spd(&lam, PCW_MAT_CHOL_RTOL, &li);
+            pcw_mat3_mulv(&li, &rhs, &acc);
+            for (int i = 0; i < 4; i++) {
+                phi[i] += h * q8[2 * i + 1];
+                rho[i] += h * q8[2 * i];
+            }
+            pcw_kin_odom_step(&pose, &xb, h);
+            for (int j = 0; j < 3; j++)
+                xb.v[j] += h * acc.v[j];
+        }
+    }
+    res.rms = sqrt(res.rms / n);
+    return res;
+}
+
+static void test_ctrl_closed_loop_tracking(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    const char *names[4] = {"MTN-1 (comp)", "MTN-2 (no comp)", "MIF-1 (comp)", "MIF-2 (no comp)"};
+    loop_result_t r[4];
+    for (int c = 0; c < 4; c++) {
+        const pcw_ctrl_mode_t mode = {c < 2 ? PCW_DIST_SCHEME_MTN : PCW_DIST_SCHEME_MIFDC, (c % 2) == 0, true};
+        r[c] = closed_loop(&p, mode, 5.0f);
+        print_message("%-16s rms %.2f mm  max %.2f mm  final %.3f mm  max |gamma|/T_lim %.3f  scaled %d\n",
+                      names[c], r[c].rms * 1e3, r[c].max_err * 1e3, r[c].final_err * 1e3, r[c].max_torque_ratio,
+                      r[c].scaled_steps);
+        assert_true(r[c].max_torque_ratio <= 1.0);
+        /* At rest the plant's near-Coulomb resistances and the integral make a stick-slip limit
+         * cycle of a few mm (MATH.md §4 predicts a ~6 mm dead band without integral action). */
+        assert_true(r[c].final_err < 8e-3);
+        assert_true(r[c].max_err < 0.05);
+    }
+    /* the paper's claim: compensation tracks better */
+    assert_true(r[0].rms < r[1].rms);
+    assert_true(r[2].rms < r[3].rms);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_ctrl_rest_gives_zero_torque),
+        cmocka_unit_test(test_ctrl_world_to_base_conversion),
+        cmocka_unit_test(test_ctrl_integral_clamped_and_reset),
+        cmocka_unit_test(test_ctrl_slip_detected),
+        cmocka_unit_test(test_ctrl_rejects_invalid_inputs),
+        cmocka_unit_test(test_ctrl_closed_loop_tracking),
+    };
+    return cmocka_run_group_tests_name("ctrl", tests, NULL, NULL);
+}
