@@ -123,11 +123,14 @@ $(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 
 .PHONY: bench-m4 test-target test-target-host test-target-qemu
 BENCH_STEPS += bench-m4
-bench-m4: $(TGT_OUT)/bench_m4.elf
+bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf
 	@mkdir -p $(OUT)
 	@$(QEMU_RUN) $< > $(TGT_OUT)/bench_m4.txt 2>&1 && rc=0 || rc=$$?; cat $(TGT_OUT)/bench_m4.txt; \
 	  if [ $$rc -ne 0 ]; then echo "FAIL: bench_m4 exited with $$rc"; exit 1; fi
-	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(OUT)/bench.json
+	@python3 $(TGT_DIR)/profile_m4.py --json $(TGT_OUT)/profile_m4.json \
+	  $(filter-out -kernel,$(QEMU_RUN)) -- $(TGT_OUT)/bench_m4_prof.elf 30 > $(TGT_OUT)/profile_m4.txt
+	@tail -2 $(TGT_OUT)/profile_m4.txt
+	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(TGT_OUT)/profile_m4.json $(OUT)/bench.json
 
 # Flat profile of the benchmark from QEMU's trace (a developer tool, not part of bench or test).
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h

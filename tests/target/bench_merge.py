@@ -6,23 +6,22 @@ limits (a control loop is budgeted by its worst step); m4_step_instructions_nomi
 the nominal run (limits on, not binding) and the estimated time at
 168 MHz under the stated assumption.
 
-usage: bench_merge.py BENCH_OUTPUT.txt out/bench.json
+usage: bench_merge.py BENCH_OUTPUT.txt PROFILE.json out/bench.json
 """
 import json
 import os
 import sys
 
-# Conversion to time (QEMU counts instructions, not cycles): FPU-heavy single-precision code on
-# the Cortex-M4F retires about 1.3 instructions' worth of cycles each (VDIV/VSQRT 14 cycles,
-# loads/stores 2, multiply-accumulate chains 3), with flash at 5 wait states hidden by the ART
-# accelerator's prefetch and 64-line instruction cache for a loop this size. Stated, not measured.
-CYCLES_PER_INSTRUCTION = 1.3
+# Conversion to time: QEMU counts instructions, not cycles. The cycles per instruction come from
+# profile_m4.py: the executed instruction mix priced with the Cortex-M4 TRM timings, as a range from
+# zero wait states ("low") to flash at 5 wait states with every taken branch missing the ART
+# accelerator ("high"). An estimate, not a measurement on hardware.
 F_CPU_HZ = 168e6
 TARGET = 20000
 
 
 def main(argv):
-    if len(argv) != 3:
+    if len(argv) != 4:
         sys.stderr.write(__doc__)
         return 2
     vals = {}
@@ -39,28 +38,35 @@ def main(argv):
     step = int(round(max(vals["mifdc_nominal_max"], vals["mifdc_limited_max"])))
     nominal = int(round(vals["mifdc_nominal_mean"]))
     data = {}
-    if os.path.exists(argv[2]):
-        with open(argv[2], encoding="utf-8") as f:
+    with open(argv[2], encoding="utf-8") as f:
+        prof = json.load(f)
+    out_path = argv[3]
+    if os.path.exists(out_path):
+        with open(out_path, encoding="utf-8") as f:
             data = json.load(f)
-    us = step * CYCLES_PER_INSTRUCTION / F_CPU_HZ * 1e6
+    cpi_lo, cpi_hi = prof["cpi_low"], prof["cpi_high"]
+    us_lo = step * cpi_lo / F_CPU_HZ * 1e6
+    us_hi = step * cpi_hi / F_CPU_HZ * 1e6
     data["m4_step_instructions"] = step
     data["m4_step_instructions_nominal"] = nominal
     data["m4_step_instructions_detail"] = {k: int(v) if float(v).is_integer() else v
                                            for k, v in sorted(vals.items())}
-    data["m4_step_us_at_168mhz_est"] = round(us, 1)
+    data["m4_cycles_per_instruction_est"] = [cpi_lo, cpi_hi]
+    data["m4_step_us_at_168mhz_est"] = [round(us_lo, 1), round(us_hi, 1)]
     data["m4_step_time_assumption"] = (
-        f"QEMU -icount shift=0 instruction count (not cycles); time = instructions x "
-        f"{CYCLES_PER_INSTRUCTION} cycles/instruction / 168 MHz (FPU-heavy code, flash 5 wait "
-        f"states behind the ART accelerator); not measured on hardware")
-    os.makedirs(os.path.dirname(argv[2]) or ".", exist_ok=True)
-    with open(argv[2], "w", encoding="utf-8") as f:
+        "QEMU -icount shift=0 instruction count (not cycles); time = instructions x cycles per "
+        "instruction / 168 MHz, the CPI range from the executed instruction mix priced with the "
+        "Cortex-M4 TRM timings: zero wait states .. flash 5 WS with every taken branch missing "
+        "the ART accelerator; not measured on hardware")
+    os.makedirs(os.path.dirname(out_path) or ".", exist_ok=True)
+    with open(out_path, "w", encoding="utf-8") as f:
         json.dump(data, f, indent=2, sort_keys=True)
         f.write("\n")
     verdict = "within" if step <= TARGET else "ABOVE"
     print(f"m4_step_instructions = {step} worst case, {nominal} nominal "
           f"({verdict} the {TARGET} target), "
-          f"~{us:.0f} us at 168 MHz (assumed {CYCLES_PER_INSTRUCTION} cycles/instruction), "
-          f"{100 * us / 2000:.1f} % of the 2 ms cycle")
+          f"est. {us_lo:.0f}..{us_hi:.0f} us at 168 MHz ({cpi_lo:.2f}..{cpi_hi:.2f} cycles per "
+          f"instruction), {100 * us_hi / 2000:.1f} % of the 2 ms cycle at most")
     return 0
 
 
