@@ -22,7 +22,6 @@ import numpy as np
 
 from . import distribution as dist
 from .control import inverse_dynamics, world_to_base_accel, world_to_base_vel
-from .kinematics import J_I
 from .nonslip import eq12_ok, friction_use
 from .params import Params
 
@@ -87,14 +86,25 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
     tl = margin * p.T_lim
     worst = 0.0
 
-    def phidot(t, ph):
-        pose, vel, _ = traj.eval(t)
-        return J_I(p, ph)[1::2] @ world_to_base_vel(pose[2], vel)
+    # The base-frame twist at every step and half step, vectorised: th = x0 + d s(tau).
+    d = traj.delta
+    tau = np.arange(2 * n + 1) / (2.0 * n)
+    sv, s1, _, _ = s_profile(tau)
+    th = traj.start[2] + d[2] * sv
+    vw = d[:, None] * (s1 / traj.T)[None, :]
+    c, sn = np.cos(th), np.sin(th)
+    tw = np.stack([c * vw[0] + sn * vw[1], -sn * vw[0] + c * vw[1], vw[2]], axis=1)
+    beta = p.beta_arr
+
+    def phidot(j, ph):
+        # J_I,phi rows in closed form (kinematics.J_I): [-sin psi, cos psi, b + h cos phi] / b.
+        vx, vy, w = tw[j]
+        psi = beta - ph
+        return (-np.sin(psi) * vx + np.cos(psi) * vy + (p.b + p.h * np.cos(ph)) * w) / p.b
 
     for k in range(n + 1):
-        t = k * h
         if k % every == 0:
-            pose, vel, acc = traj.eval(t)
+            pose, vel, acc = traj.eval(k * h)
             xd = world_to_base_vel(pose[2], vel)
             xdd = world_to_base_accel(pose[2], xd, acc)
             F = inverse_dynamics(p, phi, xd, xdd, compensation)
@@ -109,10 +119,10 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
             if not np.all(eq12_ok(p, Gp, margin)):
                 worst = max(worst, 1.0 + 1e-12)
         if k < n:
-            k1 = phidot(t, phi)
-            k2 = phidot(t + h / 2, phi + h / 2 * k1)
-            k3 = phidot(t + h / 2, phi + h / 2 * k2)
-            k4 = phidot(t + h, phi + h * k3)
+            k1 = phidot(2 * k, phi)
+            k2 = phidot(2 * k + 1, phi + h / 2 * k1)
+            k3 = phidot(2 * k + 1, phi + h / 2 * k2)
+            k4 = phidot(2 * k + 2, phi + h * k3)
             phi = phi + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return worst <= 1.0, worst
 
