@@ -20,6 +20,12 @@
 #define PCW_CFG_HSE_HZ 8000000u
 #endif
 
+/* 1: HSE from an external clock on OSC_IN (HSEBYP, e.g. the ST-LINK's 8 MHz MCO on Nucleo
+ * boards); 0: a crystal between OSC_IN and OSC_OUT. */
+#ifndef PCW_CFG_HSE_BYPASS
+#define PCW_CFG_HSE_BYPASS 0
+#endif
+
 /* CAN1 pins: 0 = PB8 (RX) / PB9 (TX), AF9, the usual choice on STM32F405 boards (PA11/PA12
  * collide with USB OTG FS); 1 = PA11 (RX) / PA12 (TX), AF9. */
 #ifndef PCW_CFG_CAN1_PINS

@@ -40,6 +40,9 @@ pcw_status_t pcw_stm32_clock_init(void)
     (void)rcc->APB1ENR; /* the enable takes effect after one bus cycle; the read-back waits */
     STM32_PWR->CR |= PWR_CR_VOS;
 
+#if PCW_CFG_HSE_BYPASS
+    rcc->CR |= RCC_CR_HSEBYP; /* only while HSE is off (RM0090 §7.3.1) */
+#endif
     rcc->CR |= RCC_CR_HSEON;
     if (wait_set(&rcc->CR, RCC_CR_HSERDY, RCC_CR_HSERDY) != PCW_OK) {
         return PCW_ERR_NOT_READY;
