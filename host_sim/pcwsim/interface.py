@@ -85,11 +85,10 @@ class PcwSimBus(can.BusABC):
     # -- python-can API --
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._raise_if_dead()
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd:
-            # the firmware counts these as UNKNOWN_ID rejects, as a real controller would see
-            # them; a classic bus cannot carry FD frames at all
-            if msg.is_fd:
-                raise can.CanOperationError("pcwsim is a classic CAN bus: no FD frames")
+        if self._stop.is_set():
+            raise can.CanOperationError("pcwsim bus is shut down")
+        if msg.is_fd:
+            raise can.CanOperationError("pcwsim is a classic CAN bus: no FD frames")
         if msg.dlc > 8 or len(msg.data) > 8:
             raise can.CanOperationError(f"DLC {msg.dlc} > 8 on a classic CAN bus")
         with self._tx_lock:

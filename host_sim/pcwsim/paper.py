@@ -20,12 +20,18 @@ Metrics (all from the plant's ground truth and the frames; see `metrics()`).
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per process: the runs are spread over processes, and the plant's small solves
+# only lose from threads (must be set before numpy is imported).
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
 import argparse
 import concurrent.futures as cf
 import json
 import math
 import multiprocessing as mp
-import os
 import platform
 import sys
 import time
@@ -105,19 +111,25 @@ def limit_setup() -> dict:
     return LIMITS
 
 
-# Chosen, not tuned to a claim: see RESULTS.md. The limits themselves are the firmware's
-# defaults, T_lim = min(actuator, non-slip) = (10.25, 3.73) N m. The firmware's planner never
-# plans a move whose feed-forward torques exceed plan_margin * T_lim, so on the planned move the
-# redistribution would only ever see the feedback's share. A payload the user did not declare
-# (the firmware keeps payload_mass = 0) makes the real robot 60 % heavier than the model, the
-# feedback demands the difference, and the joints the planner kept at 80 % of T_lim are pushed
-# past it: the redistribution has real work to do, on every scheme's own shortest safe move.
+# The -lim runs (stated in results.json and RESULTS.md). The firmware's planner never accepts
+# a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned move the
+# redistribution only ever sees what the model does not know. Two changes, both the way a user
+# would meet them:
+# - tau_roll_max = 4.2 N m (SET over the parameter service; default 20, T_lim roll was the
+#   non-slip 10.25): with it the common Fig. 5 trajectory is still accepted by the planner for
+#   every scheme, and MIFDC's roll joints plan at about 80 % of T_lim, as MTN's steer joints
+#   already do at the default limits (MTN is what sets the common duration). Both schemes then
+#   start from the same distance to their limits.
+# - an undeclared payload of 60 kg (a 0.6 m x 0.6 m box, centred) on the plant; the firmware keeps
+#   payload_mass = 0. The real robot is 47 % heavier than the model, the feedback asks for the
+#   difference, and joints the planner kept at 80 % of T_lim are pushed past it along the move.
 LIMITS = {
-    "mechanism": "undeclared payload in the plant; firmware limits and model unchanged",
-    "plant_payload_kg": 76.0,
-    "plant_payload_izz_kgm2": 7.6,
-    "fw_params": {},
-    "duration": "each scheme's own shortest safe duration (HostMoveGoal Duration = 0)",
+    "fw_params": {"tau_roll_max": 4.2},
+    "plant_payload_kg": 60.0,
+    "plant_payload_izz_kgm2": 60.0 * (0.6 ** 2 + 0.6 ** 2) / 12.0,
+    "why": "tau_roll_max lowered so that the common trajectory plans at ~80 % of T_lim on the "
+           "roll joints (MIFDC) as on the steer joints (MTN); undeclared payload so that the "
+           "real torque need exceeds what the planner allowed for",
 }
 
 
@@ -131,14 +143,15 @@ def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> l
     return out
 
 
-def lim_specs(goal=FIG5_GOAL, settle_s: float = SETTLE_S, limits: dict | None = None) -> list[MoveSpec]:
+def lim_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S,
+              limits: dict | None = None) -> list[MoveSpec]:
     lim = LIMITS if limits is None else limits
     plant = {"m_payload": lim["plant_payload_kg"], "i_payload": lim["plant_payload_izz_kgm2"]}
     out = []
     for name in ("MTN-lim", "MIF-lim", "MIF28-lim"):
         fam = name.split("-")[0]
         out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=True,
-                            torque_limits=True, goal=tuple(goal), duration=0.0,
+                            torque_limits=True, goal=tuple(goal), duration=duration,
                             settle_s=settle_s, fw_params=dict(lim["fw_params"]),
                             plant_params=plant))
     return out
@@ -159,7 +172,7 @@ def _report(n: int) -> None:
 
 def _run_one(spec: MoveSpec):
     from .scenario import run_move
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     acc = [0]
 
     def prog(k):
@@ -171,18 +184,22 @@ def _run_one(spec: MoveSpec):
     run = run_move(spec, progress=prog)
     _report(acc[0])
     run.frames = []  # the demo does not ship the frames back across processes
-    return run, time.perf_counter() - t0
+    return run, time.process_time() - t0
 
 
-def _plan_one(scheme: str, goal) -> float:
+def _plan_one(scheme: str, goal) -> tuple[float, float, float]:
+    """(planned duration, sim s, CPU s) of a planning pass."""
     from .scenario import plan_duration
-    return plan_duration(scheme, goal)
+    t0 = time.process_time()
+    dur, sim_s = plan_duration(scheme, goal)
+    return dur, sim_s, time.process_time() - t0
 
 
 def run_all(specs: list[MoveSpec], jobs: int, desc: str) -> dict[str, tuple[MoveRun, float]]:
     """Run specs in `jobs` processes with one tqdm bar in sim-time cycles."""
     from tqdm import tqdm
-    est = sum(int((s.timeout_s if s.duration == 0 else s.duration + 1.5) / 0.002) for s in specs)
+    # bar in sim cycles; a planner-chosen duration is not known before the run: guess 3 s
+    est = sum(int(((s.duration or 3.0) + s.settle_s + 0.7) / 0.002) for s in specs)
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     q = ctx.Queue()
     out = {}
@@ -403,31 +420,35 @@ def main(argv=None) -> int:
     from .sil import find_library
     lib = find_library()
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
 
     # 1. the planner's shortest safe durations for the two schemes (Duration = 0)
-    planned = {s: _plan_one(s, goal) for s in ("MTN", "MIFDC")}
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    with cf.ProcessPoolExecutor(args.jobs, mp_context=ctx) as ex:
+        plans = dict(zip(("MTN", "MIFDC"), ex.map(_plan_one, ("MTN", "MIFDC"), (goal, goal))))
+    planned = {k: v[0] for k, v in plans.items()}
     common = math.ceil(max(planned.values()) * 10.0 - 1e-6) / 10.0
-    print(f"firmware planner, shortest safe duration of the Fig. 5 move: "
+    print("firmware planner, shortest safe duration of the move: "
           + ", ".join(f"{k} {v:.3f} s" for k, v in planned.items())
-          + f"; Fig. 6 runs use {common:.1f} s for all schemes")
+          + f"; every run requests {common:.1f} s")
 
-    specs = fig6_specs(common, goal, args.settle) + lim_specs(goal, args.settle)
-    runs = run_all(specs, args.jobs, "SIL runs")
-    results = {}
-    sim_s = 0.0
-    cpu_s = 0.0
-    for name in RUN_ORDER:
-        run, wall = runs[name]
-        results[name] = metrics(run)
-        sim_s += run.sim_time_s
-        cpu_s += wall
-    slip_res = None
+    # 2. every run, spread over the processes
+    specs = fig6_specs(common, goal, args.settle) + lim_specs(common, goal, args.settle)
+    slip_specs = {}
     if not args.no_slip:
         from . import slip
-        slip_res, slip_run, slip_wall = slip.run_and_analyse(progress_desc="slip scenario")
-        sim_s += slip_res["sim_s"]
-        cpu_s += slip_wall
+        slip_specs = slip.specs(goal)
+    runs = run_all(specs + list(slip_specs.values()), args.jobs, "SIL runs")
+    results = {name: metrics(runs[name][0]) for name in RUN_ORDER}
+    sim_s = sum(v[1] for v in plans.values()) + sum(r.sim_time_s for r, _ in runs.values())
+    cpu_s = sum(v[2] for v in plans.values()) + sum(c for _, c in runs.values())
+    slip_res = slip_run = None
+    if slip_specs:
+        slip_runs = {k: runs[s.name][0] for k, s in slip_specs.items()}
+        slip_res = slip.analyse_pair(slip_runs)
+        slip_run = slip_runs["slippery"]
         (out / "slip.json").write_text(json.dumps(slip_res, indent=2) + "\n")
+    not_accepted = {n: r["goal_status"] for n, r in results.items() if r["goal_status"] != "DONE"}
     wall = time.perf_counter() - wall0
     params = {
         "goal": list(goal),
@@ -450,7 +471,7 @@ def main(argv=None) -> int:
             "torque_tv_nm_per_s": "sum over joints and cycles of |dGamma|, per second",
         },
     }
-    timing = {"wall_s": wall, "sim_s": sim_s, "cpu_s": cpu_s,
+    timing = {"wall_s": wall, "sim_s": sim_s, "cpu_s_runs": cpu_s,
               "realtime_factor_per_process": sim_s / cpu_s if cpu_s > 0 else None,
               "realtime_factor_wall": sim_s / wall, "jobs": args.jobs,
               "machine": platform.machine(), "python": platform.python_version()}
@@ -459,16 +480,19 @@ def main(argv=None) -> int:
     doc["timing"] = timing
     (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
     if not args.no_plots:
-        all_figures(out, {n: runs[n][0] for n in RUN_ORDER}, slip_run if slip_res else None)
+        all_figures(out, {n: runs[n][0] for n in RUN_ORDER}, slip_run)
     print()
     print(table(results))
     if slip_res is not None:
         from . import slip
         print()
         print(slip.table(slip_res))
+    for n, st in not_accepted.items():
+        print(f"note: {n} ended with GoalStatus {st} (see results.json)")
     print()
-    print(f"simulated {sim_s:.1f} s in {wall:.1f} s wall ({args.jobs} processes): real-time factor "
-          f"{sim_s / wall:.2f} overall, {timing['realtime_factor_per_process']:.2f} per process")
+    print(f"simulated {sim_s:.1f} s in {wall:.1f} s wall with {args.jobs} processes: real-time "
+          f"factor {sim_s / wall:.2f} overall, {timing['realtime_factor_per_process']:.2f} per "
+          f"process (sim s per CPU s)")
     print(f"wrote {out}/results.json" + (f", {out}/slip.json" if slip_res else "")
           + ("" if args.no_plots else f" and the figures in {out}/"))
     return 0

@@ -131,7 +131,8 @@ def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
 
 
 def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = None,
-                  plant_params: dict | None = None, timeout_s: float = 10.0) -> float:
+                  plant_params: dict | None = None,
+                  timeout_s: float = 10.0) -> tuple[float, float]:
     """The firmware planner's shortest safe duration for a move from rest at the origin.
 
     A planning pass in SIL: ENABLE with ``scheme``, HostMoveGoal with Duration = 0, cycle until
@@ -149,4 +150,4 @@ def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = No
                timeout_s, "a planner result")
     if r.info.goal_status_name.startswith("REJECTED"):
         raise RuntimeError(f"the firmware planner rejected the move: {r.info.goal_status_name}")
-    return float(r.info.move_duration)
+    return float(r.info.move_duration), r.t

@@ -125,26 +125,32 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
     return out
 
 
+def specs(goal=(2.0, 1.0, 0.0)) -> dict[str, MoveSpec]:
+    """The two runs: the slippery floor, and the nominal floor for false alarms."""
+    return {"slippery": slip_spec(SLIP_MU, goal), "nominal": slip_spec(NOMINAL_MU, goal)}
+
+
+def analyse_pair(runs: dict[str, MoveRun]) -> dict:
+    res = {key: analyse(runs[key]) for key in ("slippery", "nominal")}
+    res["params"] = {key: runs[key].spec.as_dict() for key in ("slippery", "nominal")}
+    res["params"]["min_episode_s"] = MIN_EPISODE_S
+    res["params"]["scoring"] = "pcwsim/slip.py module docstring"
+    res["sim_s"] = sum(r.sim_time_s for r in runs.values())
+    return res
+
+
 def run_and_analyse(progress_desc: str | None = "slip scenario", goal=(2.0, 1.0, 0.0)):
-    """Both runs (mu = 0.2 and the nominal floor): (result, the slippery run, wall seconds)."""
+    """Both runs in this process: (result, the slippery run, CPU seconds)."""
     from tqdm import tqdm
-    t0 = time.perf_counter()
-    res = {}
+    t0 = time.process_time()
     runs = {}
     with tqdm(total=2 * 2000, desc=progress_desc, unit="cyc", disable=progress_desc is None,
               dynamic_ncols=True) as bar:
-        for key, mu in (("slippery", SLIP_MU), ("nominal", NOMINAL_MU)):
-            run = run_move(slip_spec(mu, goal), progress=bar.update)
-            runs[key] = run
-            res[key] = analyse(run)
+        for key, spec in specs(goal).items():
+            runs[key] = run_move(spec, progress=bar.update)
         bar.total = bar.n
         bar.refresh()
-    res["params"] = {"slippery": runs["slippery"].spec.as_dict(),
-                     "nominal": runs["nominal"].spec.as_dict(),
-                     "min_episode_s": MIN_EPISODE_S,
-                     "scoring": "see pcwsim/slip.py docstring"}
-    res["sim_s"] = sum(r.sim_time_s for r in runs.values())
-    return res, runs["slippery"], time.perf_counter() - t0
+    return analyse_pair(runs), runs["slippery"], time.process_time() - t0
 
 
 def table(res: dict) -> str:

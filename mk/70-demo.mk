@@ -1,0 +1,15 @@
+# The paper's simulations (Sec. V, Fig. 5-8) and the slip scenario in SIL: `make demo`.
+#
+# out/paper/results.json, slip.json, *.png   written by python -m pcwsim.paper (host_sim/pcwsim)
+# The SIL, interface and paper tests (tests/python/test_sil_*, test_interface_*, test_paper_*)
+# run inside test-python; they load the SIL library and the core library built here.
+
+PAPER_OUT := $(OUT)/paper
+SIL_LIB   := $(BUILD)/host/libpcw_sil.so
+
+.PHONY: demo
+demo: deps venv $(SIL_LIB)
+	@mkdir -p $(PAPER_OUT)
+	$(PY) -m pcwsim.paper --out $(PAPER_OUT)
+
+test-python: $(SIL_LIB)

@@ -1,0 +1,61 @@
+"""SIL: the firmware library against the plant, commanded over CAN only (short moves).
+
+Each run here is a real lockstep simulation (firmware + drives + plant at 5 kHz); the moves are
+shorter than the demo's so that the file stays well under a minute. Runs are shared between
+tests through module fixtures.
+"""
+import numpy as np
+import pytest
+
+from pcwsim.paper import TORQUE_LSB, metrics
+from pcwsim.scenario import MoveSpec, run_move
+
+GOAL = (0.6, 0.3, 0.0)
+DURATION = 1.6   # s: accepted by the planner for both schemes (checked below)
+
+
+@pytest.fixture(scope="module")
+def mtn_runs():
+    out = {}
+    for comp in (True, False):
+        out[comp] = run_move(MoveSpec(name=f"MTN-{1 if comp else 2}", scheme="MTN",
+                                      compensation=comp, goal=GOAL, duration=DURATION,
+                                      settle_s=0.6))
+    return out
+
+
+def test_move_reaches_the_goal(mtn_runs):
+    run = mtn_runs[True]
+    assert run.goal_status == "DONE"
+    assert run.move_duration == pytest.approx(DURATION, abs=1e-3)   # accepted, not stretched
+    m = metrics(run)
+    # MATH.md §4: the Coulomb dead band alone allows ~6 mm without integral action; the firmware
+    # uses integral action, so the plant's true pose ends well inside a centimetre.
+    assert m["final_pos_err_m"] < 0.01
+    # the reference ends at the goal, and the plant's truth tracked it along the way
+    assert np.allclose(run.arrays["ref"][-1], GOAL, atol=1e-4)
+    assert m["max_pos_err_m"] < 0.05
+    assert m["slip_time_s"] == 0.0          # mu = 0.6 and a planned move: no slip
+
+
+def test_compensation_reduces_position_tracking_error(mtn_runs):
+    on, off = metrics(mtn_runs[True]), metrics(mtn_runs[False])
+    # the plant always has the resistances (74.5 N of rolling friction alone); without the
+    # feed-forward the feedback has to build up that force from error
+    assert on["rms_pos_err_m"] < 0.8 * off["rms_pos_err_m"]
+    assert on["max_pos_err_m"] < off["max_pos_err_m"]
+
+
+def test_mifdc_with_limits_keeps_every_joint_within_t_lim():
+    # lowered roll limit + a payload the firmware does not know: the planner's feed-forward sits
+    # at 80 % of T_lim and the feedback pushes past it, so the redistribution must act
+    spec = MoveSpec(name="MIF-lim", scheme="MIFDC", compensation=True, torque_limits=True,
+                    goal=GOAL, duration=DURATION, settle_s=0.3, fw_params={"tau_roll_max": 4.2},
+                    plant_params={"m_payload": 60.0, "i_payload": 3.6})
+    run = run_move(spec)
+    m = metrics(run)
+    assert run.t_lim[0] == pytest.approx(4.2, abs=1e-5)   # the SET went through, read back
+    assert m["limited_cycles"] > 0, "the redistribution never acted: the test would be vacuous"
+    g = np.abs(run.arrays["gamma"])
+    assert np.all(g <= run.t_lim + TORQUE_LSB / 2)
+    assert m["limit_violation_samples"] == 0
