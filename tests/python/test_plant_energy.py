@@ -70,19 +70,28 @@ def test_coasting_energy_never_increases_and_decays():
 
 
 def test_ten_seconds_at_5khz_stays_finite_under_random_torques():
-    """10 s at 5 kHz with torques switched every 2 ms within the actuator limits: slipping,
-    sticking and reversing contacts all happen; the state stays finite and bounded."""
+    """10 s at 5 kHz, torques re-drawn every 0.1 s up to beyond the friction limits at
+    mu = 0.4 (mu Q r = 6.8 N m, mu Q b = 2.5 N m): slipping, sticking and reversing contacts
+    all happen. The state stays finite, the energy account closes, and the contact forces stay
+    on or inside the friction circle (to the IRLS tolerance)."""
     rng = np.random.default_rng(9)
     p = Plant(PlantParams(mu=0.4))
     p.reset()
-    lim = np.tile([20.0, 10.0], 4)
-    e_max = 0.0
-    for _ in range(5000):
+    lim = np.tile([8.0, 2.0], 4)
+    worst_ratio = 0.0
+    slipped = 0
+    samples = 0
+    for _ in range(100):
         g = rng.uniform(-1.0, 1.0, 8) * lim
-        for _ in range(10):
-            p.step(g)
-        e_max = max(e_max, p.energy())
+        for _ in range(50):
+            p.advance(g, 0.002)
+            tr = p.truth()
+            worst_ratio = max(worst_ratio, tr["friction_ratio"].max())
+            slipped += int(tr["slipping"].any())
+            samples += 1
+    assert p.t == pytest.approx(10.0)
     assert np.all(np.isfinite(p.nu)) and np.all(np.isfinite(p.pose))
-    assert np.isfinite(e_max)
+    assert 0.1 * samples < slipped < 0.9 * samples
+    assert worst_ratio < 1.02
     err = p.energy() - (p.work_motor - p.work_diss)
-    assert abs(err) < 2e-2 * (abs(p.work_motor) + p.work_diss)
+    assert abs(err) < 1e-2 * (abs(p.work_motor) + p.work_diss)

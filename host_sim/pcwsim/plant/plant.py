@@ -44,7 +44,7 @@ class Plant:
     """
 
     def __init__(self, params: PlantParams | None = None, dt: float = 2e-4,
-                 max_iter: int = 4, tol: float = 1e-2, dense: bool = False):
+                 max_iter: int = 16, tol: float = 1e-2, dense: bool = False):
         if not dt > 0.0:
             raise ValueError("dt must be > 0")
         if max_iter < 1:
