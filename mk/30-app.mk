@@ -40,6 +40,7 @@ APP_TEST_COMMON := $(APP_TEST_DIR)/app_test_util.c
 APP_TEST_SRC := $(sort $(wildcard $(APP_TEST_DIR)/test_app*.c))
 APP_TEST_BIN := $(patsubst $(APP_TEST_DIR)/%.c,$(BUILD)/host/tests/app/%,$(APP_TEST_SRC))
 CANERR_TEST_BIN := $(BUILD)/host/tests/app/test_linux_canerr
+SIL_TEST_BIN := $(BUILD)/host/tests/app/test_sil
 # Tests use doubles in cmocka's assert macros and literals: relax only those two warnings.
 APP_TEST_CFLAGS := $(CWARN) -Wno-conversion -Wno-double-promotion -O1 -g -I$(APP_TEST_DIR) \
                    $(APP_INC) -Ifirmware/app/src
@@ -109,9 +110,15 @@ $(CANERR_TEST_BIN): $(APP_TEST_DIR)/test_linux_canerr.c $(BUILD)/host/linux/pcw_
 	@mkdir -p $(@D)
 	$(HOSTCC) $(APP_TEST_CFLAGS) -I$(LINUX_DIR) $< $(BUILD)/host/linux/pcw_linux_canerr.o -lcmocka -o $@
 
-test-app: $(APP_TEST_BIN) $(CANERR_TEST_BIN) app-arm
-	@set -e; for t in $(APP_TEST_BIN) $(CANERR_TEST_BIN); do echo "--- $$t"; $$t; done
-	@echo "test-app: $(words $(APP_TEST_BIN) $(CANERR_TEST_BIN)) test binaries passed; app cross-compiles for the M4F"
+# The SIL test links the shared library itself: only its exported API is reachable.
+$(SIL_TEST_BIN): $(APP_TEST_DIR)/test_sil.c $(SIL_SO) $(SIL_DIR)/pcw_sil.h $(APP_PROTO_OBJ)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(APP_TEST_CFLAGS) -I$(SIL_DIR) $< $(APP_PROTO_OBJ) -L$(BUILD)/host -lpcw_sil \
+	  -Wl,-rpath,$(abspath $(BUILD)/host) -lcmocka -lm -o $@
+
+test-app: $(APP_TEST_BIN) $(CANERR_TEST_BIN) $(SIL_TEST_BIN) app-arm
+	@set -e; for t in $(APP_TEST_BIN) $(CANERR_TEST_BIN) $(SIL_TEST_BIN); do echo "--- $$t"; $$t; done
+	@echo "test-app: $(words $(APP_TEST_BIN) $(CANERR_TEST_BIN) $(SIL_TEST_BIN)) test binaries passed; app cross-compiles for the M4F"
 
 $(APP_SAN_DIR)/app/%.o: firmware/app/src/%.c $(APP_DEPS_H)
 	@mkdir -p $(@D)
