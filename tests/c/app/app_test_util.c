@@ -245,7 +245,7 @@ static void plant_integrate(tu_fx_t *fx, float dt)
                          info.state == PCW_APP_STATE_MOVING ||
                          info.state == PCW_APP_STATE_STOPPING;
     pcw_vec3_t xb = {{0.0f, 0.0f, 0.0f}};
-    if (driving) {
+    if (driving && !fx->plant_stuck) {
         xb.v[0] = c * info.ref.xd.v[0] + s * info.ref.xd.v[1];
         xb.v[1] = -s * info.ref.xd.v[0] + c * info.ref.xd.v[1];
         xb.v[2] = info.ref.xd.v[2];

@@ -33,6 +33,7 @@ typedef struct {
     /* plant */
     bool plant_on;       /* send drive states every cycle */
     bool drive_mute[4];  /* drive i sends nothing */
+    bool plant_stuck;    /* the robot does not move, whatever the torques (blocked wheels) */
     uint8_t drive_status[4];
     float phi[4];
     float qd[8];

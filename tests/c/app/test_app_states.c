@@ -510,6 +510,32 @@ static void test_app_states_host_loss_while_moving_stops_safely(void **state)
     assert_zero_torque(fx);
 }
 
+/* The robot is blocked while the reference moves on: the error and F* grow until the tracking
+ * fault; every torque on the bus stays within T_lim (torque limits on) and the fault zeroes them. */
+static void test_app_states_torque_never_beyond_t_lim(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 2.0f, 3.0f);
+    fx->plant_stuck = true;
+    float t_lim[8];
+    tu_torque_limits(fx, t_lim);
+    bool saturated = false;
+    uint32_t n = 0;
+    while (tu_state(fx) == PCW_APP_STATE_MOVING && n++ < 5000) {
+        tu_cycle(fx);
+        for (size_t j = 0; j < 8; j++) {
+            if (!(fabsf(fx->last_torque[j]) <= t_lim[j] + 0.0025f)) {
+                fail_msg("joint %zu: %g N m beyond T_lim %g", j, fx->last_torque[j], t_lim[j]);
+            }
+        }
+        saturated = saturated || (tu_info(fx).limited != 0u);
+    }
+    assert_true(saturated); /* the limits were really exercised */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_TRACKING);
+    assert_zero_torque(fx);
+}
+
 static void test_app_states_lockstep_ticks_on_simtick(void **state)
 {
     tu_fx_t *fx = *state;
@@ -613,6 +639,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_app_states_drive_fault_and_disabled, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_bus_off_faults, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_host_loss_while_moving_stops_safely, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_torque_never_beyond_t_lim, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_lockstep_ticks_on_simtick, setup_lockstep, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_lockstep_enable_and_heartbeat_in_sim_time, setup_lockstep, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_simtick_refused_free_running, setup, teardown),
