@@ -142,16 +142,50 @@ def test_null_space_torques_do_not_accelerate_the_plant():
         assert np.max(np.abs(accs[1] - accs[0])) < 2e-3 * 0.004 * 100
 
 
-def test_native_core_model_matches_the_plant():
-    """The C core's Lambda*, mu* through the ctypes binding, when it is built."""
+def native_or_skip():
+    """The C core through ctypes; skipped (with the reason) where the library is not built."""
     native = pytest.importorskip("pcwsim.native")
-    model = getattr(native, "model", None) or getattr(native, "dyn_model", None)
-    if model is None:
-        pytest.skip("pcwsim.native has no model(phi, xdot) -> (Lambda*, mu*) yet")
+    try:
+        native.lib()
+    except (OSError, FileNotFoundError) as exc:
+        pytest.skip(f"C core library not available: {exc}")
+    return native
+
+
+def test_native_core_model_matches_the_plant_bodies():
+    """The C core's Lambda*, mu* (single precision) against the plant's constrained bodies."""
+    native = native_or_skip()
     b = Bodies(PlantParams())
     for phi, xdot, _ in random_states(10, 2):
         lam, mu, _ = constrained_model(b, phi, xdot)
-        lam_c, mu_c = model(phi, xdot)
-        # single precision in the core
-        np.testing.assert_allclose(np.asarray(lam_c), lam, atol=2e-4 * np.abs(lam).max())
-        np.testing.assert_allclose(np.asarray(mu_c), mu, atol=2e-3 * (1 + np.abs(mu).max()))
+        lam_c, mu_c = native.model(phi, xdot)
+        np.testing.assert_allclose(lam_c, lam, atol=2e-4 * np.abs(lam).max())
+        np.testing.assert_allclose(mu_c, mu, atol=2e-3 * (1 + np.abs(mu).max()))
+
+
+def test_simulated_acceleration_matches_the_native_core():
+    """Issue 4's check: for given torques the plant's acceleration matches
+    ``Lambda*^-1 (J_I^T Gamma - mu* + F_res)`` computed by the firmware's core."""
+    native = native_or_skip()
+    errs = []
+    for phi, xdot, rng in random_states(12, 4):
+        gamma = rng.uniform(-1.0, 1.0, 8) * np.tile([2.0, 0.5], 4)
+        ji = native.kin(phi).J_I
+        q = ji @ xdot
+        if min(np.abs(q[0::2]).min(), np.abs(xdot[2] - q[1::2]).min()) < 0.5:
+            continue
+        p = Plant()
+        p.reset(phi=phi, twist=xdot)
+        p.advance(gamma, 0.002)
+        v0 = p.twist
+        p.step(gamma)
+        phi_m, x_m = p.phi, p.twist
+        p.step(gamma)
+        acc_sim = (p.twist - v0) / (2 * p.dt)
+        m = native.model_full(phi_m, x_m)
+        ji = native.kin(phi_m).J_I
+        f_res = native.fres(phi_m, m.qa_dot, m.sigma_dot, eps_roll=0.0, eps_twist=0.0)
+        acc_c = np.linalg.solve(m.Lambda, ji.T @ gamma - m.mu + f_res)
+        errs.append(np.linalg.norm(acc_sim - acc_c) / (0.5 + np.linalg.norm(acc_c)))
+    assert len(errs) >= 6
+    assert max(errs) < 0.025 and np.median(errs) < 0.005
