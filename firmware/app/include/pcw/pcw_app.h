@@ -327,9 +327,10 @@ pcw_status_t pcw_app_set_bus_status(pcw_app_t *app, const pcw_can_status_t *stat
 /* The port's measurement of one step's execution time (CtrlDiag timing page). */
 pcw_status_t pcw_app_report_cycle_time(pcw_app_t *app, uint32_t cycle_us);
 
-/* Shut down: leave any driving state for FAULT (INTERNAL is not used: the code is NONE if none
- * was set), abort moves, and queue zero-torque DriveCmd frames, dropping telemetry if needed.
- * For a port's exit path (SIGINT/SIGTERM) and the board's brown-out handler. */
+/* Shut down: leave any driving state for IDLE (FAULT and ESTOP stay), abort moves, zero the
+ * torques and queue zero-torque DriveCmd12/34 at once (PCW_ERR_BUSY if the TX queue had no room:
+ * pop and send what is queued, then call again). For a port's exit path (SIGINT/SIGTERM) and
+ * the board's brown-out handler. */
 pcw_status_t pcw_app_shutdown(pcw_app_t *app);
 
 /* Accessors (read-only). */
