@@ -10,6 +10,7 @@ The E2E CRC and the counter receiver are checked C against Python.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import random
 import re
@@ -198,9 +199,14 @@ def test_roundtrip_random(lib, structs, msg):
     check()
 
 
+@functools.lru_cache(maxsize=1)
+def _gen_header() -> str:
+    return GEN_H.read_text()
+
+
 def _c_scaling(lib, msg, sig):
     base = f"{c_name(msg)}_{camel_to_snake_case(sig.name)}"
-    ctype = CTYPES[re.search(rf"(\w+) {base}_encode\(", GEN_H.read_text()).group(1)]
+    ctype = CTYPES[re.search(rf"(\w+) {base}_encode\(", _gen_header()).group(1)]
     enc = getattr(lib, base + "_encode")
     enc.restype, enc.argtypes = ctype, [ctypes.c_float]
     dec = getattr(lib, base + "_decode")
