@@ -35,7 +35,7 @@ CORE_FORBIDDEN_RE := ^(malloc|calloc|realloc|free|alloca|__builtin_alloca|_sbrk|
 
 BENCH_CORE    := $(BUILD)/host/bench_core
 
-.PHONY: core test-core test-core-sanitize test-core-purity
+.PHONY: core test-core test-core-sanitize test-core-purity core-purity-selftest
 ALL_TARGETS += $(CORE_LIB) $(CORE_SO) $(BENCH_CORE)
 TEST_STEPS  += test-core test-core-sanitize test-core-purity
 BENCH_DEPS  += $(BENCH_CORE)
@@ -92,6 +92,23 @@ test-core-purity: $(CORE_PUR_OBJ)
 	@python3 tests/c/core/check_purity.py --includes $(CORE_SRC) $(CORE_HDR)
 	@python3 tests/c/core/check_purity.py --callgraph $(CORE_PUR_OBJ:.o=.ci)
 	@echo "purity: -Wvla and -Wstack-usage=2048 clean (build flags)"
+	@$(MAKE) --no-print-directory core-purity-selftest
+
+# The guardrails must fail on injected violations (tests/c/core/purity_fixtures).
+CORE_PUR_FIX := tests/c/core/purity_fixtures
+core-purity-selftest:
+	@mkdir -p $(CORE_PUR_DIR)/selftest
+	@$(HOSTCC) -std=c11 -O2 -c $(CORE_PUR_FIX)/bad_heap.c -o $(CORE_PUR_DIR)/selftest/bad_heap.o
+	@nm -u $(CORE_PUR_DIR)/selftest/bad_heap.o | awk '{print ": "$$NF}' | grep -qE ': $(patsubst ^%,%,$(CORE_FORBIDDEN_RE))' \
+	  || { echo "FAIL: purity self-test: malloc/printf not detected"; exit 1; }
+	@! python3 tests/c/core/check_purity.py --includes $(CORE_PUR_FIX)/bad_heap.c >/dev/null \
+	  || { echo "FAIL: purity self-test: <stdlib.h> include not detected"; exit 1; }
+	@$(HOSTCC) -std=c11 -O0 -fcallgraph-info=su -c $(CORE_PUR_FIX)/bad_recursion.c -o $(CORE_PUR_DIR)/selftest/bad_recursion.o
+	@! python3 tests/c/core/check_purity.py --callgraph $(CORE_PUR_DIR)/selftest/bad_recursion.ci >/dev/null \
+	  || { echo "FAIL: purity self-test: recursion not detected"; exit 1; }
+	@! $(HOSTCC) $(CORE_PUR_FLAGS) -c $(CORE_PUR_FIX)/bad_vla.c -o $(CORE_PUR_DIR)/selftest/bad_vla.o 2>/dev/null \
+	  || { echo "FAIL: purity self-test: VLA not rejected"; exit 1; }
+	@echo "purity self-test: heap/stdio symbols, foreign includes, recursion and VLAs are all caught"
 
 # Benchmark: the core objects at -O2, no sanitizer.
 $(BENCH_CORE): bench/bench_core.c $(CORE_LIB)
