@@ -17,8 +17,13 @@ STM_OBJDUMP := arm-none-eabi-objdump
 STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 # -fno-tree-switch-conversion: GCC would turn a switch of calls into a table of function pointers
 # (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
+# Board configuration of the portable code (see firmware/ports/stm32f405/README.md): the planner's
+# work per control cycle. Measured in QEMU (test_app_m4): 64 units make a planning cycle of
+# 172k instructions, 1.7..2.2 ms at 168 MHz, too close to the 2 ms cycle; 24 make 92k
+# (0.9..1.2 ms) and plan the test move in 253 cycles (0.5 s) instead of 109.
+STM_CFG    ?= -DPCW_CFG_TRAJ_BUDGET=24
 STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
-              -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su
+              -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su $(STM_CFG)
 STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
               -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 STM_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
@@ -48,11 +53,20 @@ $(STM_RX_IDS_H): protocol/pcw.dbc $(STM_DIR)/tools/gen_rx_ids.py | $(VENV_STAMP)
 	@mkdir -p $(@D)
 	@$(PY) $(STM_DIR)/tools/gen_rx_ids.py $< $@
 
-$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) | $(BUILD)/gen/pcw_can.h
+# Rebuild every object when the flags change (the file is rewritten only if they differ).
+STM_FLAGS_FILE := $(STM_OUT)/cflags.txt
+.PHONY: stm-flags-check
+stm-flags-check:
+	@mkdir -p $(STM_OUT)
+	@echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' | cmp -s - $(STM_FLAGS_FILE) || \
+	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' > $(STM_FLAGS_FILE)
+$(STM_FLAGS_FILE): stm-flags-check
+
+$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
 
-$(STM_OUT)/obj/gen/%.o: $(BUILD)/gen/%.c $(BUILD)/gen/pcw_can.h
+$(STM_OUT)/obj/gen/%.o: $(BUILD)/gen/%.c $(BUILD)/gen/pcw_can.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
 
@@ -103,8 +117,8 @@ QEMU_TIMEOUT := 120
 QEMU_RUN    := timeout --foreground -k 5 $(QEMU_TIMEOUT) $(QEMU_ARM) -M mps2-an386 -nographic \
                -monitor none -serial none -semihosting-config enable=on,target=native \
                -icount shift=0 -kernel
-TGT_CFLAGS  := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common
-TGT_INC     := -I$(TGT_DIR) -Ifirmware/core/include -I$(BUILD)/gen
+TGT_CFLAGS  := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common $(STM_CFG)
+TGT_INC     := -I$(TGT_DIR) -Ifirmware/core/include -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 TGT_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
                -Wl,--no-warn-rwx-segments -Wl,-T,$(TGT_DIR)/mps2/mps2_an386.ld
 TGT_RT_OBJ  := $(TGT_OUT)/obj/startup_mps2.o $(TGT_OUT)/obj/semihost.o
@@ -123,10 +137,13 @@ $(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 
 .PHONY: bench-m4 test-target test-target-host test-target-qemu
 BENCH_STEPS += bench-m4
-bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf
+bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_app_m4.elf
 	@mkdir -p $(OUT)
 	@$(QEMU_RUN) $< > $(TGT_OUT)/bench_m4.txt 2>&1 && rc=0 || rc=$$?; cat $(TGT_OUT)/bench_m4.txt; \
 	  if [ $$rc -ne 0 ]; then echo "FAIL: bench_m4 exited with $$rc"; exit 1; fi
+	@$(QEMU_RUN) $(TGT_OUT)/test_app_m4.elf > $(TGT_OUT)/test_app_m4.txt 2>&1 && rc=0 || rc=$$?; \
+	  grep '^BENCH\|^app:' $(TGT_OUT)/test_app_m4.txt; grep '^BENCH' $(TGT_OUT)/test_app_m4.txt >> $(TGT_OUT)/bench_m4.txt; \
+	  if [ $$rc -ne 0 ]; then echo "FAIL: test_app_m4 exited with $$rc"; exit 1; fi
 	@python3 $(TGT_DIR)/profile_m4.py --json $(TGT_OUT)/profile_m4.json \
 	  $(filter-out -kernel,$(QEMU_RUN)) -- $(TGT_OUT)/bench_m4_prof.elf 30 > $(TGT_OUT)/profile_m4.txt
 	@tail -2 $(TGT_OUT)/profile_m4.txt
@@ -167,8 +184,19 @@ TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o
 $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 
+# The application with the core and the protocol code: the firmware's objects minus the board.
+STM_APP_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_APP_SRC)) $(STM_OUT)/obj/gen/pcw_can.o \
+               $(STM_OUT)/obj/protocol/c/pcw_e2e.o
+$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h
+$(TGT_OUT)/test_app_m4.elf: $(TGT_OUT)/obj/test_app_m4.o $(TGT_OUT)/obj/tgt_check.o $(TGT_RT_OBJ) \
+                            $(STM_APP_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+
 # Exit code = failed checks; a fault or a hang (timeout) fails as well.
-test-target-qemu: $(TGT_OUT)/test_core_m4.elf
-	@$(QEMU_RUN) $< > $(TGT_OUT)/test_core_m4.txt 2>&1 && rc=0 || rc=$$?; \
-	  cat $(TGT_OUT)/test_core_m4.txt; \
-	  if [ $$rc -ne 0 ]; then echo "FAIL: test_core_m4 in QEMU exited with $$rc"; exit 1; fi
+TGT_QEMU_TESTS := test_core_m4 $(if $(STM_HAVE_APP),test_app_m4)
+test-target-qemu: $(patsubst %,$(TGT_OUT)/%.elf,$(TGT_QEMU_TESTS))
+	@for t in $(TGT_QEMU_TESTS); do \
+	  $(QEMU_RUN) $(TGT_OUT)/$$t.elf > $(TGT_OUT)/$$t.txt 2>&1 && rc=0 || rc=$$?; \
+	  grep -v '^BENCH ' $(TGT_OUT)/$$t.txt; \
+	  if [ $$rc -ne 0 ]; then echo "FAIL: $$t in QEMU exited with $$rc"; exit 1; fi; \
+	done

@@ -51,6 +51,12 @@ def main(argv):
     data["m4_step_instructions_nominal"] = nominal
     data["m4_step_instructions_detail"] = {k: int(v) if float(v).is_integer() else v
                                            for k, v in sorted(vals.items())}
+    if "app_step_max" in vals:
+        # The whole pcw_app_step() of the firmware (frames in, control, planner, frames out).
+        data["m4_app_step_instructions_max"] = int(vals["app_step_max"])
+        data["m4_app_step_instructions_mean"] = int(vals["app_step_mean"])
+        data["m4_app_step_us_at_168mhz_est_max"] = [
+            round(vals["app_step_max"] * c / F_CPU_HZ * 1e6, 1) for c in (cpi_lo, cpi_hi)]
     data["m4_cycles_per_instruction_est"] = [cpi_lo, cpi_hi]
     data["m4_step_us_at_168mhz_est"] = [round(us_lo, 1), round(us_hi, 1)]
     data["m4_step_time_assumption"] = (
@@ -62,6 +68,10 @@ def main(argv):
     with open(out_path, "w", encoding="utf-8") as f:
         json.dump(data, f, indent=2, sort_keys=True)
         f.write("\n")
+    if "app_step_max" in vals:
+        a = vals["app_step_max"]
+        print(f"m4_app_step_instructions_max = {int(a)} (planner running), est. "
+              f"{a * cpi_lo / F_CPU_HZ * 1e6:.0f}..{a * cpi_hi / F_CPU_HZ * 1e6:.0f} us")
     verdict = "within" if step <= TARGET else "ABOVE"
     print(f"m4_step_instructions = {step} worst case, {nominal} nominal "
           f"({verdict} the {TARGET} target), "
