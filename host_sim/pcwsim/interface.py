@@ -78,6 +78,7 @@ class PcwSimBus(can.BusABC):
         self._t0_mono = time.monotonic()
         self.lag_s = 0.0
         self.rx_dropped = 0
+        self.filtered_out = 0   # extended / remote / error frames the controller never sees
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)
         self._thread = threading.Thread(target=self._loop, name="pcwsim", daemon=True)
         self._thread.start()
@@ -91,6 +92,11 @@ class PcwSimBus(can.BusABC):
             raise can.CanOperationError("pcwsim is a classic CAN bus: no FD frames")
         if msg.dlc > 8 or len(msg.data) > 8:
             raise can.CanOperationError(f"DLC {msg.dlc} > 8 on a classic CAN bus")
+        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
+            # the board's acceptance filters pass only the protocol's 11-bit data frames, so
+            # these never reach the application; the SIL's rx has no place for the flags either
+            self.filtered_out += 1
+            return
         with self._tx_lock:
             self._tx.append((int(msg.arbitration_id), bytes(msg.data)))
         if self.receive_own_messages:

@@ -89,116 +89,120 @@ class Codec:
         return fr.name, fr.signals
 
 
-# ----- the firmware's read-only info (mirror of pcw_app_info_t, firmware/app/include/pcw/pcw_app.h)
+# ----- the firmware instance (firmware/ports/sil/pcw_sil.h) -------------------------------------
 
-class _Vec3(ctypes.Structure):
-    _fields_ = [("v", ctypes.c_float * 3)]
-
-
-class _Mode(ctypes.Structure):
-    _fields_ = [("scheme", ctypes.c_int), ("compensation", ctypes.c_bool),
-                ("torque_limits", ctypes.c_bool)]
+SIL_API_VERSION = 1
+_U32 = ctypes.c_uint32
+_F32 = ctypes.c_float
 
 
-class _Ref(ctypes.Structure):
-    _fields_ = [("x", _Vec3), ("xd", _Vec3), ("xdd", _Vec3)]
+class SilStatus(ctypes.Structure):
+    """pcw_sil_status_t, field for field (size checked against pcw_sil_status_sizeof())."""
+    _fields_ = [("state", _U32), ("fault", _U32), ("goal_status", _U32), ("planning", _U32),
+                ("plan_outcome", _U32), ("plan_fail", _U32), ("scheme", _U32),
+                ("compensation", _U32), ("torque_limits", _U32), ("limited", _U32),
+                ("slip_mask", _U32), ("ticks", _U32), ("rx_rejects", _U32),
+                ("rejects", _U32 * 7), ("counter_jumps", _U32), ("rx_overflows", _U32),
+                ("tx_overflows", _U32), ("torque_clamps", _U32), ("host_age_us", _U32),
+                ("now_us_lo", _U32), ("now_us_hi", _U32), ("move_progress", _F32),
+                ("move_duration", _F32), ("delivered", _F32), ("pose", _F32 * 3),
+                ("twist", _F32 * 3), ("ref_x", _F32 * 3), ("ref_xd", _F32 * 3),
+                ("ref_xdd", _F32 * 3), ("torque", _F32 * 8)]
 
-
-class AppInfo(ctypes.Structure):
-    """pcw_app_info_t, field for field."""
-    _fields_ = [("state", ctypes.c_int), ("fault", ctypes.c_int), ("goal_status", ctypes.c_int),
-                ("goal_counter", ctypes.c_uint8), ("plan_outcome", ctypes.c_int),
-                ("plan_fail", ctypes.c_int), ("planning", ctypes.c_bool),
-                ("move_progress", ctypes.c_float), ("move_duration", ctypes.c_float),
-                ("mode", _Mode), ("ref", _Ref), ("pose", _Vec3), ("twist", _Vec3),
-                ("torque", ctypes.c_float * 8), ("limited", ctypes.c_uint8),
-                ("slip_mask", ctypes.c_uint8), ("delivered", ctypes.c_float),
-                ("now_us", ctypes.c_uint64), ("host_age_us", ctypes.c_uint32)]
-
+    # value tables of protocol/pcw.dbc (CtrlStatus.State / GoalStatus)
     STATES = ("BOOT", "IDLE", "ENABLED", "MOVING", "STOPPING", "FAULT", "ESTOP")
     GOALS = ("NONE", "ACCEPTED", "STRETCHED", "DONE", "REJECTED_UNSAFE", "REJECTED_STATE",
              "ABORTED")
 
     @property
     def state_name(self) -> str:
-        return self.STATES[self.state] if 0 <= self.state < len(self.STATES) else "?"
+        return self.STATES[self.state] if self.state < len(self.STATES) else "?"
 
     @property
     def goal_status_name(self) -> str:
-        return self.GOALS[self.goal_status] if 0 <= self.goal_status < len(self.GOALS) else "?"
+        return self.GOALS[self.goal_status] if self.goal_status < len(self.GOALS) else "?"
 
-
-# ----- the firmware instance ------------------------------------------------------------------
 
 class Firmware:
     """One firmware instance inside libpcw_sil.so (caller-owned memory, lockstep time)."""
 
-    def __init__(self, lib_path: str | os.PathLike | None = None, period_s: float = CTRL_PERIOD_S):
+    def __init__(self, lib_path: str | os.PathLike | None = None, period_s: float = CTRL_PERIOD_S,
+                 host_timeout_s: float | None = None):
         path = find_library(lib_path)
         lib = ctypes.CDLL(str(path))
         self._bind(lib)
+        if lib.pcw_sil_api_version() != SIL_API_VERSION:
+            raise SilLibraryError(f"{path}: SIL API version {lib.pcw_sil_api_version()}, this "
+                                  f"wrapper speaks {SIL_API_VERSION}; rebuild with make")
+        if lib.pcw_sil_status_sizeof() != ctypes.sizeof(SilStatus):
+            raise SilLibraryError(f"{path}: pcw_sil_status_t is {lib.pcw_sil_status_sizeof()} "
+                                  f"bytes, the mirror {ctypes.sizeof(SilStatus)}")
         self.lib = lib
         self.path = path
         self.period_s = float(period_s)
-        self._mem = ctypes.create_string_buffer(int(lib.pcw_sil_sizeof()))
+        size = int(lib.pcw_sil_sizeof())
+        self._mem = ctypes.create_string_buffer(size)
         self._inst = ctypes.cast(self._mem, ctypes.c_void_p)
-        st = lib.pcw_sil_init(self._inst, ctypes.c_uint32(int(round(period_s * 1e6))))
+        hto = 0 if host_timeout_s is None else int(round(host_timeout_s * 1e6))
+        st = lib.pcw_sil_init(self._inst, size, int(round(period_s * 1e6)), hto)
         if st != 0:
             raise SilLibraryError(f"pcw_sil_init failed with status {st}")
         self._id = ctypes.c_uint32()
-        self._len = ctypes.c_uint8()
+        self._len = ctypes.c_uint32()
         self._buf = (ctypes.c_uint8 * 8)()
+        self._rxbuf = (ctypes.c_uint8 * 8)()
 
     @staticmethod
     def _bind(lib) -> None:
+        vp = ctypes.c_void_p
+        u8p = ctypes.POINTER(ctypes.c_uint8)
+        protos = {
+            "pcw_sil_sizeof": (ctypes.c_size_t, []),
+            "pcw_sil_api_version": (ctypes.c_int, []),
+            "pcw_sil_protocol_version": (ctypes.c_int, []),
+            "pcw_sil_init": (ctypes.c_int, [vp, ctypes.c_size_t, _U32, _U32]),
+            "pcw_sil_rx": (ctypes.c_int, [vp, _U32, u8p, _U32]),
+            "pcw_sil_step": (ctypes.c_int, [vp, ctypes.c_uint64]),
+            "pcw_sil_tx_pop": (ctypes.c_int, [vp, ctypes.POINTER(_U32), u8p, ctypes.POINTER(_U32)]),
+            "pcw_sil_status_sizeof": (ctypes.c_size_t, []),
+            "pcw_sil_get_status": (ctypes.c_int, [vp, ctypes.POINTER(SilStatus)]),
+            "pcw_sil_param_count": (_U32, []),
+            "pcw_sil_param_name": (ctypes.c_char_p, [_U32]),
+        }
         try:
-            lib.pcw_sil_sizeof.restype = ctypes.c_size_t
-            lib.pcw_sil_sizeof.argtypes = []
-            lib.pcw_sil_init.restype = ctypes.c_int
-            lib.pcw_sil_init.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
-            lib.pcw_sil_rx.restype = ctypes.c_int
-            lib.pcw_sil_rx.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
-                                       ctypes.POINTER(ctypes.c_uint8), ctypes.c_uint8]
-            lib.pcw_sil_step.restype = ctypes.c_int
-            lib.pcw_sil_step.argtypes = [ctypes.c_void_p]
-            lib.pcw_sil_tx_pop.restype = ctypes.c_int
-            lib.pcw_sil_tx_pop.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32),
-                                           ctypes.POINTER(ctypes.c_uint8),
-                                           ctypes.POINTER(ctypes.c_uint8)]
-            lib.pcw_sil_get_info.restype = ctypes.c_int
-            lib.pcw_sil_get_info.argtypes = [ctypes.c_void_p, ctypes.POINTER(AppInfo)]
-            lib.pcw_app_param_count.restype = ctypes.c_uint32
-            lib.pcw_app_param_count.argtypes = []
-            lib.pcw_app_param_name.restype = ctypes.c_char_p
-            lib.pcw_app_param_name.argtypes = [ctypes.c_uint32]
+            for name, (res, args) in protos.items():
+                fn = getattr(lib, name)
+                fn.restype, fn.argtypes = res, args
         except AttributeError as exc:
             raise SilLibraryError(f"libpcw_sil.so lacks a symbol this wrapper needs: {exc}. "
                                   "Rebuild it with `make build/host/libpcw_sil.so`.") from exc
 
     def rx(self, can_id: int, data: bytes) -> int:
-        buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
-        return int(self.lib.pcw_sil_rx(self._inst, can_id, buf, len(data)))
+        """Queue one received frame; 0, or 6 (BUSY) when the firmware's RX ring is full."""
+        n = len(data)
+        ctypes.memmove(self._rxbuf, data, n)
+        return int(self.lib.pcw_sil_rx(self._inst, can_id, self._rxbuf, n))
 
     def step(self) -> int:
-        return int(self.lib.pcw_sil_step(self._inst))
+        return int(self.lib.pcw_sil_step(self._inst, 0))
 
-    def info(self) -> AppInfo:
-        """A fresh snapshot of the application's read-only state."""
-        out = AppInfo()
-        st = self.lib.pcw_sil_get_info(self._inst, ctypes.byref(out))
+    def status(self) -> SilStatus:
+        """A fresh snapshot of the firmware's read-only state."""
+        out = SilStatus()
+        st = self.lib.pcw_sil_get_status(self._inst, ctypes.byref(out))
         if st != 0:
-            raise SilLibraryError(f"pcw_sil_get_info failed with status {st}")
+            raise SilLibraryError(f"pcw_sil_get_status failed with status {st}")
         return out
 
     def param_names(self) -> list[str]:
         """Names of the parameter service's indices (core parameters, then app_*)."""
-        n = int(self.lib.pcw_app_param_count())
-        return [self.lib.pcw_app_param_name(i).decode() for i in range(n)]
+        return [self.lib.pcw_sil_param_name(i).decode()
+                for i in range(int(self.lib.pcw_sil_param_count()))]
 
     def tx(self) -> Iterator[tuple[int, bytes]]:
         """Pop every queued transmit frame, in order."""
         while self.lib.pcw_sil_tx_pop(self._inst, ctypes.byref(self._id), self._buf,
-                                      ctypes.byref(self._len)) > 0:
+                                      ctypes.byref(self._len)) == 0:
             yield int(self._id.value), bytes(self._buf[: self._len.value])
 
 
@@ -350,7 +354,7 @@ class SilRunner:
         self.drive_cmd_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
         self._pending_drive_states: list[tuple[int, bytes]] = []
         self._gamma = np.zeros(8)
-        self.info = self.fw.info()
+        self.info = self.fw.status()
         self._param_index = {n: i for i, n in enumerate(self.fw.param_names())}
 
     @property
@@ -385,7 +389,7 @@ class SilRunner:
         self._to_fw(t, tick_id, tick, "sim")
         # 2. one control period in the firmware
         fw.step()
-        self.info = fw.info()
+        self.info = fw.status()
         # 3. route what it sent
         for can_id, data in fw.tx():
             fr = Frame(t, can_id, data, "ctrl")
@@ -456,7 +460,7 @@ class SilRunner:
         self.rec.row(t=t, pose=tr["pose"], twist_world=tr["twist_world"],
                      slip_speed=tr["slip_speed"], slipping=tr["slipping"],
                      friction_ratio=tr["friction_ratio"], internal_norm=tr["internal_norm"],
-                     gamma=self._gamma.copy(), ref=list(inf.ref.x.v), odom=list(inf.pose.v),
+                     gamma=self._gamma.copy(), ref=list(inf.ref_x), odom=list(inf.pose),
                      fw_state=inf.state, limited=inf.limited, delivered=inf.delivered,
                      slip_mask=inf.slip_mask, goal_status=inf.goal_status)
 

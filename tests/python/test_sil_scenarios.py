@@ -7,11 +7,15 @@ tests through module fixtures.
 import numpy as np
 import pytest
 
-from pcwsim.paper import TORQUE_LSB, metrics
+from pcwsim.paper import TORQUE_LSB, metrics, window
 from pcwsim.scenario import MoveSpec, run_move
 
-GOAL = (0.6, 0.3, 0.0)
-DURATION = 1.6   # s: accepted by the planner for both schemes (checked below)
+GOAL = (0.4, 0.2, 0.0)
+# Requested durations at or just above the firmware planner's shortest safe ones for this move
+# (MTN 2.24 s at the default limits; MIFDC 2.38 s with tau_roll_max = 4.2): accepted as they are
+# (checked below), so each comparison runs one trajectory.
+DURATION = 2.3
+DURATION_LIM = 2.4
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +24,7 @@ def mtn_runs():
     for comp in (True, False):
         out[comp] = run_move(MoveSpec(name=f"MTN-{1 if comp else 2}", scheme="MTN",
                                       compensation=comp, goal=GOAL, duration=DURATION,
-                                      settle_s=0.6))
+                                      settle_s=0.5))
     return out
 
 
@@ -33,7 +37,8 @@ def test_move_reaches_the_goal(mtn_runs):
     # uses integral action, so the plant's true pose ends well inside a centimetre.
     assert m["final_pos_err_m"] < 0.01
     # the reference ends at the goal, and the plant's truth tracked it along the way
-    assert np.allclose(run.arrays["ref"][-1], GOAL, atol=1e-4)
+    ref_end = run.arrays["ref"][window(run)][-1]       # before DISABLE (then it holds the pose)
+    assert np.allclose(ref_end, GOAL, atol=1e-4)
     assert m["max_pos_err_m"] < 0.05
     assert m["slip_time_s"] == 0.0          # mu = 0.6 and a planned move: no slip
 
@@ -50,10 +55,13 @@ def test_mifdc_with_limits_keeps_every_joint_within_t_lim():
     # lowered roll limit + a payload the firmware does not know: the planner's feed-forward sits
     # at 80 % of T_lim and the feedback pushes past it, so the redistribution must act
     spec = MoveSpec(name="MIF-lim", scheme="MIFDC", compensation=True, torque_limits=True,
-                    goal=GOAL, duration=DURATION, settle_s=0.3, fw_params={"tau_roll_max": 4.2},
+                    goal=GOAL, duration=DURATION_LIM, settle_s=0.3,
+                    fw_params={"tau_roll_max": 4.2},
                     plant_params={"m_payload": 60.0, "i_payload": 3.6})
     run = run_move(spec)
     m = metrics(run)
+    assert run.goal_status == "DONE"
+    assert run.move_duration == pytest.approx(DURATION_LIM, abs=1e-3)
     assert run.t_lim[0] == pytest.approx(4.2, abs=1e-5)   # the SET went through, read back
     assert m["limited_cycles"] > 0, "the redistribution never acted: the test would be vacuous"
     g = np.abs(run.arrays["gamma"])
