@@ -133,3 +133,13 @@ def test_rolling_map_zeroes_the_contact_velocities():
         b.update(rng.uniform(-np.pi, np.pi, 4))
         t = b.rolling_map()
         assert np.max(np.abs(b.jc @ t)) < 1e-12
+
+
+def test_kernel_energy_equals_the_body_kinetic_energy():
+    rng = np.random.default_rng(21)
+    p = Plant(PlantParams(m_payload=30.0, i_payload=1.5, p_payload=(-0.04, 0.02)))
+    for _ in range(10):
+        phi, nu = rng.uniform(-np.pi, np.pi, 4), rng.normal(size=11)
+        p.reset(phi=phi, nu=nu)
+        p.bodies.update(phi)
+        assert p.energy() == pytest.approx(p.bodies.kinetic_energy(nu), rel=1e-12)

@@ -181,3 +181,31 @@ def test_truth_record_is_complete_and_consistent():
     np.testing.assert_allclose(np.hypot(fw[:, 0], fw[:, 1]),
                                np.hypot(*tr["contact_force"].T))
     assert p.q[0] == pytest.approx((4 * 31.65 + 50.0) * G_ACC / 4)
+
+
+def test_truth_matches_the_body_model():
+    """truth() works on the kernel's floats; recompute its slip and internal force here from
+    the dense body model and a least-squares projection."""
+    rng = np.random.default_rng(12)
+    p = Plant(PlantParams(mu=0.3))
+    p.reset(phi=rng.uniform(-np.pi, np.pi, 4), twist=(0.3, -0.1, 0.4))
+    p.advance(rng.uniform(-6, 6, 8), 0.05)
+    tr = p.truth()
+    b = p.bodies
+    b.update(p.phi)
+    vs = b.contact_velocities(p.nu)
+    np.testing.assert_allclose(tr["slip_long"], np.einsum("ij,ij->i", vs, b.u), atol=1e-12)
+    np.testing.assert_allclose(tr["slip_lat"], np.einsum("ij,ij->i", vs, b.n), atol=1e-12)
+    f = tr["contact_force"]
+    pc = b.contact_points()
+    a = np.zeros((8, 3))
+    a[0::2, 0] = 1.0
+    a[1::2, 1] = 1.0
+    a[0::2, 2] = -pc[:, 1]
+    a[1::2, 2] = pc[:, 0]
+    fv = f.ravel()
+    f_int = fv - a @ np.linalg.lstsq(a, fv, rcond=None)[0]
+    assert tr["internal_norm"] == pytest.approx(np.linalg.norm(f_int), rel=1e-6, abs=1e-9)
+    e = pc[1] - pc[0]
+    assert tr["internal_pairs"][0] == pytest.approx(0.5 * (f[0] - f[1]) @ e / np.linalg.norm(e))
+    assert tr["energy"] == pytest.approx(b.kinetic_energy(p.nu))

@@ -255,6 +255,23 @@ class Kernel:
         self._config()
         return it
 
+    def energy(self) -> float:
+        """Kinetic energy ``nu^T M nu / 2`` at the current state, from the closed-form M."""
+        nu = self.nu
+        vx, vy, w = nu[0], nu[1], nu[2]
+        s1, h, dphi = self.s1, self.h, self.dphi
+        cs, sn, cp = self.cs, self.sn, self.cp
+        px = self.pcx + s1 * (cs[0] + cs[1] + cs[2] + cs[3])
+        py = self.pcy + s1 * (sn[0] + sn[1] + sn[2] + sn[3])
+        mww = self.iw0 + 2.0 * s1 * h * (cp[0] + cp[1] + cp[2] + cp[3])
+        e = self.mt * (vx * vx + vy * vy) + 2.0 * w * (px * vy - py * vx) + mww * w * w
+        for i in range(4):
+            f = nu[3 + i]
+            bw = -(s1 * h * cp[i] + dphi)
+            e += 2.0 * f * (s1 * sn[i] * vx - s1 * cs[i] * vy + bw * w) + dphi * f * f
+            e += self.ispin * nu[7 + i] ** 2
+        return 0.5 * e
+
     def dissipative(self):
         """``(f, z)``: forces and velocities (16 each, ``jd`` row order) of the last step."""
         kc, kr, kt, z = self.last

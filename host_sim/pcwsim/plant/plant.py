@@ -246,8 +246,7 @@ class Plant:
 
     def energy(self) -> float:
         """Kinetic energy [J] (the plant is planar: no potential energy changes)."""
-        self.bodies.update(self.phi)
-        return self.bodies.kinetic_energy(self.nu)
+        return self.kernel.energy()
 
     def contact_forces(self) -> np.ndarray:
         """Horizontal force of the ground on each wheel (4, 2), B components, last step."""
@@ -257,35 +256,52 @@ class Plant:
         return np.array(f[:8]).reshape(4, 2)
 
     def truth(self) -> dict:
-        """Ground truth after the last step; see README.md, "Ground truth"."""
-        b = self.bodies
-        b.update(self.phi)
-        nu = self.nu
-        vs = b.contact_velocities(nu)
-        if self.kernel.last is None:
-            fd = np.zeros(16)
+        """Ground truth after the last step; see README.md, "Ground truth".
+
+        Computed on the kernel's floats (it is called once per control cycle by the SIL);
+        ``test_truth_matches_the_body_model`` checks it against ``Bodies`` and a least-squares
+        projection.
+        """
+        kn = self.kernel
+        nu = kn.nu
+        vx, vy, w = nu[0], nu[1], nu[2]
+        b, r = self.params.b, self.params.r
+        cs, sn, pwx, pwy = kn.cs, kn.sn, kn.pwx, kn.pwy
+        if kn.last is None:
+            f = [0.0] * 16
         else:
-            fd = np.array(self.kernel.dissipative()[0])
-        f = fd[:8].reshape(4, 2)
-        u, n = b.u, b.n
-        speed = np.hypot(vs[:, 0], vs[:, 1])
-        f_mag = np.hypot(f[:, 0], f[:, 1])
-        cap = self.mu * self.q
-        ratio = np.divide(f_mag, cap, out=np.zeros(4), where=cap > 0.0)
-        pc = b.contact_points()
-        pairs = np.empty(len(PAIRS))
-        for k, (i, j) in enumerate(PAIRS):
-            e = pc[j] - pc[i]
-            e /= np.linalg.norm(e)
-            pairs[k] = 0.5 * float((f[i] - f[j]) @ e)
-        a = np.zeros((8, 3))
-        a[0::2, 0] = 1.0
-        a[1::2, 1] = 1.0
-        a[0::2, 2] = -pc[:, 1]
-        a[1::2, 2] = pc[:, 0]
-        fv = f.ravel()
-        f_int = fv - a @ np.linalg.lstsq(a, fv, rcond=None)[0]
+            f = kn.dissipative()[0]
+        s_long, s_lat, speed, f_u, f_n, ratio = [], [], [], [], [], []
+        for i in range(4):
+            fd, rd = nu[3 + i], nu[7 + i]
+            c, s = cs[i], sn[i]
+            zx = vx - w * pwy[i] + b * s * fd - r * c * rd
+            zy = vy + w * pwx[i] - b * c * fd - r * s * rd
+            s_long.append(c * zx + s * zy)
+            s_lat.append(-s * zx + c * zy)
+            speed.append(math.hypot(zx, zy))
+            fx, fy = f[2 * i], f[2 * i + 1]
+            f_u.append(c * fx + s * fy)
+            f_n.append(-s * fx + c * fy)
+            cap = self.mu[i] * self.q[i]
+            ratio.append(math.hypot(fx, fy) / cap if cap > 0.0 else 0.0)
+        # Internal forces (MATH.md §6): pairwise along the lines between contact points, and
+        # the part of the 8 contact forces outside range(A), |F|^2 - (A^T F)^T (A^T A)^-1 A^T F.
+        pairs = []
+        for i, j in PAIRS:
+            ex, ey = pwx[j] - pwx[i], pwy[j] - pwy[i]
+            d = math.hypot(ex, ey)
+            pairs.append(0.5 * ((f[2 * i] - f[2 * j]) * ex + (f[2 * i + 1] - f[2 * j + 1]) * ey) / d)
+        fx4, fy4 = f[0:8:2], f[1:8:2]
+        atf = np.array([sum(fx4), sum(fy4),
+                        sum(pwx[i] * fy4[i] - pwy[i] * fx4[i] for i in range(4))])
+        sx, sy = sum(pwx), sum(pwy)
+        ata = np.array([[4.0, 0.0, -sy], [0.0, 4.0, sx],
+                        [-sy, sx, sum(pwx[i] ** 2 + pwy[i] ** 2 for i in range(4))]])
+        f2 = sum(v * v for v in f[:8])
+        internal2 = f2 - float(atf @ np.linalg.solve(ata, atf))
         q, qd = self.joint_state()
+        speed_a = np.array(speed)
         return {
             "t": self.t,
             "pose": self.pose,
@@ -293,21 +309,20 @@ class Plant:
             "twist_world": self.twist_world(),
             "q": q,
             "qd": qd,
-            "gamma": self.gamma.copy(),
-            "slip_long": np.einsum("ij,ij->i", vs, u),
-            "slip_lat": np.einsum("ij,ij->i", vs, n),
-            "slip_speed": speed,
-            "slipping": speed > self.params.slip_threshold,
-            "contact_force": f.copy(),
-            "contact_force_wheel": np.stack([np.einsum("ij,ij->i", f, u),
-                                             np.einsum("ij,ij->i", f, n)], axis=1),
-            "friction_ratio": ratio,
-            "internal_pairs": pairs,
-            "internal_norm": float(np.linalg.norm(f_int)),
-            "m_roll": fd[8:12].copy(),
-            "m_turn": fd[12:16].copy(),
-            "energy": self.bodies.kinetic_energy(nu),
-            "work_motor": self.work_motor,
-            "work_diss": self.work_diss,
+            "gamma": self.gamma,
+            "slip_long": np.array(s_long),
+            "slip_lat": np.array(s_lat),
+            "slip_speed": speed_a,
+            "slipping": speed_a > self.params.slip_threshold,
+            "contact_force": np.array(f[:8]).reshape(4, 2),
+            "contact_force_wheel": np.array([f_u, f_n]).T,
+            "friction_ratio": np.array(ratio),
+            "internal_pairs": np.array(pairs),
+            "internal_norm": math.sqrt(max(internal2, 0.0)),
+            "m_roll": np.array(f[8:12]),
+            "m_turn": np.array(f[12:16]),
+            "energy": self.energy(),
+            "work_motor": kn.work_motor,
+            "work_diss": kn.work_diss,
             "iterations": self.n_iter,
         }
