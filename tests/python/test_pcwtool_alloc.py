@@ -102,3 +102,41 @@ def test_human_readable_output(capsys):
     assert "J_I (8x3)" in out and "J_F (3x8)" in out and "delivered" in out
     assert main(["model", "--phi", "0,0,0,0", "--twist", "0.5,0,0"]) == 0
     assert "Lambda*" in capsys.readouterr().out
+
+
+# ---- the binding under the CLI (pcwsim.native) ---------------------------------------------
+
+
+def test_binding_reports_a_missing_library_clearly(tmp_path):
+    code = ("import pcwsim.native as n\n"
+            "try:\n    n.kin([0, 0, 0, 0])\nexcept FileNotFoundError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         env={"PCW_CORE_LIB": str(tmp_path / "nope.so"), "PATH": "/usr/bin:/bin"}, cwd=REPO)
+    assert "run `make build/host/libpcw_core.so`" in out.stdout
+
+
+def test_binding_params_errors_and_controller():
+    from pcwsim import native
+
+    names = [d.name for d in native.param_descriptors()]
+    assert names[:3] == ["r", "b", "h"] and "payload_mass" in names and len(set(names)) == len(names)
+    ok, why = native.params_validate({"ki_x": 5000.0})
+    assert not ok and "ki" in why
+    with pytest.raises(KeyError):
+        native.params_array({"no_such": 1.0})
+    with pytest.raises(native.CoreError) as e:
+        native.kin([0, 0, float("inf"), 0])
+    assert e.value.name == "PCW_ERR_NONFINITE"
+    # the reference model's parameter object maps onto the core's table
+    from pcwsim.reference.params import Params
+    np.testing.assert_allclose(native.params_array(Params(payload_mass=30.0)),
+                               native.params_array({"payload_mass": 30.0}))
+    c = native.Controller()
+    out = c.step(np.zeros(8), np.zeros(8), [0.01, 0, 0], [0, 0, 0], [0, 0, 0])
+    assert out.f_star[0] > 0 and np.allclose(out.achieved, out.f_star, atol=1e-3)
+    with pytest.raises(native.CoreError):
+        c.step(np.zeros(8), np.zeros(8), [0, 0, 0], [0, 0, 0], [0, 0, 0], dt=0.0)
+    plan = native.traj_plan((0, 0, 0), (2, 1, 0), scheme="mifdc")
+    assert plan.outcome == "shortest" and 1.5 < plan.duration < 3.0
+    assert native.traj_check((0, 0, 0), (2, 1, 0), (0, 0, 0, 0), plan.duration)[0]
+    assert native.traj_plan((0, 0, 0), (2, 1, 0), request="reject", t_request=0.5).outcome == "rejected"

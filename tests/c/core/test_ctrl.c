@@ -154,6 +154,31 @@ static void test_ctrl_rejects_invalid_inputs(void **state)
     assert_int_equal(pcw_ctrl_step(&s, &p, &js, &ref, &mode, 0.002f, NULL), PCW_ERR_ARG);
 }
 
+static void test_ctrl_inverse_dynamics_is_the_model(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    const float phi[4] = {0.4f, -0.3f, 1.9f, -2.5f};
+    pcw_kin_t k;
+    pcw_kin_update(&k, &p, phi);
+    const pcw_vec3_t x = {{0.6f, -0.3f, 0.4f}}, a = {{1.0f, 0.5f, -0.7f}};
+    pcw_vec3_t f_on, f_off, mu, lxdd, fr;
+    pcw_mat3_t lam;
+    assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &x, &a, true, &f_on), PCW_OK);
+    assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &x, &a, false, &f_off), PCW_OK);
+    pcw_dyn_model(&p, &k, &x, &lam, &mu);
+    pcw_mat3_mulv(&lam, &a, &lxdd);
+    float qd[8], sd[4];
+    pcw_kin_joint_rates(&k, &x, qd, sd);
+    pcw_ground_fres(&p, &k, qd, sd, &fr);
+    for (int j = 0; j < 3; j++) {
+        assert_near(f_off.v[j], lxdd.v[j] + mu.v[j], 1e-5, 200, "F* = Lambda* xdd + mu*");
+        assert_near(f_on.v[j], lxdd.v[j] + mu.v[j] - fr.v[j], 1e-5, 300, "F* + F_comp");
+    }
+    const pcw_vec3_t bad = {{0, NAN, 0}};
+    assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &bad, &a, true, &f_on), PCW_ERR_NONFINITE);
+}
+
 typedef struct {
     double rms, max_err, final_err, max_torque_ratio;
     int scaled_steps;
@@ -264,6 +289,7 @@ int main(void)
         cmocka_unit_test(test_ctrl_integral_clamped_and_reset),
         cmocka_unit_test(test_ctrl_slip_detected),
         cmocka_unit_test(test_ctrl_rejects_invalid_inputs),
+        cmocka_unit_test(test_ctrl_inverse_dynamics_is_the_model),
         cmocka_unit_test(test_ctrl_closed_loop_tracking),
     };
     return cmocka_run_group_tests_name("ctrl", tests, NULL, NULL);

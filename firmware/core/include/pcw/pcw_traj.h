@@ -137,7 +137,8 @@ typedef struct {
 } pcw_traj_plan_result_t;
 
 /* Starts a plan from start (current pose) to goal with the current steering angles phi0 and
- * the scheme used for the torque check. request = SHORTEST ignores t_request. Returns
+ * the scheme used for the torque check. Zero-initialise a planner (= {0} or memset) before its
+ * first begin; afterwards begin may be called again once a plan is done or aborted. request = SHORTEST ignores t_request. Returns
  * PCW_ERR_BUSY if a plan is running (abort it first). */
 pcw_status_t pcw_traj_plan_begin(pcw_traj_planner_t *pl, const pcw_params_t *p,
                                  pcw_dist_scheme_t scheme, const pcw_vec3_t *start,
