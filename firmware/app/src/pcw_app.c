@@ -262,6 +262,7 @@ void pcw_app_abort_move(pcw_app_t *app)
                         app->goal_status == PCW_APP_GOAL_STRETCHED;
     if (active && app->goal_status != PCW_APP_GOAL_NONE && app->goal_status != PCW_APP_GOAL_DONE) {
         app->goal_status = PCW_APP_GOAL_ABORTED;
+        app->goal_counter = app->move_counter;
     }
 }
 
@@ -350,6 +351,7 @@ void pcw_app_start_goal(pcw_app_t *app, const pcw_vec3_t *goal, float duration, 
         req = app->cfg.goal_stretch ? PCW_TRAJ_REQUEST_STRETCH : PCW_TRAJ_REQUEST_REJECT;
     }
     app->goal_counter = counter;
+    app->move_counter = counter;
     app->plan_fail = PCW_TRAJ_FAIL_NONE;
     app->plan_outcome = PCW_TRAJ_OUTCOME_NONE;
     const pcw_status_t st = pcw_traj_plan_begin(&app->planner, &app->params, app->mode.scheme,
@@ -371,6 +373,7 @@ static void plan_iterate(pcw_app_t *app)
     if (st != PCW_OK) {
         pcw_traj_plan_abort(&app->planner);
         app->planning = false;
+        app->goal_counter = app->move_counter;
         app->goal_status = PCW_APP_GOAL_REJECTED_UNSAFE;
         app->plan_fail = PCW_TRAJ_FAIL_NUMERIC;
         return;
@@ -379,6 +382,7 @@ static void plan_iterate(pcw_app_t *app)
         return;
     }
     app->planning = false;
+    app->goal_counter = app->move_counter;
     pcw_traj_plan_result_t res;
     st = pcw_traj_plan_result(&app->planner, &res);
     app->plan_fail = app->planner.check.fail;
@@ -484,6 +488,7 @@ static void update_reference(pcw_app_t *app, float dt)
         if (app->traj_t >= app->traj.duration) {
             app->hold = app->traj.goal;
             app->goal_status = PCW_APP_GOAL_DONE;
+            app->goal_counter = app->move_counter;
             app->state = PCW_APP_STATE_ENABLED;
         }
         break;

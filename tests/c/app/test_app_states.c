@@ -237,6 +237,7 @@ static void test_app_states_move_to_goal(void **state)
     tu_cycle(fx);
     assert_int_equal(rej(fx, PCW_APP_REJ_NOT_ALLOWED), 1);
     assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_REJECTED_STATE);
+    assert_int_equal(tu_info(fx).goal_counter, 1); /* the second goal frame */
     /* Let the first one run: planning is bounded, the move reaches its goal. */
     assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 2000));
     const pcw_app_info_t mv = tu_info(fx);
@@ -246,6 +247,8 @@ static void test_app_states_move_to_goal(void **state)
     tu_cycles(fx, 30);
     const pcw_app_info_t done = tu_info(fx);
     assert_int_equal(done.goal_status, PCW_APP_GOAL_DONE);
+    assert_int_equal(done.goal_counter, 0); /* DONE refers to the first goal again */
+    assert_int_equal(fx->status.goal_counter, 0);
     assert_true(fabsf(done.pose.v[0] - 0.2f) < 0.01f);
     assert_true(fabsf(done.pose.v[1] - 0.1f) < 0.01f);
     assert_int_equal(fx->status.goal_status, PCW_APP_GOAL_DONE);

@@ -259,7 +259,8 @@ typedef struct {
     pcw_traj_outcome_t plan_outcome;
     pcw_traj_fail_t plan_fail;
     pcw_app_goal_status_t goal_status;
-    uint8_t goal_counter;
+    uint8_t goal_counter;  /* the goal GoalStatus refers to */
+    uint8_t move_counter;  /* the goal being planned or run */
     pcw_app_stop_t stop;
 
     /* outputs */
