@@ -180,7 +180,20 @@ test-target-host: $(TGT_HOST_BIN) firmware
 
 test-target: test-target-host test-target-qemu
 
-TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o
+# Golden vectors from the numpy reference (tests/target/gen_vectors.py).
+TGT_VECTORS_H := $(TGT_OUT)/gen/tgt_vectors.h
+$(TGT_VECTORS_H): $(TGT_DIR)/gen_vectors.py $(wildcard host_sim/pcwsim/reference/*.py) | $(VENV_STAMP)
+	@mkdir -p $(@D)
+	@$(PY) $(TGT_DIR)/gen_vectors.py $@
+$(TGT_OUT)/obj/test_vectors_m4.o: $(TGT_DIR)/test_vectors_m4.c $(TGT_VECTORS_H)
+	@mkdir -p $(@D)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(TGT_OUT)/gen -c $< -o $@
+$(TGT_OUT)/obj/test_core_m4.o: $(TGT_DIR)/test_core_m4.c $(TGT_DIR)/tgt_check.h $(TGT_DIR)/semihost.h
+	@mkdir -p $(@D)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DPCW_HAVE_VECTORS -c $< -o $@
+
+TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o \
+                     $(TGT_OUT)/obj/test_vectors_m4.o
 $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 
