@@ -11,6 +11,23 @@ DEFAULT_BITRATE = 1_000_000
 INFO_TIMEOUT_S = 2.5
 
 
+def _bus_option(text: str) -> tuple[str, object]:
+    key, sep, raw = text.partition("=")
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    value: object = raw
+    if raw.lower() in ("true", "false"):
+        value = raw.lower() == "true"
+    else:
+        for conv in (int, float):
+            try:
+                value = conv(raw)
+                break
+            except ValueError:
+                pass
+    return key, value
+
+
 def add_interface_args(parser: argparse.ArgumentParser) -> None:
     """The python-can interface flags every bus-using subcommand takes (one definition)."""
     group = parser.add_argument_group("CAN interface")
@@ -21,6 +38,10 @@ def add_interface_args(parser: argparse.ArgumentParser) -> None:
                        help=f"interface channel (default: {DEFAULT_CHANNEL})")
     group.add_argument("-b", "--bitrate", type=int, default=DEFAULT_BITRATE,
                        help=f"bit rate in bit/s, where the interface sets it (default: {DEFAULT_BITRATE})")
+    group.add_argument("-O", "--bus-option", action="append", default=[], metavar="KEY=VALUE",
+                       type=_bus_option,
+                       help="extra keyword argument for can.Bus, repeatable (numbers and "
+                       "true/false are converted), e.g. -O realtime_factor=5 for pcwsim, -O fd=true")
 
 
 def add_session_args(parser: argparse.ArgumentParser) -> None:

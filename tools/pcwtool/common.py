@@ -41,6 +41,7 @@ def open_bus(args: argparse.Namespace) -> can.BusABC:
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate:
         kwargs["bitrate"] = args.bitrate
+    kwargs.update(dict(getattr(args, "bus_option", []) or []))
     try:
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as exc:

@@ -1,8 +1,9 @@
 """pcwtool param list|get|set: the controller's parameter service (HostParamRequest/Response).
 
-Parameters are addressed by index on the bus. Names and units come from the control core's
-descriptor table (firmware/core pcw_params.h: pcw_params_count/describe) through pcwsim.native
-when the core library is built; without it pcwtool falls back to indices. The controller itself
+Parameters are addressed by index on the bus. Names and units come from the SIL library
+(pcw_sil_param_name/unit: the firmware's whole table) or the control core's descriptor table
+(pcw_params.h, through pcwsim.native) when those are built; without them pcwtool falls back to
+indices. The controller itself
 answers the ranges and defaults (DESCRIBE), so those never depend on the host's copy.
 """
 from __future__ import annotations
@@ -23,34 +24,38 @@ class Descriptor:
 
 
 def host_descriptors() -> list[Descriptor] | None:
-    """Names and units by index from the core library, or None when it is not available."""
+    """Names and units by index, or None when no library that knows them is built.
+
+    First the SIL library (libpcw_sil.so: the firmware's whole parameter service, core parameters
+    then app_*), else the core's descriptor table through pcwsim.native (the core parameters
+    only, which come first in the service)."""
+    return _sil_descriptors() or _core_descriptors()
+
+
+def _sil_descriptors() -> list[Descriptor] | None:
+    import ctypes
+
     try:
-        from pcwsim import native  # the core library over ctypes (another part of the project)
-    except Exception:  # noqa: BLE001 - not built, or not importable: fall back to indices
+        from pcwsim import sil
+
+        lib = ctypes.CDLL(str(sil.find_library()))
+        lib.pcw_sil_param_count.restype = ctypes.c_uint32
+        lib.pcw_sil_param_name.restype = ctypes.c_char_p
+        lib.pcw_sil_param_name.argtypes = [ctypes.c_uint32]
+        lib.pcw_sil_param_unit.restype = ctypes.c_char_p
+        lib.pcw_sil_param_unit.argtypes = [ctypes.c_uint32]
+        return [Descriptor(lib.pcw_sil_param_name(i).decode(), lib.pcw_sil_param_unit(i).decode())
+                for i in range(int(lib.pcw_sil_param_count()))]
+    except Exception:  # noqa: BLE001 - not built or not importable: try the next source
         return None
-    for fn_name in ("param_descriptors", "params_descriptors"):
-        fn = getattr(native, fn_name, None)
-        if fn is None:
-            continue
-        try:
-            out = []
-            for d in fn():
-                get = (lambda k: d[k]) if isinstance(d, dict) else (lambda k: getattr(d, k))
-                out.append(Descriptor(str(get("name")), str(get("unit"))))
-            return out
-        except Exception:  # noqa: BLE001
-            return None
-    count, describe = getattr(native, "params_count", None), getattr(native, "params_describe", None)
-    if count is None or describe is None:
-        return None
+
+
+def _core_descriptors() -> list[Descriptor] | None:
     try:
-        out = []
-        for i in range(int(count())):
-            d = describe(i)
-            get = (lambda k: d[k]) if isinstance(d, dict) else (lambda k: getattr(d, k))
-            out.append(Descriptor(str(get("name")), str(get("unit"))))
-        return out
-    except Exception:  # noqa: BLE001
+        from pcwsim import native
+
+        return [Descriptor(str(d.name), str(d.unit)) for d in native.param_descriptors()]
+    except Exception:  # noqa: BLE001 - not built or not importable: indices only
         return None
 
 
@@ -129,13 +134,16 @@ def _run(args: argparse.Namespace) -> int:
     import sys
 
     from pcwtool.common import Session, open_bus
+    from pcwtool.errors import CommandFailed
 
     with open_bus(args) as bus, Session(bus) as session:
         session.check_version(args.info_timeout)
         client = ParamClient(session, args.timeout)
         names = host_descriptors()
         n = client.count()
-        if names is not None and len(names) != n:
+        if names is not None and len(names) > n:
+            # The core parameters come first, so a shorter host table still names a prefix;
+            # a longer one belongs to another firmware.
             print(f"pcwtool: warning: the host's descriptor table has {len(names)} parameters, the "
                   f"controller {n}: showing indices only", file=sys.stderr)
             names = None
@@ -156,10 +164,13 @@ def _run(args: argparse.Namespace) -> int:
             from pcwtool.errors import ToolError
             raise ToolError(f"parameter index {index} out of range: the controller has {n}")
         name, unit = _label(index, names)
-        if args.action == "get":
-            value = float(client.request("GET", index)["Value"])
-        else:
-            value = float(client.request("SET", index, "VALUE", args.value)["Value"])
+        try:
+            if args.action == "get":
+                value = float(client.request("GET", index)["Value"])
+            else:
+                value = float(client.request("SET", index, "VALUE", args.value)["Value"])
+        except CommandFailed as exc:
+            raise CommandFailed(f"{name}: {exc}") from None
         print(f"{name} = {value:.9g} {unit}".rstrip())
     return 0
 
