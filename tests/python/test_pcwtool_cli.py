@@ -202,3 +202,13 @@ def test_consecutive_runs_stay_in_counter_sequence(channel):
             assert run(channel, "enable") == 0
             assert run(channel, "disable") == 0
         assert ctrl.real_commands == ["ENABLE", "DISABLE"] * 3
+
+
+def test_reset_pose(channel, capsys):
+    with FakeCtrl(channel) as ctrl:
+        ctrl.pose = [1.0, 2.0, 0.5]
+        assert run(channel, "reset-pose") == 0
+        assert ctrl.pose == [0.0, 0.0, 0.0]
+        ctrl.state = "ENABLED"
+        assert run(channel, "reset-pose") == 2
+    assert "RESET_POSE rejected by the controller in state ENABLED" in capsys.readouterr().err

@@ -126,6 +126,8 @@ class FakeCtrl:
             self.state, self._goal = "IDLE", None
         elif cmd == "CLEAR_FAULT" and self.state in ("FAULT", "ESTOP"):
             self.state, self.fault = "IDLE", "NONE"
+        elif cmd == "RESET_POSE" and self.state == "IDLE":
+            self.pose = [0.0, 0.0, 0.0]
         elif cmd == "NOP":
             pass
         else:
