@@ -591,8 +591,10 @@ static void boot(pcw_app_t *app)
         app->state = PCW_APP_STATE_IDLE;
     }
     app->next_tick_us = app->now_us;
+    /* Stagger the telemetry by one control period per message so the 20 ms group does not
+     * leave in one burst (the first of each still goes out within PCW_APP_TLM_COUNT ticks). */
     for (size_t i = 0; i < PCW_APP_TLM_COUNT; i++) {
-        app->tlm_due_us[i] = app->now_us;
+        app->tlm_due_us[i] = app->now_us + (uint64_t)i * app->cfg.control_period_us;
     }
 }
 

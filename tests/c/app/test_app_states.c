@@ -47,10 +47,14 @@ static void test_app_states_boot_to_idle(void **state)
     tu_step(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
     assert_int_equal(tu_fault(fx), PCW_APP_FAULT_NONE);
-    /* The first tick sends zero torque and the first telemetry. */
+    /* The first tick sends zero torque and the first status; the other telemetry follows
+     * one message per tick (staggered). */
     assert_int_equal(fx->tx_count[PCW_CAN_DRIVE_CMD12_FRAME_ID], 1);
     assert_int_equal(fx->tx_count[PCW_CAN_DRIVE_CMD34_FRAME_ID], 1);
     assert_true(fx->have_status);
+    assert_int_equal(fx->tx_count[PCW_CAN_CTRL_POSE_FRAME_ID], 0);
+    tu_cycles(fx, PCW_APP_TLM_COUNT);
+    assert_int_equal(fx->tx_count[PCW_CAN_CTRL_INFO_FRAME_ID], 1);
     assert_int_equal(fx->status.state, PCW_APP_STATE_IDLE);
     assert_int_equal(fx->info.protocol_version, PCW_PROTOCOL_VERSION);
     assert_int_equal(fx->info.control_period, 2000);
