@@ -1,8 +1,8 @@
 """What the subcommands share: the interface flags, the bus, and a session with the controller.
 
 A Session is what every command that commands the robot uses:
-- it sends HostHeartbeat every 50 ms from python-can's cyclic sender (a background thread, with a
-  modifier callback that advances the Counter and recomputes the CRC of every frame);
+- it sends HostHeartbeat every 50 ms from python-can's cyclic sender (the 16 frames of a counter
+  cycle in turn: the kernel's broadcast manager on SocketCAN, a background thread elsewhere);
 - it decodes the controller's frames with pcwproto (a can.Notifier listener) and keeps the latest
   of each message;
 - it checks CtrlInfo.ProtocolVersion and refuses a firmware newer than this tool;
@@ -80,7 +80,7 @@ class Session:
         self._heartbeat_task: can.broadcastmanager.CyclicSendTaskABC | None = None
         self._want_heartbeat = heartbeat
         self._notifier: can.Notifier | None = None
-        self.heartbeats_sent = 0
+        self._heartbeat_started = 0.0
         self._commands_synced = False
 
     # -- life cycle -------------------------------------------------------------------------
@@ -100,19 +100,14 @@ class Session:
             self._notifier = None
 
     def start_heartbeat(self) -> None:
+        """HostHeartbeat every period from python-can's cyclic sender: the 16 frames of one
+        counter cycle, each with its Counter and CRC, sent in turn (on SocketCAN the kernel's
+        broadcast manager times them; elsewhere python-can's sender thread)."""
         if self._heartbeat_task is not None:
             return
-        sender = self._sender("HostHeartbeat")
-        first = pcwproto.encode("HostHeartbeat", {}, counter=sender.next())
-
-        def advance(msg: can.Message) -> None:
-            # Called by python-can before every send after the first: new Counter, new CRC.
-            msg.data = bytearray(pcwproto.encode_data("HostHeartbeat", {}, sender.next()))
-            self.heartbeats_sent += 1
-
-        self.heartbeats_sent = 1
-        self._heartbeat_task = self.bus.send_periodic(first, self._heartbeat_period,
-                                                      modifier_callback=advance)
+        frames = [pcwproto.encode("HostHeartbeat", {}, counter=c) for c in range(e2e.COUNTER_MOD)]
+        self._heartbeat_task = self.bus.send_periodic(frames, self._heartbeat_period)
+        self._heartbeat_started = time.monotonic()
 
     def stop_heartbeat(self) -> None:
         if self._heartbeat_task is not None:
@@ -210,9 +205,9 @@ class Session:
         and its receiver may drop the first one of a new run as out of sequence."""
         if self._heartbeat_task is None:
             return
-        deadline = time.monotonic() + beats * self._heartbeat_period * 3
-        while self.heartbeats_sent < beats and time.monotonic() < deadline:
-            time.sleep(self._heartbeat_period / 5)
+        left = self._heartbeat_started + beats * self._heartbeat_period - time.monotonic()
+        if left > 0:
+            time.sleep(left)
 
     def sync_commands(self) -> None:
         """Bring the HostCommand counter in sequence with the controller's receiver.
