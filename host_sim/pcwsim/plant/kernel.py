@@ -139,8 +139,8 @@ class Kernel:
             rdi = nu[7 + i]
             z0.append((vx - w * pwy[i] + b * s * f - r * c * rdi,
                        vy + w * pwx[i] - b * c * f - r * s * rdi, rdi, w - f))
-            geo.append((s1 * s, -s1 * c, bw, b * s, b * c, hh + 2.0 * hb * cpi + bb,
-                        hb * cpi + bb, r * c, r * s, r * h * spi, pwx[i], pwy[i], rphi, rrho))
+            geo.append((s, c, s * s, s * c, c * c, bw, hh + 2.0 * hb * cpi + bb, hb * cpi + bb,
+                        h * spi, pwx[i], pwy[i], rphi, rrho))
         kc, kr, kt = self.kc, self.kr, self.kt
         kmc, kmr, kmt = self.kmax_c, self.kmax_r, self.kmax_t
         e2c, e2r, e2t = self.e2c, self.e2r, self.e2t
@@ -148,40 +148,41 @@ class Kernel:
         it = 0
         while True:
             it += 1
+            # Core of H and its Schur complement over the eight diagonal unknowns. Per wheel
+            # the phi column is u = [beta s, -beta c, u2] (beta = s1 + k b) and the rho column
+            # v = k r [-c, -s, h sin phi]: the products below are u u^T / d and v v^T / e.
             a00 = a11 = mt
             a01 = 0.0
             a02, a12, a22 = -py, px, mww
             q0, q1, q2 = r0, r1, r2
             cols = []
             for i in range(4):
-                (m0, m1, bw, bs, bc, g22, gwp, rc, rs, rhsp, x, y, rphi, rrho) = geo[i]
+                (s, c, ss, sc, cc, bw, g22, gwp, hsp, x, y, rphi, rrho) = geo[i]
                 k = dt * kc[i]
                 ktt = dt * kt[i]
-                a00 += k
-                a11 += k
-                a02 -= k * y
-                a12 += k * x
-                a22 += k * g22 + ktt
-                u0 = m0 + k * bs
-                u1 = m1 - k * bc
+                beta = s1 + k * b
                 u2 = bw - k * gwp - ktt
                 iu = 1.0 / (dphi + k * bb + ktt)
-                v0 = -k * rc
-                v1 = -k * rs
-                v2 = k * rhsp
-                iv = 1.0 / (ispin + k * rr + dt * kr[i])
-                pu0, pu1, pu2 = u0 * iu, u1 * iu, u2 * iu
-                pv0, pv1, pv2 = v0 * iv, v1 * iv, v2 * iv
-                a00 -= u0 * pu0 + v0 * pv0
-                a11 -= u1 * pu1 + v1 * pv1
-                a01 -= u0 * pu1 + v0 * pv1
-                a02 -= u0 * pu2 + v0 * pv2
-                a12 -= u1 * pu2 + v1 * pv2
-                a22 -= u2 * pu2 + v2 * pv2
-                q0 -= pu0 * rphi + pv0 * rrho
-                q1 -= pu1 * rphi + pv1 * rrho
-                q2 -= pu2 * rphi + pv2 * rrho
-                cols.append((pu0, pu1, pu2, rphi * iu, pv0, pv1, pv2, rrho * iv))
+                kr_ = k * r
+                iv = 1.0 / (ispin + kr_ * r + dt * kr[i])
+                bu = beta * beta * iu
+                bv = kr_ * kr_ * iv
+                t = beta * u2 * iu
+                tvh = bv * hsp
+                a00 += k - bu * ss - bv * cc
+                a11 += k - bu * cc - bv * ss
+                a01 += (bu - bv) * sc
+                a02 -= k * y + s * t - c * tvh
+                a12 += k * x + c * t + s * tvh
+                a22 += k * g22 + ktt - u2 * u2 * iu - tvh * hsp
+                tu = rphi * iu
+                tv = rrho * iv
+                btu = beta * tu
+                ktv = kr_ * tv
+                q0 -= s * btu - c * ktv
+                q1 += c * btu + s * ktv
+                q2 -= u2 * tu + hsp * ktv
+                cols.append((beta * iu, u2 * iu, tu, kr_ * iv, tv))
             # 3x3 SPD solve (Cholesky) of the Schur complement.
             l00 = math.sqrt(a00)
             l10 = a01 / l00
@@ -202,14 +203,15 @@ class Kernel:
             z = []
             moved = False
             for i in range(4):
-                pu0, pu1, pu2, tu, pv0, pv1, pv2, tv = cols[i]
-                fd = tu - pu0 * x0 - pu1 * x1 - pu2 * x2
-                rd = tv - pv0 * x0 - pv1 * x1 - pv2 * x2
+                biu, u2iu, tu, kriv, tv = cols[i]
+                g = geo[i]
+                s, c = g[0], g[1]
+                fd = tu - biu * (s * x0 - c * x1) - u2iu * x2
+                rd = tv + kriv * (c * x0 + s * x1 - g[8] * x2)
                 out[3 + i] = fd
                 out[7 + i] = rd
-                g = geo[i]
-                zx = x0 - x2 * g[11] + g[3] * fd - g[7] * rd
-                zy = x1 + x2 * g[10] - g[4] * fd - g[8] * rd
+                zx = x0 - x2 * g[10] + b * s * fd - r * c * rd
+                zy = x1 + x2 * g[9] - b * c * fd - r * s * rd
                 zt = x2 - fd
                 z.append((zx, zy, rd, zt))
                 a = kmc[i] / math.sqrt(zx * zx + zy * zy + e2c)
