@@ -334,6 +334,77 @@ static void test_app_states_disable_while_moving_stops(void **state)
     assert_zero_torque(fx);
 }
 
+static void test_app_states_estop_while_moving(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 1.0f, 3.0f);
+    tu_cycles(fx, 500);
+    assert_true(fx->nonzero_torque_seen);
+    tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
+    tu_step(fx); /* no tick needed: zero torque goes out with the command */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_ABORTED);
+    assert_zero_torque(fx);
+}
+
+/* In STOPPING: DISABLE is accepted (already stopping), ENABLE and goals are refused, ESTOP wins. */
+static void test_app_states_stopping_commands(void **state)
+{
+    tu_fx_t *fx = *state;
+    start_move(fx, 1.0f, 3.0f);
+    tu_cycles(fx, 500);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_STOPPING);
+    const uint32_t na = tu_counters(fx).rejects[PCW_APP_REJ_NOT_ALLOWED];
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_counters(fx).rejects[PCW_APP_REJ_NOT_ALLOWED], na);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    tu_goal(fx, 0.0f, 0.0f, 0.0f, 0.0f);
+    tu_cycle(fx);
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_counters(fx).rejects[PCW_APP_REJ_NOT_ALLOWED], na + 3u);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_STOPPING);
+    tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
+    tu_step(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+    assert_zero_torque(fx);
+}
+
+/* In FAULT: only CLEAR_FAULT and ESTOP act; ENABLE, DISABLE, RESET_POSE, goals are refused. */
+static void test_app_states_fault_commands(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->drive_status[0] = 2;
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    fx->drive_status[0] = 0;
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    tu_command(fx, PCW_APP_CMD_RESET_POSE, 0, 0, 0);
+    tu_cycle(fx);
+    tu_goal(fx, 0.1f, 0.0f, 0.0f, 0.0f);
+    tu_cycle(fx);
+    assert_int_equal(tu_counters(fx).rejects[PCW_APP_REJ_NOT_ALLOWED], 4);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
+    assert_int_equal(tu_fault(fx), PCW_APP_FAULT_DRIVE_FAULT);
+    tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ESTOP);
+    tu_command(fx, PCW_APP_CMD_CLEAR_FAULT, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+    tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+}
+
 static void test_app_states_host_timeout_enabled(void **state)
 {
     tu_fx_t *fx = *state;
@@ -639,6 +710,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_stretched, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_rejected_without_stretch, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_disable_while_moving_stops, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_estop_while_moving, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_stopping_commands, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_fault_commands, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_host_timeout_enabled, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_host_timeout_boundary, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_only_valid_heartbeats_feed, setup, teardown),
