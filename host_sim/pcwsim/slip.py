@@ -14,9 +14,11 @@ Scoring, per wheel, on the frames the host receives:
   (default: the firmware's own slip_threshold, so both sides judge the same speed);
 - an episode is a maximal stretch of truth slip; episodes shorter than `min_episode_s` are
   ignored (the regularised contact has sub-millisecond micro-slip at reversals);
-- detected: a flag for that wheel while the episode lasts or within `grace_s` after it ends
-  (the telemetry period); delay = first flag time - episode onset;
-- false alarm: a flagged telemetry sample with no truth slip on that wheel within `grace_s`.
+- detected: a flag for that wheel while the episode lasts or within one telemetry period after
+  it ends; delay = first flag time - episode onset;
+- false alarm: a flagged telemetry sample with no truth slip on that wheel within one period;
+- time coverage (sample_detection_rate): of the telemetry samples at which a wheel truly slips,
+  the share that carries its flag. This is the number that shows the residual's blind spot.
 A second run on the nominal floor (mu = 0.6, same move) counts false alarms where nothing slips.
 Note what the residual cannot see: if all four wheels slip consistently with one rigid motion,
 `e` stays zero (it measures disagreement between wheels, not motion against the ground).
@@ -108,6 +110,11 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
                 near = (t >= tf[k] - grace) & (t <= tf[k] + grace)
                 if not truth[near, i].any():
                     fa += 1
+        # time coverage: of the telemetry samples at which a wheel truly slips, the flagged share
+        idx = np.clip(np.searchsorted(t, tf - 1e-9), 0, len(t) - 1)
+        tr_s = truth[idx]                              # (n_samples, 4)
+        n_truth = int(tr_s.sum())
+        n_hit = int((tr_s & flags).sum())
         dur = float(t[-1] - t[0] + dt)
         out["sources"][src] = {
             "label": label,
@@ -118,6 +125,8 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
             "delay_mean_s": float(np.mean(delays)) if delays else None,
             "delay_median_s": float(np.median(delays)) if delays else None,
             "delay_max_s": float(np.max(delays)) if delays else None,
+            "truth_slip_samples": n_truth,
+            "sample_detection_rate": (n_hit / n_truth) if n_truth else None,
             "flagged_samples": flagged,
             "false_alarm_samples": fa,
             "false_alarms_per_s": fa / dur,
@@ -156,16 +165,17 @@ def run_and_analyse(progress_desc: str | None = "slip scenario", goal=(2.0, 1.0,
 def table(res: dict) -> str:
     lines = ["slip detection (firmware residual vs plant ground truth)",
              f"{'floor':10s} {'source':44s} {'episodes':>8s} {'detected':>8s} {'rate':>6s} "
-             f"{'delay mean/max [ms]':>20s} {'false alarms':>12s}"]
+             f"{'delay mean/max [ms]':>20s} {'coverage':>8s} {'false alarms':>12s}"]
     for key in ("slippery", "nominal"):
         r = res[key]
         for src, s in r["sources"].items():
             rate = "-" if s["detection_rate"] is None else f"{s['detection_rate']:.2f}"
             dl = "-" if s["delay_mean_s"] is None else \
                 f"{s['delay_mean_s'] * 1e3:.0f} / {s['delay_max_s'] * 1e3:.0f}"
+            cov = "-" if s["sample_detection_rate"] is None else f"{s['sample_detection_rate']:.2f}"
             lines.append(f"{key + ' mu=' + format(r['plant_mu'], 'g'):10s} {s['label']:44s} "
                          f"{s['episodes']:8d} {s['detected']:8d} {rate:>6s} {dl:>20s} "
-                         f"{s['false_alarm_samples']:12d}")
+                         f"{cov:>8s} {s['false_alarm_samples']:12d}")
     return "\n".join(lines)
 
 

@@ -115,3 +115,16 @@ def test_drive_traffic_option_and_clean_shutdown():
     assert not b._thread.is_alive()
     with pytest.raises(can.CanOperationError):
         b.send(can.Message(arbitration_id=0x80, data=b"\0\0", is_extended_id=False))
+
+
+def test_pcwtool_works_against_the_simulation():
+    import subprocess
+    import sys
+    from pathlib import Path
+    tool = Path(sys.executable).with_name("pcwtool")
+    if not tool.exists():
+        pytest.skip("pcwtool is not installed in this environment")
+    out = subprocess.run([str(tool), "status", "--interface", "pcwsim"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "IDLE" in out.stdout and "lockstep YES" in out.stdout
