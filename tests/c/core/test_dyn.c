@@ -90,6 +90,7 @@ typedef struct {
     double vel[PCW_DYN_NUM_BODIES][2]; /* world */
     double w[PCW_DYN_NUM_BODIES];
     double s[PCW_DYN_NUM_BODIES];
+    double heading[PCW_DYN_NUM_BODIES]; /* world yaw angle of the body */
 } body_motion_t;
 
 static void body_motion_at(const pcw_params_t *p, const float phi0[4], const pcw_vec3_t *x, double t, body_motion_t *bm)
@@ -121,6 +122,9 @@ static void body_motion_at(const pcw_params_t *p, const float phi0[4], const pcw
         bm->vel[j][1] = s * v[0] + c * v[1];
         bm->w[j] = (double)b[j].jw[0] * x->v[0] + (double)b[j].jw[1] * x->v[1] + (double)b[j].jw[2] * x->v[2];
         bm->s[j] = (double)b[j].js[0] * x->v[0] + (double)b[j].js[1] * x->v[1] + (double)b[j].js[2] * x->v[2];
+        /* forks and wheels point along u_i: heading theta + beta_i - phi_i */
+        const bool swivels = b[j].kind == PCW_DYN_BODY_FORK || b[j].kind == PCW_DYN_BODY_WHEEL;
+        bm->heading[j] = th + (swivels ? (double)p->beta[b[j].wheel] - (double)phi[b[j].wheel] : 0.0);
     }
 }
 
@@ -158,6 +162,8 @@ static void test_dyn_mu_against_body_motion_finite_differences(void **state)
                 const double vfd = (bp.pos[j][a] - bm.pos[j][a]) / (2 * h);
                 assert_near(vfd, b0.vel[j][a], 2e-3, 1, "body velocity vs FD of its position");
             }
+            assert_near((bp.heading[j] - bm.heading[j]) / (2 * h), b0.w[j], 2e-3, 1 + fabs(b0.w[j]),
+                        "body yaw rate vs FD of its heading");
             /* world acceleration; at t = 0 world and base axes coincide */
             const double ax = (bp.vel[j][0] - bm.vel[j][0]) / (2 * h);
             const double ay = (bp.vel[j][1] - bm.vel[j][1]) / (2 * h);
