@@ -209,3 +209,17 @@ def test_truth_matches_the_body_model():
     e = pc[1] - pc[0]
     assert tr["internal_pairs"][0] == pytest.approx(0.5 * (f[0] - f[1]) @ e / np.linalg.norm(e))
     assert tr["energy"] == pytest.approx(b.kinetic_energy(p.nu))
+
+
+def test_static_loads_balance_the_weight_and_its_moments():
+    par = PlantParams()
+    np.testing.assert_allclose(par.q, 310.49, atol=0.01)          # Table I
+    off = PlantParams(m_payload=100.0, p_payload=(0.08, -0.03))
+    q = off.q
+    b = np.radians([45, 135, 225, 315])
+    ps = 0.219 * np.stack([np.cos(b), np.sin(b)], axis=1)
+    assert q.sum() == pytest.approx(off.m_total * G_ACC)
+    # moments about the centre: the robot's own masses are symmetric, only the payload's count
+    np.testing.assert_allclose(q @ ps, 100.0 * G_ACC * np.array([0.08, -0.03]), atol=1e-9)
+    assert q[0] > q[1] and q[3] > q[2]                            # front wheels carry more
+    assert PlantParams(q_load=(100, 200, 300, 400)).q.tolist() == [100, 200, 300, 400]

@@ -95,3 +95,21 @@ def test_ten_seconds_at_5khz_stays_finite_under_random_torques():
     assert worst_ratio < 1.02
     err = p.energy() - (p.work_motor - p.work_diss)
     assert abs(err) < 1e-2 * (abs(p.work_motor) + p.work_diss)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_angles = st.lists(st.floats(-np.pi, np.pi), min_size=4, max_size=4)
+_speeds = st.lists(st.floats(-1.0, 1.0), min_size=11, max_size=11)
+
+
+@settings(max_examples=150, deadline=None)
+@given(phi=_angles, nu=_speeds, scale=st.floats(0.0, 3.0), mu=st.sampled_from([0.1, 0.6, 1.0]))
+def test_a_step_without_torque_never_gains_energy(phi, nu, scale, mu):
+    """From any state, slipping or not, one unforced step loses energy (implicit dissipation)."""
+    p = Plant(PlantParams(mu=mu))
+    p.reset(phi=phi, nu=np.asarray(nu) * SCALE * scale)
+    e0 = p.energy()
+    p.step(np.zeros(8))
+    assert p.energy() <= e0 * (1.0 + 1e-12) + 1e-15
+    assert p.work_diss >= 0.0

@@ -32,8 +32,8 @@ class PlantParams:
     """Everything the plant's physics needs. Units SI; angles in radians.
 
     Geometry and masses default to MATH.md §3 / Table I. ``q_load`` (vertical load per wheel,
-    4 values) defaults to the static distribution ``m_total g / 4``, which is exact for the
-    symmetric layout with a centred payload; pass it explicitly otherwise.
+    4 values) defaults to the static distribution (``static_loads``): ``m_total g / 4`` for the
+    symmetric layout with a centred payload. Loads stay constant during a run (no load transfer).
     """
 
     r: float = 0.055                 # wheel radius
@@ -53,7 +53,7 @@ class PlantParams:
     mu_o: float = 0.4                # cohesion coefficient of the turning resistance
     patch_a: float = 0.027
     patch_b: float = 0.021
-    q_load: tuple | None = None      # vertical load per wheel [N]; None: m_total g / 4
+    q_load: tuple | None = None      # vertical load per wheel [N]; None: static distribution
     # Regularisation speeds of the three Coulomb laws (see README.md, "Friction law").
     eps_slip: float = 1e-3           # contact slip speed [m/s] at which |F| = mu Q / sqrt(2)
     eps_roll: float = 1e-2           # wheel spin rate [rad/s] for the rolling resistance
@@ -71,11 +71,30 @@ class PlantParams:
 
     @property
     def q(self) -> np.ndarray:
-        """Vertical load per wheel [N] (4,)."""
+        """Vertical load per wheel [N] (4,): ``q_load`` if given, else the static distribution."""
         if self.q_load is None:
-            return np.full(4, self.m_total * G_ACC / 4.0)
+            return self.static_loads()
         q = np.asarray(self.q_load, dtype=float).reshape(4)
         return q.copy()
+
+    def static_loads(self) -> np.ndarray:
+        """Static vertical loads [N] (4,) of the robot at rest on level ground.
+
+        Four supports make the problem statically indeterminate; with a rigid chassis we take
+        the minimum-norm loads that balance the weight and its two moments (for the square
+        layout that is the planar, least-squares distribution). The supports are taken at the
+        steer axes and the forks' and wheels' masses there too (the 2 cm caster offset moves
+        them with phi; ignored). With a centred payload this is exactly ``m_total g / 4``.
+        """
+        beta = self.beta
+        ps = self.h * np.stack([np.cos(beta), np.sin(beta)], axis=1)
+        m_mod = self.m_fork + self.m_wheel
+        first = (self.m_base * 0.5 * ps + m_mod * ps).sum(axis=0)
+        first = first + self.m_payload * np.asarray(self.p_payload, dtype=float)
+        com = first / self.m_total
+        a = np.vstack([np.ones(4), ps[:, 0], ps[:, 1]])
+        rhs = self.m_total * G_ACC * np.array([1.0, com[0], com[1]])
+        return a.T @ np.linalg.solve(a @ a.T, rhs)
 
     @property
     def p_patch(self) -> float:
