@@ -1,4 +1,4 @@
-"""The plant's time step in closed form, on Python floats: the cheap path (~30 us per step).
+"""The plant's time step in closed form, on Python floats: the cheap path (~90 us per step).
 
 This is the same model as ``Bodies`` + the dense step of ``plant.py`` (a test checks them
 against each other to rounding), with every matrix written out per wheel. Two facts make it
