@@ -7,7 +7,7 @@
 # test-core                    run the cmocka tests
 # test-core-sanitize           the same tests built with ASan + UBSan, no recovery
 # test-core-purity             no heap/stdio symbols, only allowed includes, no VLAs, no
-#                              recursion (cycle check on the -fcallgraph-info graph), stack <= 2 KiB/function
+#                              recursion (cycle check on the -fcallgraph-info graph), stack <= 1.5 KiB per function
 
 CORE_SRC      := $(sort $(wildcard firmware/core/src/*.c))
 CORE_HDR      := $(wildcard firmware/core/include/pcw/*.h)
@@ -29,7 +29,7 @@ CORE_SAN_BIN  := $(patsubst tests/c/core/%.c,$(CORE_SAN_DIR)/tests/core/%,$(CORE
 
 CORE_PUR_DIR  := $(BUILD)/host/core-purity
 CORE_PUR_OBJ  := $(patsubst firmware/core/src/%.c,$(CORE_PUR_DIR)/%.o,$(CORE_SRC))
-CORE_PUR_FLAGS := $(CWARN) -O2 -Wvla -Wstack-usage=2048 -fstack-usage -fcallgraph-info=su
+CORE_PUR_FLAGS := $(CWARN) -O2 -Wvla -Wstack-usage=1536 -fstack-usage -fcallgraph-info=su
 # Undefined symbols a core object must not reference: heap, stdio, process control.
 CORE_FORBIDDEN_RE := ^(malloc|calloc|realloc|free|alloca|__builtin_alloca|_sbrk|sbrk|brk|aligned_alloc|posix_memalign|memalign|valloc|printf|fprintf|sprintf|snprintf|vprintf|vfprintf|vsprintf|vsnprintf|puts|fputs|putchar|fputc|putc|fwrite|fopen|fclose|perror|exit|abort|_exit|__printf_chk|__fprintf_chk|__sprintf_chk|__snprintf_chk|__vsnprintf_chk)$$
 
@@ -91,7 +91,7 @@ test-core-purity: $(CORE_PUR_OBJ)
 	  echo "purity: no heap/stdio/exit symbol referenced by $(words $(CORE_PUR_OBJ)) core objects"
 	@python3 tests/c/core/check_purity.py --includes $(CORE_SRC) $(CORE_HDR)
 	@python3 tests/c/core/check_purity.py --callgraph $(CORE_PUR_OBJ:.o=.ci)
-	@echo "purity: -Wvla and -Wstack-usage=2048 clean (build flags)"
+	@echo "purity: -Wvla and -Wstack-usage=1536 clean (build flags)"
 	@$(MAKE) --no-print-directory core-purity-selftest
 
 # The guardrails must fail on injected violations (tests/c/core/purity_fixtures).

@@ -116,64 +116,74 @@ static void caster_point(const pcw_kin_t *k, size_t i, float d, const float jphi
     bd->jw[2] += 1.0f;
 }
 
+/* Body `index` (3i: base link i, 3i+1: fork i, 3i+2: wheel i, 12: payload) at the configuration
+ * of k; one at a time so the model needs one body on the stack, not thirteen. */
+static void fill_body(const pcw_params_t *p, const pcw_kin_t *k, size_t index, pcw_dyn_body_t *bd)
+{
+    memset(bd, 0, sizeof(*bd));
+    if (index >= 12) {
+        bd->kind = PCW_DYN_BODY_PAYLOAD;
+        bd->wheel = -1;
+        bd->mass = p->payload_mass;
+        bd->izz = p->payload_izz;
+        bd->jv[0][0] = 1.0f;
+        bd->jv[1][1] = 1.0f;
+        bd->jw[2] = 1.0f;
+        return;
+    }
+    const size_t i = index / 3;
+    const float *u = k->u[i], *n = k->n[i], *ps = k->ps[i];
+    bd->wheel = (int)i;
+    if (index % 3 == 0) {
+        bd->kind = PCW_DYN_BODY_BASE_LINK;
+        bd->mass = p->m_base;
+        bd->izz = p->m_base * p->h * p->h / 12.0f;
+        bd->pos[0] = 0.5f * ps[0];
+        bd->pos[1] = 0.5f * ps[1];
+        bd->jv[0][0] = 1.0f;
+        bd->jv[0][2] = -bd->pos[1];
+        bd->jv[1][1] = 1.0f;
+        bd->jv[1][2] = bd->pos[0];
+        bd->jw[2] = 1.0f;
+        return;
+    }
+    const float ib = 1.0f / p->b;
+    const float psxu = ps[0] * u[1] - ps[1] * u[0];
+    const float jphi[3] = {k->J_I.m[2 * i + 1][0], k->J_I.m[2 * i + 1][1], k->J_I.m[2 * i + 1][2]};
+    /* d/dphi of J_I,phi = (1/b)[n, p_S x n + b] */
+    const float djphi[3] = {u[0] * ib, u[1] * ib, psxu * ib};
+    if (index % 3 == 1) {
+        bd->kind = PCW_DYN_BODY_FORK;
+        bd->mass = p->m_fork;
+        bd->izz = p->m_fork * p->b * p->b / 12.0f;
+        caster_point(k, i, 0.5f * p->b, jphi, djphi, bd);
+        return;
+    }
+    const float ir = 1.0f / p->r;
+    const float psxn = ps[0] * n[1] - ps[1] * n[0];
+    bd->kind = PCW_DYN_BODY_WHEEL;
+    bd->mass = p->m_wheel;
+    bd->izz = p->m_wheel * p->r * p->r / 4.0f;
+    bd->ispin = p->m_wheel * p->r * p->r / 2.0f;
+    caster_point(k, i, p->b, jphi, djphi, bd);
+    /* spin rate rho_dot = J_I,rho xdot, J_I,rho = (1/r)[u, p_S x u], d/dphi = -(1/r)[n, p_S x n] */
+    for (size_t c = 0; c < 3; c++) {
+        bd->js[c] = k->J_I.m[2 * i][c];
+    }
+    bd->djs[0] = -n[0] * ir;
+    bd->djs[1] = -n[1] * ir;
+    bd->djs[2] = -psxn * ir;
+}
+
 pcw_status_t pcw_dyn_bodies(const pcw_params_t *p, const pcw_kin_t *k,
                             pcw_dyn_body_t bodies[PCW_DYN_NUM_BODIES])
 {
     if (p == NULL || k == NULL || bodies == NULL) {
         return PCW_ERR_ARG;
     }
-    memset(bodies, 0, sizeof(pcw_dyn_body_t) * PCW_DYN_NUM_BODIES);
-    const float ib = 1.0f / p->b, ir = 1.0f / p->r;
-    for (size_t i = 0; i < 4; i++) {
-        const float *u = k->u[i], *n = k->n[i], *ps = k->ps[i];
-        const float psxu = ps[0] * u[1] - ps[1] * u[0];
-        const float psxn = ps[0] * n[1] - ps[1] * n[0];
-        const float jphi[3] = {k->J_I.m[2 * i + 1][0], k->J_I.m[2 * i + 1][1], k->J_I.m[2 * i + 1][2]};
-        const float jrho[3] = {k->J_I.m[2 * i][0], k->J_I.m[2 * i][1], k->J_I.m[2 * i][2]};
-        /* d/dphi of J_I,phi = (1/b)[n, p_S x n + b] and J_I,rho = (1/r)[u, p_S x u] */
-        const float djphi[3] = {u[0] * ib, u[1] * ib, psxu * ib};
-        const float djrho[3] = {-n[0] * ir, -n[1] * ir, -psxn * ir};
-
-        pcw_dyn_body_t *base = &bodies[3 * i];
-        base->kind = PCW_DYN_BODY_BASE_LINK;
-        base->wheel = (int)i;
-        base->mass = p->m_base;
-        base->izz = p->m_base * p->h * p->h / 12.0f;
-        base->pos[0] = 0.5f * ps[0];
-        base->pos[1] = 0.5f * ps[1];
-        base->jv[0][0] = 1.0f;
-        base->jv[0][2] = -base->pos[1];
-        base->jv[1][1] = 1.0f;
-        base->jv[1][2] = base->pos[0];
-        base->jw[2] = 1.0f;
-
-        pcw_dyn_body_t *fork = &bodies[3 * i + 1];
-        fork->kind = PCW_DYN_BODY_FORK;
-        fork->wheel = (int)i;
-        fork->mass = p->m_fork;
-        fork->izz = p->m_fork * p->b * p->b / 12.0f;
-        caster_point(k, i, 0.5f * p->b, jphi, djphi, fork);
-
-        pcw_dyn_body_t *wheel = &bodies[3 * i + 2];
-        wheel->kind = PCW_DYN_BODY_WHEEL;
-        wheel->wheel = (int)i;
-        wheel->mass = p->m_wheel;
-        wheel->izz = p->m_wheel * p->r * p->r / 4.0f;
-        wheel->ispin = p->m_wheel * p->r * p->r / 2.0f;
-        caster_point(k, i, p->b, jphi, djphi, wheel);
-        for (size_t c = 0; c < 3; c++) {
-            wheel->js[c] = jrho[c];
-            wheel->djs[c] = djrho[c];
-        }
+    for (size_t b = 0; b < PCW_DYN_NUM_BODIES; b++) {
+        fill_body(p, k, b, &bodies[b]);
     }
-    pcw_dyn_body_t *pl = &bodies[12];
-    pl->kind = PCW_DYN_BODY_PAYLOAD;
-    pl->wheel = -1;
-    pl->mass = p->payload_mass;
-    pl->izz = p->payload_izz;
-    pl->jv[0][0] = 1.0f;
-    pl->jv[1][1] = 1.0f;
-    pl->jw[2] = 1.0f;
     return PCW_OK;
 }
 
@@ -191,18 +201,15 @@ pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_
     if (!pcw_isfinite_n(xdot->v, 3)) {
         return PCW_ERR_NONFINITE;
     }
-    pcw_dyn_body_t bodies[PCW_DYN_NUM_BODIES];
-    pcw_status_t st = pcw_dyn_bodies(p, k, bodies);
-    if (st != PCW_OK) {
-        return st;
-    }
     const float *x = xdot->v;
     const float w = x[2];
     pcw_mat3_t lam;
     memset(&lam, 0, sizeof(lam));
     pcw_vec3_t m = {{0.0f, 0.0f, 0.0f}};
     for (size_t b = 0; b < PCW_DYN_NUM_BODIES; b++) {
-        const pcw_dyn_body_t *bd = &bodies[b];
+        pcw_dyn_body_t body;
+        fill_body(p, k, b, &body);
+        const pcw_dyn_body_t *bd = &body;
         /* phi_dot of the body's own wheel (fixed bodies have zero derivatives anyway) */
         const float phid = (bd->wheel >= 0) ? dot3(k->J_I.m[2 * (size_t)bd->wheel + 1], x) : 0.0f;
         const float v0 = dot3(bd->jv[0], x), v1 = dot3(bd->jv[1], x);
@@ -214,12 +221,15 @@ pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_
         for (size_t r = 0; r < 3; r++) {
             m.v[r] += bd->mass * (bd->jv[0][r] * a0 + bd->jv[1][r] * a1) + bd->izz * bd->jw[r] * aw +
                       bd->ispin * bd->js[r] * as;
-            for (size_t c = 0; c < 3; c++) {
+            for (size_t c = r; c < 3; c++) { /* upper triangle; mirrored below */
                 lam.m[r][c] += bd->mass * (bd->jv[0][r] * bd->jv[0][c] + bd->jv[1][r] * bd->jv[1][c]) +
                                bd->izz * bd->jw[r] * bd->jw[c] + bd->ispin * bd->js[r] * bd->js[c];
             }
         }
     }
+    lam.m[1][0] = lam.m[0][1];
+    lam.m[2][0] = lam.m[0][2];
+    lam.m[2][1] = lam.m[1][2];
     if (lambda != NULL) {
         *lambda = lam;
     }
