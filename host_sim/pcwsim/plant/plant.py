@@ -24,6 +24,7 @@ Physics (README.md has the derivation):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -49,7 +50,8 @@ class Plant:
             raise ValueError("dt must be > 0")
         if max_iter < 1:
             raise ValueError("max_iter must be >= 1")
-        self.params = params if params is not None else PlantParams()
+        # A private copy: the bodies are built from it once, and set_ground changes it.
+        self.params = dataclasses.replace(params) if params is not None else PlantParams()
         self.bodies = Bodies(self.params)
         self.dt = float(dt)
         self.max_iter = int(max_iter)
@@ -85,11 +87,9 @@ class Plant:
         self.k_max = np.concatenate([np.repeat(self.mu * self.q, 2), p.m_roll, p.m_turn])
         self.eps2 = np.concatenate([np.full(8, p.eps_slip ** 2), np.full(4, p.eps_roll ** 2),
                                     np.full(4, p.eps_turn ** 2)])
-        self.kernel.set_ground(self.mu * self.q, p.m_roll, p.m_turn,
-                               p.eps_slip, p.eps_roll, p.eps_turn)
-        if hasattr(self, "t"):
-            kn = self.kernel
-            kn.kc, kn.kr, kn.kt = kn._weights(kn.nu)
+        kn = self.kernel
+        kn.set_ground(self.mu * self.q, p.m_roll, p.m_turn, p.eps_slip, p.eps_roll, p.eps_turn)
+        kn.kc, kn.kr, kn.kt = kn._weights(kn.nu)      # the IRLS warm start under the new law
 
     def reset(self, pose=(0.0, 0.0, 0.0), phi=(0.0, 0.0, 0.0, 0.0), twist=(0.0, 0.0, 0.0),
               nu=None, t: float = 0.0) -> None:
