@@ -4,7 +4,7 @@
  * Boot: clock tree (168 MHz from the crystal), TIM2 time base, the application, CAN1, the TIM6
  * control tick, then the independent watchdog. Loop, once per TIM6 tick (PCW_CFG_TICK_US):
  *   bus-off recovery poll -> pcw_app_set_bus_status -> pcw_app_step -> drain the TX queue into
- *   the CAN driver -> feed the watchdog if a control cycle completed.
+ *   the CAN driver -> feed the watchdog while control cycles complete on schedule.
  * The CAN RX interrupts push frames straight into the application's SPSC ring; everything else
  * runs here, in thread mode, so the application never runs in interrupt context.
  * Between ticks the core sleeps in WFI (interrupts wake it).
@@ -87,7 +87,8 @@ int main(void)
     }
     pcw_stm32_iwdg_start(PCW_CFG_IWDG_TIMEOUT_MS);
 
-    uint32_t ticks_fed = 0u;
+    uint32_t ticks_seen = 0u;
+    uint64_t last_cycle_us = pcw_port_time_us();
     for (;;) {
         wait_for_tick();
         if (!pcw_stm32_tick_take()) {
@@ -108,13 +109,22 @@ int main(void)
         const uint64_t done = pcw_port_time_us();
         drain_tx();
 
+        /* The watchdog is fed while control cycles keep completing on schedule: in a step that
+         * ran one, or in a step that came before the next one was due (the application's control
+         * period, a parameter of 0.5..50 ms, may be longer than this loop's 2 ms tick). A
+         * failed step, a hang, or control cycles that stop coming let the IWDG reset the board. */
         pcw_app_counters_t cnt;
+        pcw_app_cfg_t acfg;
         if (rc == PCW_OK && pcw_app_get_counters(&s_app, &cnt) == PCW_OK &&
-            cnt.ticks != ticks_fed) {
-            /* A control cycle ran to completion: only that feeds the watchdog. */
-            ticks_fed = cnt.ticks;
-            (void)pcw_app_report_cycle_time(&s_app, (uint32_t)(done - now));
-            pcw_port_watchdog_kick();
+            pcw_app_get_cfg(&s_app, &acfg) == PCW_OK) {
+            if (cnt.ticks != ticks_seen) {
+                ticks_seen = cnt.ticks;
+                last_cycle_us = now;
+                (void)pcw_app_report_cycle_time(&s_app, (uint32_t)(done - now));
+                pcw_port_watchdog_kick();
+            } else if (now - last_cycle_us < (uint64_t)acfg.control_period_us + PCW_CFG_TICK_US) {
+                pcw_port_watchdog_kick();
+            }
         }
     }
 }
