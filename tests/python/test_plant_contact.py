@@ -223,3 +223,31 @@ def test_static_loads_balance_the_weight_and_its_moments():
     np.testing.assert_allclose(q @ ps, 100.0 * G_ACC * np.array([0.08, -0.03]), atol=1e-9)
     assert q[0] > q[1] and q[3] > q[2]                            # front wheels carry more
     assert PlantParams(q_load=(100, 200, 300, 400)).q.tolist() == [100, 200, 300, 400]
+
+
+def test_world_pose_follows_the_heading():
+    """The same straight roll from a rotated start moves along the rotated x axis."""
+    th = 0.7
+    p = Plant()
+    p.reset(pose=(1.0, -2.0, th), phi=ALONG_X)
+    g = np.zeros(8)
+    g[0::2] = 3.0
+    p.advance(g, 0.5)
+    d = p.pose[:2] - np.array([1.0, -2.0])
+    assert np.linalg.norm(d) > 0.1
+    assert np.arctan2(d[1], d[0]) == pytest.approx(th, abs=1e-9)
+    assert p.pose[2] == pytest.approx(th, abs=1e-9)
+    vw = p.twist_world()
+    assert vw[:2] == pytest.approx(p.twist[0] * np.array([np.cos(th), np.sin(th)]), abs=1e-12)
+
+
+def test_vertical_load_sets_the_friction_limit():
+    """Halving Q halves mu Q r: 6 N m rolls at full load (limit 10.25) and slips at half (5.1)."""
+    g = np.zeros(8)
+    g[0::2] = 6.0
+    for q, slips in ((310.49, False), (155.0, True)):
+        p = Plant()
+        p.set_ground(q_load=q)
+        p.reset(phi=ALONG_X)
+        p.advance(g, 0.2)
+        assert bool(p.truth()["slipping"].all()) is slips
