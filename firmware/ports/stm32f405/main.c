@@ -9,6 +9,8 @@
  * runs here, in thread mode, so the application never runs in interrupt context.
  * Between ticks the core sleeps in WFI (interrupts wake it).
  *
+ * Supply: the PVD (2.9 V) wakes the loop, which calls pcw_app_shutdown() and sends the zero-torque
+ * commands at once (pcw_stm32_pvd.c).
  * Failure policy: no crystal or PLL -> park (the watchdog resets and the boot is retried);
  * CAN1 not starting (e.g. CANRX stuck dominant) -> the application runs with the bus reported
  * STOPPED and the driver is re-initialised every PCW_MAIN_CAN_RETRY_US; a control loop that stops
@@ -54,15 +56,35 @@ static void drain_tx(void)
     }
 }
 
+static bool s_pvd_seen;
+
+/* Latches the PVD event until on_brownout() has handled it. */
+static bool pvd_pending(void)
+{
+    if (pcw_stm32_pvd_take()) {
+        s_pvd_seen = true;
+    }
+    return s_pvd_seen;
+}
+
 static void wait_for_tick(void)
 {
     /* Check and sleep with interrupts masked, so a tick between the check and WFI still wakes
      * the core (a pending interrupt ends WFI even while PRIMASK is set). */
     __asm__ volatile("cpsid i" ::: "memory");
-    if (!pcw_stm32_tick_pending()) {
+    if (!pcw_stm32_tick_pending() && !pvd_pending()) {
         __asm__ volatile("dsb\n\twfi" ::: "memory");
     }
     __asm__ volatile("cpsie i" ::: "memory");
+}
+
+/* Supply falling: stop the drives in order (zero-torque commands) while there is still power.
+ * The application ends in FAULT or IDLE; if the supply recovers the host may enable again. */
+static void on_brownout(void)
+{
+    s_pvd_seen = false;
+    (void)pcw_app_shutdown(&s_app);
+    drain_tx();
 }
 
 int main(void)
@@ -85,12 +107,16 @@ int main(void)
     if (pcw_stm32_tick_init(PCW_CFG_TICK_US) != PCW_OK) {
         pcw_stm32_park();
     }
+    pcw_stm32_pvd_init();
     pcw_stm32_iwdg_start(PCW_CFG_IWDG_TIMEOUT_MS);
 
     uint32_t ticks_seen = 0u;
     uint64_t last_cycle_us = pcw_port_time_us();
     for (;;) {
         wait_for_tick();
+        if (pvd_pending()) {
+            on_brownout();
+        }
         if (!pcw_stm32_tick_take()) {
             continue;
         }

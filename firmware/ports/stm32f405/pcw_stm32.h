@@ -91,6 +91,7 @@ _Static_assert(PCW_CFG_IWDG_TIMEOUT_MS >= 4u && PCW_CFG_IWDG_TIMEOUT_MS <= 500u,
 
 /* NVIC priorities (4 bits, 0 = highest). CAN RX0 and RX1 share one level, so they never preempt
  * each other and the application's single-producer RX ring sees one producer at a time. */
+#define PCW_STM32_PRIO_PVD     4u
 #define PCW_STM32_PRIO_CAN_RX  5u
 #define PCW_STM32_PRIO_CAN_TX  6u
 #define PCW_STM32_PRIO_CAN_SCE 6u
@@ -122,6 +123,14 @@ void pcw_stm32_iwdg_start(uint32_t timeout_ms);
 void pcw_stm32_iwdg_kick(void);
 /* True if the last reset came from the IWDG (read once at start, flags then cleared). */
 bool pcw_stm32_iwdg_caused_reset(void);
+
+/* Supply monitor: the PVD raises an interrupt when VDD falls below PCW_CFG_PVD_LEVEL. */
+#ifndef PCW_CFG_PVD_LEVEL
+#define PCW_CFG_PVD_LEVEL 7u /* PLS code: 7 = 2.9 V (DS8626 "PVD" thresholds) */
+#endif
+void pcw_stm32_pvd_init(void);
+/* True once VDD has fallen below the threshold since the last call (the flag is cleared). */
+bool pcw_stm32_pvd_take(void);
 
 /* Nesting critical section (PRIMASK). */
 void pcw_stm32_critical_enter(void);

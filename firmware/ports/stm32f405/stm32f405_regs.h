@@ -98,6 +98,23 @@ typedef struct {
 } stm32_pwr_t;
 #define STM32_PWR ((stm32_pwr_t *)STM32_PWR_BASE)
 #define PWR_CR_VOS (1u << 14)
+#define PWR_CR_PVDE (1u << 4)
+#define PWR_CR_PLS_POS 5u   /* PLS[7:5]: 0 = 2.0 V ... 7 = 2.9 V falling threshold (DS8626) */
+#define PWR_CR_PLS_MASK (7u << 5)
+#define PWR_CSR_PVDO (1u << 2) /* VDD below the threshold */
+
+/* ---- EXTI, RM0090 §12.3: line 16 is the PVD output --------------------------------------- */
+#define STM32_EXTI_BASE 0x40013C00u
+typedef struct {
+    PCW_REG IMR;   /* 0x00 */
+    PCW_REG EMR;   /* 0x04 */
+    PCW_REG RTSR;  /* 0x08 */
+    PCW_REG FTSR;  /* 0x0C */
+    PCW_REG SWIER; /* 0x10 */
+    PCW_REG PR;    /* 0x14, rc_w1 */
+} stm32_exti_t;
+#define STM32_EXTI ((stm32_exti_t *)STM32_EXTI_BASE)
+#define EXTI_LINE_PVD (1u << 16)
 
 /* ---- FLASH, RM0090 §3 (Flash interface registers), FLASH_ACR ---------------------------- */
 typedef struct {
@@ -310,6 +327,7 @@ typedef struct {
 #define CM4_CCR_STKALIGN (1u << 9)
 
 /* STM32F405 interrupt numbers used here (RM0090 §12.2 Table 61). */
+#define STM32_IRQ_PVD       1u
 #define STM32_IRQ_CAN1_TX  19u
 #define STM32_IRQ_CAN1_RX0 20u
 #define STM32_IRQ_CAN1_RX1 21u

@@ -4,7 +4,7 @@
 - The vector table is the first thing in flash (0x08000000) and has 16 + 82 entries.
 - Entry 0 (initial SP) is the top of the stack region, inside CCM; entry 1 is Reset_Handler with
   the Thumb bit set; every non-zero entry is an odd (Thumb) address inside flash.
-- The handlers the port implements sit at their RM0090 Table 61 positions (an off-by-one in the
+- The handlers the port implements (PVD, CAN1, TIM6) sit at their RM0090 Table 61 positions (an off-by-one in the
   table would route CAN interrupts to the wrong code).
 - .data is loaded from flash and runs in SRAM; .stack and .ccm_bss are in CCM; nothing overlaps the
   end of its region.
@@ -21,7 +21,7 @@ SRAM = (0x20000000, 128 * 1024)
 CCM = (0x10000000, 64 * 1024)
 N_VECTORS = 16 + 82
 # RM0090 Table 61: device IRQ number -> handler the port provides.
-EXPECTED = {19: "CAN1_TX_IRQHandler", 20: "CAN1_RX0_IRQHandler", 21: "CAN1_RX1_IRQHandler",
+EXPECTED = {1: "PVD_IRQHandler", 19: "CAN1_TX_IRQHandler", 20: "CAN1_RX0_IRQHandler", 21: "CAN1_RX1_IRQHandler",
             22: "CAN1_SCE_IRQHandler", 54: "TIM6_DAC_IRQHandler"}
 
 
