@@ -99,7 +99,7 @@ def main():
         print("ERROR: " + e)
     if errors:
         return 1
-    print(f"image check: {N_VECTORS} vectors, CAN1/TIM6 handlers at their RM0090 positions, "
+    print(f"image check: {N_VECTORS} vectors, PVD/CAN1/TIM6 handlers at their RM0090 positions, "
           "SP in CCM, sections inside flash/SRAM/CCM")
     return 0
 
