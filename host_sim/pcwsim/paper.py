@@ -100,6 +100,7 @@ def metrics(run: MoveRun) -> dict:
         "slip_time_s": float(slipping.sum() * dt),
         "duration_s": float(run.move_duration),
         "goal_status": run.goal_status,
+        "fault": run.fault,
         "window_s": float(n * dt),
     }
 
@@ -448,7 +449,8 @@ def main(argv=None) -> int:
         slip_res = slip.analyse_pair(slip_runs)
         slip_run = slip_runs["slippery"]
         (out / "slip.json").write_text(json.dumps(slip_res, indent=2) + "\n")
-    not_accepted = {n: r["goal_status"] for n, r in results.items() if r["goal_status"] != "DONE"}
+    not_accepted = {n: f"{r['goal_status']} (fault {r['fault']})" for n, r in results.items()
+                    if r["goal_status"] != "DONE"}
     wall = time.perf_counter() - wall0
     params = {
         "goal": list(goal),

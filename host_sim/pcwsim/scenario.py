@@ -63,6 +63,7 @@ class MoveRun:
     final_state: str
     frames: list
     sim_time_s: float
+    fault: str = "NONE"     # CtrlStatus.FaultCode at the end (a TRACKING fault aborts a move)
 
     @property
     def ok(self) -> bool:
@@ -117,6 +118,7 @@ def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
     r.run(spec.timeout_s, until=finished, progress=progress)
     t_end = r.t
     goal_status = r.info.goal_status_name
+    fault = fault_name(r.info.fault)
     if goal_status == "DONE":
         r.run(spec.settle_s, progress=progress)
     r.command("DISABLE")
@@ -127,7 +129,15 @@ def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
     return MoveRun(spec=spec, arrays=arrays, telemetry=r.rec.telemetry, fw_params=fw,
                    t_lim=torque_limits(fw), t_goal=t_goal, t_start=t_start, t_end=t_end,
                    move_duration=float(r.info.move_duration), goal_status=goal_status,
-                   final_state=str(r.state()), frames=r.rec.frames, sim_time_s=r.t)
+                   final_state=str(r.state()), frames=r.rec.frames, sim_time_s=r.t,
+                   fault=fault)
+
+
+def fault_name(code: int) -> str:
+    """The DBC's name of a CtrlStatus.FaultCode value."""
+    import pcwproto
+    choices = pcwproto.message("CtrlStatus").get_signal_by_name("FaultCode").choices or {}
+    return str(choices.get(int(code), code))
 
 
 def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = None,
