@@ -128,3 +128,15 @@ def test_pcwtool_works_against_the_simulation():
                          text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "IDLE" in out.stdout and "lockstep YES" in out.stdout
+
+
+def test_realtime_factor_paces_sim_time_against_the_wall_clock():
+    # 0.25x is slower than any machine's free-running speed, so pacing decides the rate
+    b = can.Bus(interface="pcwsim", realtime_factor=0.25)
+    try:
+        t0 = time.monotonic()
+        time.sleep(1.0)
+        sim, wall = b.sim_time, time.monotonic() - t0
+    finally:
+        b.shutdown()
+    assert 0.6 * 0.25 * wall < sim <= 0.25 * wall + 0.01
