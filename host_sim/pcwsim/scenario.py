@@ -161,3 +161,56 @@ def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = No
     if r.info.goal_status_name.startswith("REJECTED"):
         raise RuntimeError(f"the firmware planner rejected the move: {r.info.goal_status_name}")
     return float(r.info.move_duration), r.t
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+    import sys
+    ap = argparse.ArgumentParser(
+        prog="python -m pcwsim.scenario",
+        description="One point-to-point move in SIL (firmware library + plant), commanded over "
+                    "CAN; prints the metrics and can write every frame to a python-can log.")
+    ap.add_argument("--scheme", choices=("MTN", "MIFDC", "MIFDC_EQ28"), default="MIFDC")
+    ap.add_argument("--no-compensation", action="store_true")
+    ap.add_argument("--torque-limits", action="store_true")
+    ap.add_argument("--goal", default="2,1,0", help="X,Y,THETA (default: %(default)s)")
+    ap.add_argument("--duration", type=float, default=0.0,
+                    help="requested duration, 0 = the planner's shortest (default: %(default)s)")
+    ap.add_argument("--settle", type=float, default=1.0)
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="firmware parameter set over CAN before enabling (repeatable)")
+    ap.add_argument("--mu", type=float, help="the plant floor's friction coefficient")
+    ap.add_argument("--payload", type=float, help="undeclared payload on the plant [kg]")
+    ap.add_argument("--log", help="write all frames to this file (.asc, .blf, .log, .csv)")
+    args = ap.parse_args(argv)
+    fw = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        if not _:
+            ap.error(f"--set needs NAME=VALUE, got {item!r}")
+        fw[name] = float(value)
+    plant = {}
+    if args.mu is not None:
+        plant["mu"] = args.mu
+    if args.payload is not None:
+        plant["m_payload"] = args.payload
+    spec = MoveSpec(name="run", scheme=args.scheme, compensation=not args.no_compensation,
+                    torque_limits=args.torque_limits,
+                    goal=tuple(float(v) for v in args.goal.split(",")),
+                    duration=args.duration, settle_s=args.settle, fw_params=fw,
+                    plant_params=plant)
+    from tqdm import tqdm
+    with tqdm(total=int((spec.duration or 3.0) / 0.002), unit="cyc", desc="SIL") as bar:
+        r = make_runner(spec)
+        run = run_move(spec, progress=bar.update, runner=r)
+    from .paper import metrics
+    print(json.dumps(metrics(run), indent=2))
+    if args.log:
+        n = r.rec.write_log(args.log)
+        print(f"wrote {n} frames to {args.log}")
+    return 0 if run.ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -304,6 +304,20 @@ class Recording:
         return (np.array([t for t, _ in rows]),
                 np.array([float(s[signal]) for _, s in rows]))
 
+    def write_log(self, path: str | os.PathLike, t0: float = 0.0) -> int:
+        """Write every recorded frame with python-can's writer for the file's suffix (.asc, .blf,
+        .log, .csv, ...), stamped t0 + sim time. Returns the number of frames written."""
+        import can
+        n = 0
+        with can.Logger(str(path)) as log:
+            for fr in self.frames:
+                log.on_message_received(can.Message(
+                    timestamp=t0 + fr.t, arbitration_id=fr.can_id, data=fr.data,
+                    is_extended_id=False, dlc=len(fr.data), channel=fr.src,
+                    is_rx=fr.src == "ctrl"))
+                n += 1
+        return n
+
     def last(self, name: str) -> dict | None:
         rows = self.telemetry.get(name)
         return rows[-1][1] if rows else None
