@@ -1,6 +1,7 @@
 /* pcw_traj.c - 7th-order point-to-point trajectory and the bounded-work duration planner. */
 #include "pcw/pcw_traj.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -120,9 +121,11 @@ static void phi_rates(const pcw_params_t *p, const float ps[4][2], const float p
 }
 
 static pcw_status_t check_begin(pcw_traj_check_t *c, const pcw_params_t *p, const pcw_vec3_t *start,
-                                const pcw_vec3_t *goal, const float phi0[4], float duration)
+                                const pcw_vec3_t *goal, const float phi0[4], float duration,
+                                bool early_exit)
 {
     memset(c, 0, sizeof(*c));
+    c->early_exit = early_exit;
     pcw_status_t st = pcw_traj_init(&c->traj, start, goal, duration);
     if (st != PCW_OK) {
         return st;
@@ -155,47 +158,54 @@ static pcw_status_t check_begin(pcw_traj_check_t *c, const pcw_params_t *p, cons
     return PCW_OK;
 }
 
-/* The torque / friction checks at the current step. Returns false on a failed check. */
+/* Records the first failing check of a candidate. */
+static void note_fail(pcw_traj_check_t *c, pcw_traj_fail_t why)
+{
+    if (c->fail == PCW_TRAJ_FAIL_NONE) {
+        c->fail = why;
+    }
+}
+
+/* Every check at the current step (accel, Eq. 12, circle, torque, in that order of report);
+ * all utilisations enter worst_util. Returns false if any check failed. */
 static bool check_point(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_scheme_t scheme, float t)
 {
     pcw_vec3_t xb, ab;
     float accw[2];
     base_motion(&c->traj, t, &xb, &ab, accw);
     const float m = p->plan_margin;
-    bool ok = false;
-    (void)pcw_nonslip_accel_check(p, accw, m, &ok);
-    const float au = sqrtf(accw[0] * accw[0] + accw[1] * accw[1]) / (m * p->mu * p->g);
-    c->worst_util = fmaxf(c->worst_util, au);
-    if (!ok) {
-        c->fail = PCW_TRAJ_FAIL_ACCEL;
-        return false;
+    bool ok = true, aok = false;
+    (void)pcw_nonslip_accel_check(p, accw, m, &aok);
+    c->worst_util = fmaxf(c->worst_util, sqrtf(accw[0] * accw[0] + accw[1] * accw[1]) / (m * p->mu * p->g));
+    if (!aok) {
+        note_fail(c, PCW_TRAJ_FAIL_ACCEL);
+        ok = false;
     }
     pcw_kin_t k;
     pcw_vec3_t f;
     pcw_vec8_t g;
+    uint8_t v12 = 0, vc = 0;
     if (pcw_kin_update(&k, p, c->phi) != PCW_OK ||
         pcw_ctrl_inverse_dynamics(p, &k, &xb, &ab, true, &f) != PCW_OK ||
-        pcw_dist_particular(&k, scheme, &f, &g) != PCW_OK) {
-        c->fail = PCW_TRAJ_FAIL_NUMERIC;
+        pcw_dist_particular(&k, scheme, &f, &g) != PCW_OK ||
+        pcw_nonslip_eq12_check(p, g.v, m, &v12) != PCW_OK) {
+        note_fail(c, PCW_TRAJ_FAIL_NUMERIC);
+        c->worst_util = INFINITY;
         return false;
     }
-    uint8_t v = 0;
-    if (pcw_nonslip_eq12_check(p, g.v, m, &v) != PCW_OK) {
-        c->fail = PCW_TRAJ_FAIL_NUMERIC;
-        return false;
-    }
-    if (v != 0u) {
-        c->fail = PCW_TRAJ_FAIL_EQ12;
-        return false;
+    if (v12 != 0u) {
+        note_fail(c, PCW_TRAJ_FAIL_EQ12);
+        c->worst_util = fmaxf(c->worst_util, 1.0f + FLT_EPSILON);
+        ok = false;
     }
     float util[4];
-    (void)pcw_nonslip_circle_check(p, g.v, m, util, &v);
+    (void)pcw_nonslip_circle_check(p, g.v, m, util, &vc);
     for (size_t i = 0; i < 4; i++) {
         c->worst_util = fmaxf(c->worst_util, util[i] / m);
     }
-    if (v != 0u) {
-        c->fail = PCW_TRAJ_FAIL_CIRCLE;
-        return false;
+    if (vc != 0u) {
+        note_fail(c, PCW_TRAJ_FAIL_CIRCLE);
+        ok = false;
     }
     float tl[8];
     pcw_params_torque_limits(p, tl);
@@ -203,15 +213,13 @@ static bool check_point(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_sch
     for (size_t j = 0; j < 8; j++) {
         const float u = fabsf(g.v[j]) / (m * tl[j]);
         c->worst_util = fmaxf(c->worst_util, u);
-        if (u > 1.0f) {
-            tok = false;
-        }
+        tok = tok && !(u > 1.0f);
     }
     if (!tok) {
-        c->fail = PCW_TRAJ_FAIL_TORQUE;
-        return false;
+        note_fail(c, PCW_TRAJ_FAIL_TORQUE);
+        ok = false;
     }
-    return true;
+    return ok;
 }
 
 /* Advances a running check by up to *budget work units. */
@@ -223,7 +231,7 @@ static void check_advance(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_s
         const float t = (float)c->step * dt;
         if (c->step % c->check_every == 0u) {
             *budget -= PCW_TRAJ_CHECK_COST;
-            if (!check_point(c, p, scheme, t)) {
+            if (!check_point(c, p, scheme, t) && (c->early_exit || c->fail == PCW_TRAJ_FAIL_NUMERIC)) {
                 c->running = false;
                 c->passed = false;
                 return;
@@ -231,7 +239,7 @@ static void check_advance(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_s
         }
         if (c->step >= c->n_steps) {
             c->running = false;
-            c->passed = true;
+            c->passed = (c->fail == PCW_TRAJ_FAIL_NONE);
             return;
         }
         /* RK2 (midpoint) on phi_dot = J_I,phi(phi) xdot(t) */
@@ -270,7 +278,7 @@ pcw_status_t pcw_traj_check_duration(const pcw_params_t *p, pcw_dist_scheme_t sc
         return PCW_ERR_NONFINITE;
     }
     pcw_traj_check_t c;
-    pcw_status_t st = check_begin(&c, p, start, goal, phi0, duration);
+    pcw_status_t st = check_begin(&c, p, start, goal, phi0, duration, false);
     if (st != PCW_OK) {
         return st;
     }
@@ -437,7 +445,7 @@ pcw_status_t pcw_traj_plan_iterate(pcw_traj_planner_t *pl, bool *done)
     while (pl->phase != PCW_TRAJ_PHASE_DONE && budget > 0) {
         if (!pl->check.running) {
             const float cand = next_candidate(pl);
-            pcw_status_t st = check_begin(&pl->check, &pl->params, &pl->start, &pl->goal, pl->phi0, cand);
+            pcw_status_t st = check_begin(&pl->check, &pl->params, &pl->start, &pl->goal, pl->phi0, cand, true);
             if (st != PCW_OK) {
                 pl->status = st;
                 finish(pl, PCW_TRAJ_OUTCOME_INFEASIBLE);

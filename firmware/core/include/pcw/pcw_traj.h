@@ -98,6 +98,7 @@ typedef struct {
     uint32_t step;        /* next step index */
     bool running;
     bool passed;
+    bool early_exit;      /* stop at the first failing check (the planner); else run to the end */
     pcw_traj_fail_t fail;
     float worst_util;     /* max over checks of |Gamma_j| / (m T_lim_j) and the others */
 } pcw_traj_check_t;
@@ -152,7 +153,9 @@ pcw_status_t pcw_traj_plan_result(const pcw_traj_planner_t *pl, pcw_traj_plan_re
 void pcw_traj_plan_abort(pcw_traj_planner_t *pl);
 
 /* One full (unbounded, up to PCW_TRAJ_MAX_STEPS) check of a duration, for tests and tools:
- * *passed, the first failure and the worst utilisation (1 = at margin * limit). */
+ * *passed, the first failure and the worst utilisation over the whole trajectory (1 = at
+ * margin * limit; an Eq. 12 violation counts as just above 1). Unlike the planner, which stops
+ * a candidate at its first failing check, this runs every check. */
 pcw_status_t pcw_traj_check_duration(const pcw_params_t *p, pcw_dist_scheme_t scheme,
                                      const pcw_vec3_t *start, const pcw_vec3_t *goal,
                                      const float phi0[4], float duration, bool *passed,
