@@ -263,6 +263,31 @@ static void test_app_states_move_to_goal(void **state)
     }
 }
 
+/* Moves in sequence (the planner is reusable), the second with a requested duration and a turn. */
+static void test_app_states_two_moves(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    tu_goal(fx, 0.3f, 0.0f, 0.0f, 0.0f);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 3000));
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_ENABLED, 10000));
+    assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_DONE);
+    tu_goal(fx, 0.0f, 0.2f, 0.5f, 6.0f);
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_MOVING, 3000));
+    const pcw_app_info_t mv = tu_info(fx);
+    assert_int_equal(mv.goal_status, PCW_APP_GOAL_ACCEPTED);
+    assert_true(fabsf(mv.move_duration - 6.0f) < 1e-3f); /* safe as requested: used as is */
+    assert_true(tu_run_until_state(fx, PCW_APP_STATE_ENABLED, 3100));
+    tu_cycles(fx, 50);
+    const pcw_app_info_t done = tu_info(fx);
+    assert_int_equal(done.goal_status, PCW_APP_GOAL_DONE);
+    assert_int_equal(done.goal_counter, 1);
+    assert_true(fabsf(done.pose.v[0]) < 0.01f);
+    assert_true(fabsf(done.pose.v[1] - 0.2f) < 0.01f);
+    assert_true(fabsf(done.pose.v[2] - 0.5f) < 0.01f);
+    assert_int_equal(tu_counters(fx).rx_rejects, 0);
+}
+
 static void test_app_states_goal_refused_outside_enabled(void **state)
 {
     tu_fx_t *fx = *state;
@@ -706,6 +731,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_app_states_reset_pose, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_nop_everywhere, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_move_to_goal, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_states_two_moves, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_goal_refused_outside_enabled, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_stretched, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_states_goal_too_fast_rejected_without_stretch, setup, teardown),
