@@ -4,26 +4,31 @@ Each run here is a real lockstep simulation (firmware + drives + plant at 5 kHz)
 shorter than the demo's so that the file stays well under a minute. Runs are shared between
 tests through module fixtures.
 """
+import math
+
 import numpy as np
 import pytest
 
 from pcwsim.paper import TORQUE_LSB, metrics, window
-from pcwsim.scenario import MoveSpec, run_move
+from pcwsim.scenario import MoveSpec, plan_duration, run_move
 
 GOAL = (0.4, 0.2, 0.0)
-# Requested durations at or just above the firmware planner's shortest safe ones for this move
-# (MTN 2.24 s at the default limits; MIFDC 2.38 s with tau_roll_max = 4.2): accepted as they are
-# (checked below), so each comparison runs one trajectory.
-DURATION = 2.3
-DURATION_LIM = 2.4
+LIM_FW = {"tau_roll_max": 4.2}
+
+
+def _requested(planned: float) -> float:
+    """The planner's shortest safe duration rounded up to HostMoveGoal's 0.1 s, as the demo does:
+    requested explicitly it is accepted as is, so a comparison runs one trajectory."""
+    return math.ceil(planned * 10.0 - 1e-6) / 10.0
 
 
 @pytest.fixture(scope="module")
 def mtn_runs():
+    duration = _requested(plan_duration("MTN", GOAL)[0])
     out = {}
     for comp in (True, False):
         out[comp] = run_move(MoveSpec(name=f"MTN-{1 if comp else 2}", scheme="MTN",
-                                      compensation=comp, goal=GOAL, duration=DURATION,
+                                      compensation=comp, goal=GOAL, duration=duration,
                                       settle_s=0.5))
     return out
 
@@ -31,7 +36,7 @@ def mtn_runs():
 def test_move_reaches_the_goal(mtn_runs):
     run = mtn_runs[True]
     assert run.goal_status == "DONE"
-    assert run.move_duration == pytest.approx(DURATION, abs=1e-3)   # accepted, not stretched
+    assert run.move_duration == pytest.approx(run.spec.duration, abs=1e-3)   # not stretched
     m = metrics(run)
     # MATH.md §4: the Coulomb dead band alone allows ~6 mm without integral action; the firmware
     # uses integral action, so the plant's true pose ends well inside a centimetre.
@@ -54,14 +59,14 @@ def test_compensation_reduces_position_tracking_error(mtn_runs):
 def test_mifdc_with_limits_keeps_every_joint_within_t_lim():
     # lowered roll limit + a payload the firmware does not know: the planner's feed-forward sits
     # at 80 % of T_lim and the feedback pushes past it, so the redistribution must act
+    duration = _requested(plan_duration("MIFDC", GOAL, fw_params=LIM_FW)[0])
     spec = MoveSpec(name="MIF-lim", scheme="MIFDC", compensation=True, torque_limits=True,
-                    goal=GOAL, duration=DURATION_LIM, settle_s=0.3,
-                    fw_params={"tau_roll_max": 4.2},
+                    goal=GOAL, duration=duration, settle_s=0.3, fw_params=LIM_FW,
                     plant_params={"m_payload": 60.0, "i_payload": 3.6})
     run = run_move(spec)
     m = metrics(run)
     assert run.goal_status == "DONE"
-    assert run.move_duration == pytest.approx(DURATION_LIM, abs=1e-3)
+    assert run.move_duration == pytest.approx(duration, abs=1e-3)
     assert run.t_lim[0] == pytest.approx(4.2, abs=1e-5)   # the SET went through, read back
     assert m["limited_cycles"] > 0, "the redistribution never acted: the test would be vacuous"
     g = np.abs(run.arrays["gamma"])
