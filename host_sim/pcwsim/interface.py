@@ -36,7 +36,7 @@ from typing import Any
 
 import can
 
-from .sil import Frame, SilRunner
+from .sil import Frame, SilLibraryError, SilRunner
 
 
 class PcwSimBus(can.BusABC):
@@ -66,8 +66,12 @@ class PcwSimBus(can.BusABC):
         if payload_kg is not None:
             pp.m_payload = float(payload_kg)
         pp.validate()
-        self._runner = SilRunner(pp, lib_path=sil_lib, host_heartbeat=False, keep_frames=False,
-                                 on_frame=self._on_frame, decode_telemetry=False)
+        try:
+            self._runner = SilRunner(pp, lib_path=sil_lib, host_heartbeat=False,
+                                     keep_frames=False, on_frame=self._on_frame,
+                                     decode_telemetry=False)
+        except SilLibraryError as exc:  # python-can callers catch CanInitializationError
+            raise can.CanInitializationError(str(exc)) from exc
         self._rx = collections.deque(maxlen=int(rx_queue_size))
         self._rx_cv = threading.Condition()
         self._tx_lock = threading.Lock()

@@ -140,3 +140,8 @@ def test_realtime_factor_paces_sim_time_against_the_wall_clock():
     finally:
         b.shutdown()
     assert 0.6 * 0.25 * wall < sim <= 0.25 * wall + 0.01
+
+
+def test_missing_library_is_a_clear_initialisation_error(tmp_path):
+    with pytest.raises(can.CanInitializationError, match="make build/host/libpcw_sil.so"):
+        can.Bus(interface="pcwsim", sil_lib=str(tmp_path / "libpcw_sil.so"))
