@@ -14,7 +14,7 @@ J_F M_a J_I when |det| <= eq28_tol * (product of its row norms), eq28_tol a para
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,13 +40,18 @@ class SingularError(ArithmeticError):
     """A matrix is singular to the documented tolerance (PCW_ERR_SINGULAR)."""
 
 
-def chol_solve(A: np.ndarray, b: np.ndarray, rtol: float = REDIST_RTOL) -> np.ndarray:
-    """Solve SPD A x = b by Cholesky, rejecting pivots d_k <= rtol * max |A_jj|."""
+def chol_solve(A: np.ndarray, b: np.ndarray, rtol: float = REDIST_RTOL,
+               info: dict | None = None) -> np.ndarray:
+    """Solve SPD A x = b by Cholesky, rejecting pivots d_k <= rtol * max |A_jj|.
+    info (if given) receives 'pivot': the smallest d_k / max |A_jj| met."""
     n = A.shape[0]
     L = np.zeros_like(A)
-    thr = rtol * np.max(np.abs(np.diag(A)))
+    dmax = np.max(np.abs(np.diag(A)))
+    thr = rtol * dmax
     for k in range(n):
         d = A[k, k] - L[k, :k] @ L[k, :k]
+        if info is not None:
+            info["pivot"] = min(info.get("pivot", np.inf), float(d / dmax))
         if not d > thr:
             raise SingularError(f"Cholesky pivot {k}: {d:.3e} <= {thr:.3e}")
         L[k, k] = np.sqrt(d)
@@ -98,6 +103,7 @@ class Result:
     scaled: bool             # infeasible: scaled down to the limits (flags SCALED|INFEASIBLE)
     achieved: np.ndarray     # (3) J_I^T gamma: the wrench actually produced
     passes: int              # redistribution passes used
+    info: dict = field(default_factory=dict)  # redistribute()'s conditioning diagnostics
 
     @property
     def flags(self) -> int:
@@ -108,12 +114,17 @@ class Result:
         return [bool(self.limited >> j & 1) for j in range(8)]
 
 
-def redistribute(Gp, N, T_lim, p_reg: float):
+def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
     """The redistribution algorithm of docs/ARCHITECTURE.md, step by step.
-    Returns (gamma, limited bitmask, delivered, scaled, passes)."""
+    Returns (gamma, limited bitmask, delivered, scaled, passes). info (if given) receives what
+    decides how close a float32 run is to taking another branch: 'cond', the largest condition
+    number of the N_S N_S^T solved; 'pivot', the smallest Cholesky pivot ratio; 'margin', the
+    smallest | |G_j| - T_j | / T_j over the limit checks made."""
     Gp = np.asarray(Gp, dtype=float)
     T = np.asarray(T_lim, dtype=float)
     G = Gp.copy()
+    if info is not None:
+        info["margin"] = float(np.min(np.abs(np.abs(G) - T) / T))
     if np.all(np.abs(G) <= T):                                      # step 1
         return G, 0, 1.0, False, 0
     S = np.zeros(8, dtype=bool)
@@ -121,6 +132,10 @@ def redistribute(Gp, N, T_lim, p_reg: float):
     passes = 0
     while passes < MAX_PASSES:
         viol = np.abs(G) > T
+        if info is not None and passes > 0:
+            free = ~S
+            if np.any(free):
+                info["margin"] = min(info["margin"], float(np.min(np.abs(np.abs(G[free]) - T[free]) / T[free])))
         if passes > 0 and not np.any(viol & ~S):                   # no new violators: done
             feasible = True
             break
@@ -130,8 +145,10 @@ def redistribute(Gp, N, T_lim, p_reg: float):
         idx = np.flatnonzero(S)
         t = np.sign(G[idx]) * p_reg * T[idx]
         NS = N[idx]
+        if info is not None:
+            info["cond"] = max(info.get("cond", 1.0), float(np.linalg.cond(NS @ NS.T)))
         try:
-            y = chol_solve(NS @ NS.T, t - Gp[idx])
+            y = chol_solve(NS @ NS.T, t - Gp[idx], info=info)
         except SingularError:
             break
         G = Gp + N @ (NS.T @ y)                                      # step 3
@@ -157,5 +174,6 @@ def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None) -> R
     if not limits:
         return Result(Gp, 0, 1.0, False, JI.T @ Gp, 0)
     T = p.T_lim if T_lim is None else np.asarray(T_lim, dtype=float)
-    G, lim, k, scaled, passes = redistribute(Gp, N, T, p.reg_fraction)
-    return Result(G, lim, k, scaled, JI.T @ G, passes)
+    info: dict = {}
+    G, lim, k, scaled, passes = redistribute(Gp, N, T, p.reg_fraction, info)
+    return Result(G, lim, k, scaled, JI.T @ G, passes, info)
