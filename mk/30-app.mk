@@ -16,7 +16,8 @@ APP_OBJ      := $(patsubst firmware/app/src/%.c,$(APP_OBJDIR)/%.o,$(APP_SRC))
 APP_LIB      := $(BUILD)/host/libpcw_app.a
 APP_PROTO_OBJ := $(BUILD)/host/protocol/pcw_can.o $(BUILD)/host/protocol/pcw_e2e.o
 APP_CORE_LIB := $(BUILD)/host/libpcw_core.a
-APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h protocol/c/pcw_e2e.h
+APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h protocol/c/pcw_e2e.h \
+                $(wildcard firmware/core/include/pcw/*.h)
 
 LINUX_DIR    := firmware/ports/linux
 LINUX_SRC    := $(sort $(wildcard $(LINUX_DIR)/*.c))
@@ -124,7 +125,7 @@ $(APP_SAN_DIR)/app/%.o: firmware/app/src/%.c $(APP_DEPS_H)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) $(APP_INC) -c $< -o $@
 
-$(APP_SAN_DIR)/core/%.o: firmware/core/src/%.c
+$(APP_SAN_DIR)/core/%.o: firmware/core/src/%.c $(wildcard firmware/core/include/pcw/*.h)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) -Ifirmware/core/include -c $< -o $@
 
