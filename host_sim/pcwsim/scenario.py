@@ -166,7 +166,6 @@ def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = No
 def main(argv=None) -> int:
     import argparse
     import json
-    import sys
     ap = argparse.ArgumentParser(
         prog="python -m pcwsim.scenario",
         description="One point-to-point move in SIL (firmware library + plant), commanded over "

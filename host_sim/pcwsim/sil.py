@@ -23,7 +23,7 @@ import ctypes
 import dataclasses
 import os
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -399,7 +399,8 @@ class SilRunner:
         self._pending_drive_states = []
         for can_id, data in self.host.due(t):
             self._to_fw(t, can_id, data, "host")
-        tick_id, tick = self.codec.encode(SIM_TICK, {"SimTime": int(self.tick * round(self.period_s * 1e6)) & 0xFFFFFFFF})
+        sim_us = (self.tick * int(round(self.period_s * 1e6))) & 0xFFFFFFFF
+        tick_id, tick = self.codec.encode(SIM_TICK, {"SimTime": sim_us})
         self._to_fw(t, tick_id, tick, "sim")
         # 2. one control period in the firmware
         fw.step()
@@ -415,10 +416,8 @@ class SilRunner:
                 self._telemetry(fr)
         # 4. the plant integrates the control period under the drives' torques
         self.drives.advance(self.period_s)
-        # 5. the drives' answers, delivered at the start of the next cycle
+        # 5. the drives' answers, delivered (and recorded) at the start of the next cycle
         self._pending_drive_states = list(self.drives.tx())
-        for can_id, data in self._pending_drive_states:
-            self._emit(Frame(t, can_id, data, "drv"))
         self._record_truth(t + self.period_s)
         self.tick += 1
 
