@@ -487,6 +487,36 @@ static void test_app_rx_telemetry_rates(void **state)
     assert_true(fx->diag[6].host_heartbeat_age <= 50);
 }
 
+/* Free-running: a step more than a period late runs one tick (no burst) and counts an overrun;
+ * the port's measured step time is reported and counted when above the period. */
+static void test_app_rx_timing_overruns(void **state)
+{
+    tu_fx_t *fx = *state;
+    const pcw_app_counters_t c0 = tu_counters(fx);
+    fx->now_us += 10u * fx->cfg.control_period_us; /* a 20 ms stall */
+    tu_drive_states(fx);
+    tu_step(fx);
+    pcw_app_counters_t c = tu_counters(fx);
+    assert_int_equal(c.ticks, c0.ticks + 1u);
+    assert_int_equal(c.cycle_overruns, c0.cycle_overruns + 1u);
+    /* The schedule restarts from now: the next tick is one period later, not immediately. */
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).ticks, c0.ticks + 1u);
+    assert_int_equal(pcw_app_report_cycle_time(&fx->app, 150u), PCW_OK);
+    assert_int_equal(pcw_app_report_cycle_time(&fx->app, 2500u), PCW_OK);
+    assert_int_equal(pcw_app_report_cycle_time(&fx->app, 300u), PCW_OK);
+    c = tu_counters(fx);
+    assert_int_equal(c.cycle_overruns, c0.cycle_overruns + 2u);
+    assert_int_equal(c.cycle_time_last_us, 300u);
+    assert_int_equal(c.cycle_time_max_us, 2500u);
+    fx->now_us += fx->cfg.control_period_us;
+    tu_cycles(fx, 80);
+    assert_int_equal(fx->diag[5].cycle_overruns, c.cycle_overruns);
+    assert_int_equal(fx->diag[5].cycle_time_max, 2500u);
+    assert_int_equal(fx->diag[5].cycle_time_last, 300u);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -505,6 +535,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_app_rx_ring_overflow_counted, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_tx_overflow_counted, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_telemetry_rates, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_rx_timing_overruns, setup, teardown),
     };
     return cmocka_run_group_tests_name("app_rx", tests, NULL, NULL);
 }
