@@ -69,7 +69,7 @@ class PcwSimBus(can.BusABC):
         try:
             self._runner = SilRunner(pp, lib_path=sil_lib, host_heartbeat=False,
                                      keep_frames=False, on_frame=self._on_frame,
-                                     decode_telemetry=False)
+                                     decode_telemetry=False, record_truth=False)
         except SilLibraryError as exc:  # python-can callers catch CanInitializationError
             raise can.CanInitializationError(str(exc)) from exc
         self._rx = collections.deque(maxlen=int(rx_queue_size))

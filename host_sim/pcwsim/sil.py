@@ -340,14 +340,17 @@ class SilRunner:
     ``on_host_frame(frame)`` is called for every frame the firmware sends to the host,
     ``on_frame(frame)`` for every frame on the simulated bus (host, SimTick, firmware, drives).
     ``decode_telemetry=False`` skips decoding the host-bound frames (the python-can interface
-    hands them on as bytes); the parameter helpers need it on.
+    hands them on as bytes); the parameter helpers need it on. ``record_truth=False`` keeps no
+    per-cycle rows (a long-running bus must not grow without bound); with ``keep_frames=False``
+    too, memory stays constant.
     """
 
     def __init__(self, plant_params=None, *, period_s: float = CTRL_PERIOD_S, substeps: int = 10,
                  lib_path=None, host_heartbeat: bool = True, keep_frames: bool = True,
                  on_host_frame: Callable[[Frame], None] | None = None,
                  on_frame: Callable[[Frame], None] | None = None,
-                 drive_options: dict | None = None, decode_telemetry: bool = True):
+                 drive_options: dict | None = None, decode_telemetry: bool = True,
+                 record_truth: bool = True):
         from .plant.drives_can import DrivesCan
         from .plant.params import PlantParams
         from .plant.plant import Plant
@@ -364,6 +367,7 @@ class SilRunner:
         self.on_host_frame = on_host_frame
         self.on_frame = on_frame
         self.decode_telemetry = decode_telemetry
+        self.record_truth = record_truth
         self.tick = 0
         self.drive_cmd_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
         self._pending_drive_states: list[tuple[int, bytes]] = []
@@ -411,14 +415,16 @@ class SilRunner:
             self._emit(fr)
             if can_id in self.drive_cmd_ids:
                 self.drives.rx(can_id, data)
-                self._note_gamma(can_id, data)
+                if self.record_truth:
+                    self._note_gamma(can_id, data)
             else:
                 self._telemetry(fr)
         # 4. the plant integrates the control period under the drives' torques
         self.drives.advance(self.period_s)
         # 5. the drives' answers, delivered (and recorded) at the start of the next cycle
         self._pending_drive_states = list(self.drives.tx())
-        self._record_truth(t + self.period_s)
+        if self.record_truth:
+            self._record_truth(t + self.period_s)
         self.tick += 1
 
     def run(self, seconds: float, until: Callable[["SilRunner"], bool] | None = None,
