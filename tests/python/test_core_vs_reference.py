@@ -17,25 +17,11 @@ from pcwsim.reference import control as ctrl, distribution as dist, dynamics as 
 from pcwsim.reference import ground, kinematics as kin, nonslip, trajectory as tr
 from pcwsim.reference.params import Params
 from pcwsim.reference.testing import payloads, phis, twists, wrenches
+from pcwsim.reference.tolerances import (BRANCH_MARGIN, COND_MAX, DET_BAND, FLOOR_MU, PIVOT_BAND,
+                                         TOL_CHAIN, TOL_DIST, TOL_DYN, TOL_KIN, TOL_MU, TOL_PER_COND,
+                                         TOL_PLAN, TOL_TRAJ, TOL_UTIL)
 
-# ---- float32 tolerances, written once -------------------------------------------------------
-# float32 carries 24 bits (eps 6e-8). Each constant is about 10x the worst error measured over
-# 3000 random configurations, relative to the largest entry of the compared quantity.
-TOL_KIN = 1e-5       # J_I, J_F, A, B, rates: trig and one 3x3 solve (measured max 1.2e-6)
-TOL_DYN = 1e-5       # Lambda*, M_i, Lambda_i, bodies (measured 1.6e-7; entries span 0.5..130)
-TOL_CHAIN = 1e-4     # the chain route J_i^-T M_i J_i^-1: det J_i = b r = 1.1e-3 costs ~3 digits
-TOL_MU = 2e-4        # mu*, F_res: sums of body terms that cancel, and tanh(v / eps) multiplies
-FLOOR_MU = 1.0       # rate errors by 1/eps; relative to (largest entry + FLOOR_MU N) (2e-5 seen)
-TOL_DIST = 1e-5      # gamma without limits (measured 1e-6)
-TOL_PER_COND = 1e-5  # gamma with limits: error grows with cond(N_S N_S^T) (measured 1.7e-6 cond)
-COND_MAX = 1e4       # beyond this, float32 redistribution results are not comparable by value
-BRANCH_MARGIN = 1e-4 # |G_j| within this fraction of T_lim_j may be judged either way in float32
-PIVOT_BAND = 10.0    # Cholesky pivot ratios within this factor of the tolerance: either way
-DET_BAND = 10.0      # Eq. 28 normalised determinants within this factor of eq28_tol: either way
-TOL_TRAJ = 5e-5      # trajectory, relative to the peak of each quantity: the expanded
-                     # polynomial's coefficients (up to 8400) cancel in float32 near the ends
-TOL_UTIL = 2e-3      # planner check utilisation: 129 checks after ~1e3 float32 RK steps of phi
-TOL_PLAN = 0.025     # planned duration, relative: both bisect to 1 %, a verdict may flip at one
+# float32 tolerances: written once, in pcwsim.reference.tolerances (also in the vector header).
 N_CONFIGS = 1000     # random configurations per main property (issue 2: at least 1000)
 
 P = Params()
@@ -221,7 +207,7 @@ def near_branch(res: dist.Result) -> bool:
 
 
 def compare_alloc(par, phi, F, scheme, limits):
-    if scheme == dist.Scheme.MIFDC_EQ28:
+    if scheme == dist.Scheme.MIFDC_EQ28 and limits:
         ratio = eq28_ratio(par, phi)
         if par.eq28_tol / DET_BAND < ratio < par.eq28_tol * DET_BAND:
             return "near"

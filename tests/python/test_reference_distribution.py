@@ -14,7 +14,7 @@ SCHEMES = list(dist.Scheme)
 
 def nonsingular(phi, scheme):
     try:
-        dist.particular_and_null(P, phi, np.zeros(3), scheme)
+        dist.projector(P, phi, scheme)
         return True
     except dist.SingularError:
         return False
@@ -99,6 +99,9 @@ def test_eq28_near_singular_configuration_is_rejected():
         lo, hi = (mid, hi) if same else (lo, mid)
     with pytest.raises(dist.SingularError):
         dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, True)
+    # Without limits Eq. 28 needs no projector: Gp = J_F^T F is always defined.
+    r = dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, False)
+    np.testing.assert_allclose(kin.J_I(P, lo * phi1).T @ r.gamma, [10.0, 0.0, 0.0], atol=1e-9)
     # The consistent schemes are fine there.
     for s in (dist.Scheme.MTN, dist.Scheme.MIFDC):
         dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), s, True)

@@ -75,24 +75,36 @@ def eq28_matrix(p: Params, phi) -> np.ndarray:
     return _J_F(p, phi) @ M_actuated(p, phi) @ _J_I(p, phi)
 
 
-def particular_and_null(p: Params, phi, F, scheme: Scheme):
-    """(Gp (8), N (8x8)) of a scheme; raises SingularError for a singular Eq. 28 matrix."""
+def particular(p: Params, phi, F, scheme: Scheme) -> np.ndarray:
+    """Gp (8) of a scheme: the torques without limits (needs no projector, never singular)."""
     F = np.asarray(F, dtype=float)
+    JI = _J_I(p, phi)
+    if scheme == Scheme.MTN:
+        return JI @ np.linalg.solve(JI.T @ JI, F)          # (J_I^T)^+ F
+    if scheme in (Scheme.MIFDC, Scheme.MIFDC_EQ28):
+        return _J_F(p, phi).T @ F
+    raise ValueError(f"unknown scheme {scheme!r}")
+
+
+def projector(p: Params, phi, scheme: Scheme) -> np.ndarray:
+    """N (8x8) of a scheme; raises SingularError for a singular Eq. 28 matrix."""
     JI = _J_I(p, phi)
     E = np.eye(8)
     if scheme == Scheme.MTN:
-        G = JI.T @ JI
-        pinvT = JI @ np.linalg.inv(G)                      # (J_I^T)^+ (G is SPD, cond ~ r/b)
-        return pinvT @ F, E - pinvT @ JI.T
+        return E - JI @ np.linalg.solve(JI.T @ JI, JI.T)
     JF = _J_F(p, phi)
     if scheme == Scheme.MIFDC:
-        return JF.T @ F, E - JF.T @ JI.T
+        return E - JF.T @ JI.T
     if scheme == Scheme.MIFDC_EQ28:
         Ma = M_actuated(p, phi)
         K, _ = inv3_guarded(JF @ Ma @ JI, p.eq28_tol)
-        JbarT = K.T @ JI.T @ Ma.T
-        return JF.T @ F, E - JF.T @ JbarT
+        return E - JF.T @ (K.T @ JI.T @ Ma.T)
     raise ValueError(f"unknown scheme {scheme!r}")
+
+
+def particular_and_null(p: Params, phi, F, scheme: Scheme):
+    """(Gp (8), N (8x8)); raises SingularError for a singular Eq. 28 matrix."""
+    return particular(p, phi, F, scheme), projector(p, phi, scheme)
 
 
 @dataclass
@@ -168,11 +180,13 @@ def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
 
 def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None) -> Result:
     """Gamma for wrench F (base frame) with scheme, with or without torque limits.
-    T_lim defaults to p.T_lim (min of actuator and Eq. 12 limits)."""
-    Gp, N = particular_and_null(p, phi, F, scheme)
+    T_lim defaults to p.T_lim (min of actuator and Eq. 12 limits). Without limits no projector
+    is formed, so only the limited Eq. 28 case can raise SingularError."""
+    Gp = particular(p, phi, F, scheme)
     JI = _J_I(p, phi)
     if not limits:
         return Result(Gp, 0, 1.0, False, JI.T @ Gp, 0)
+    N = projector(p, phi, scheme)
     T = p.T_lim if T_lim is None else np.asarray(T_lim, dtype=float)
     info: dict = {}
     G, lim, k, scaled, passes = redistribute(Gp, N, T, p.reg_fraction, info)

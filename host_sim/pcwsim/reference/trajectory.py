@@ -108,10 +108,7 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
             xd = world_to_base_vel(pose[2], vel)
             xdd = world_to_base_accel(pose[2], xd, acc)
             F = inverse_dynamics(p, phi, xd, xdd, compensation)
-            try:
-                Gp, _ = dist.particular_and_null(p, phi, F, scheme)
-            except dist.SingularError:
-                return False, math.inf
+            Gp = dist.particular(p, phi, F, scheme)        # no limits: never singular
             used = max(float(np.max(np.abs(Gp) / tl)),
                        float(np.max(friction_use(p, Gp))) / margin,
                        math.hypot(acc[0], acc[1]) / (margin * p.mu * p.g))
