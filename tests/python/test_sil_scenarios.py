@@ -72,3 +72,20 @@ def test_mifdc_with_limits_keeps_every_joint_within_t_lim():
     g = np.abs(run.arrays["gamma"])
     assert np.all(g <= run.t_lim + TORQUE_LSB / 2)
     assert m["limit_violation_samples"] == 0
+
+
+def test_firmware_odometry_agrees_with_plant_truth_without_slip(mtn_runs):
+    # no slip: the least-squares odometry from the drives' quantised encoder states must follow
+    # the plant's true pose; the CtrlPose telemetry carries the same pose at 0.2 mm resolution
+    run = mtn_runs[True]
+    a = run.arrays
+    w = window(run)
+    drift = np.hypot(*(a["odom"][w, :2] - a["pose"][w, :2]).T)
+    assert drift.max() < 0.005
+    rows = run.telemetry["CtrlPose"]
+    tp = np.array([r[0] for r in rows])
+    xp = np.array([[float(r[1]["X"]), float(r[1]["Y"])] for r in rows])
+    # a frame sent in the cycle starting at t carries the pose of that cycle's step, which the
+    # per-cycle record stamps t + one period
+    k = np.searchsorted(a["t"], tp + 0.002 - 1e-9)
+    assert np.abs(xp - a["odom"][k, :2]).max() <= 1e-4 + 1e-6
