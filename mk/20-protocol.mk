@@ -16,7 +16,7 @@ PROTO_INC      := -Iprotocol/c -I$(PROTO_GEN_DIR) -Ifirmware/core/include
 PROTO_HOST_DIR := $(BUILD)/host/protocol
 PROTO_ARM_DIR  := $(BUILD)/arm/protocol
 PROTO_SO       := $(BUILD)/host/libpcw_can.so
-PROTO_TEST_BIN := $(BUILD)/host/tests/test_pcw_e2e
+PROTO_TEST_BIN := $(BUILD)/host/tests/test_e2e
 ARM_CC         ?= arm-none-eabi-gcc
 PROTO_ARM_FLAGS := $(CWARN) -O2 -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard \
                    -ffunction-sections -fdata-sections
@@ -62,7 +62,7 @@ $(PROTO_ARM_DIR)/pcw_e2e.o: $(PROTO_E2E_SRC) $(PROTO_E2E_HDR)
 
 protocol-arm: $(PROTO_ARM_DIR)/pcw_can.o $(PROTO_ARM_DIR)/pcw_e2e.o
 
-$(PROTO_TEST_BIN): tests/c/protocol/test_pcw_e2e.c $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_E2E_HDR)
+$(PROTO_TEST_BIN): tests/c/protocol/test_e2e.c $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_E2E_HDR)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -o $@ $< $(PROTO_HOST_DIR)/pcw_e2e.o -lcmocka
 

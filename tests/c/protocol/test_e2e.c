@@ -1,5 +1,5 @@
 /*
- * test_pcw_e2e.c - CRC-8/SAE-J1850 and the alive-counter receiver of protocol/c/pcw_e2e.
+ * test_e2e.c - CRC-8/SAE-J1850 and the alive-counter receiver of protocol/c/pcw_e2e.
  *
  * CRC vectors: the catalogue check value ("123456789" -> 0x4B) and the SAE J1850 examples of the
  * AUTOSAR CRC library specification; frame vectors are the worked examples of protocol/README.md.
