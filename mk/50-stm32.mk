@@ -4,8 +4,12 @@
 # make firmware     build/stm32f405/pcw_fw.{elf,bin,hex,map}, size report, heap check, image check
 #                   (vector table, memory map), worst-case stack report against the budget
 # make flash        write pcw_fw.bin to the board (STM32_FLASH_TOOL=st-flash|openocd)
-# make test-target  QEMU mps2-an386 (Cortex-M4F): golden vectors on the target ISA, via semihosting
-# make bench-m4     instructions per pcw_ctrl_step in QEMU (-icount shift=0) -> out/bench.json
+# make test-target  host tests of the bxCAN calculations and of the stack check; in QEMU mps2-an386
+#                   (Cortex-M4F, semihosting): the core on MATH.md values, identities and the numpy
+#                   golden vectors, and the application through a planned move
+# make bench-m4     instructions per pcw_ctrl_step and per pcw_app_step in QEMU (-icount shift=0),
+#                   cycle estimate from the instruction mix -> out/bench.json
+# make profile-m4   flat instruction profile of the control step from QEMU's trace
 
 STM_DIR    := firmware/ports/stm32f405
 STM_OUT    := $(BUILD)/stm32f405
@@ -15,13 +19,13 @@ STM_SIZE   := arm-none-eabi-size
 STM_NM     := arm-none-eabi-nm
 STM_OBJDUMP := arm-none-eabi-objdump
 STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+# Board configuration of the portable code (see firmware/ports/stm32f405/README.md): the planner's
+# work per control cycle. Measured in QEMU (test_app_m4): the core's default of 64 units makes a
+# planning cycle of 142k instructions, 1.4..1.8 ms at 168 MHz, too close to the 2 ms cycle; 24
+# make 73k (0.7..0.9 ms) and plan the test move in 253 cycles (0.5 s) instead of 109.
+STM_CFG    ?= -DPCW_CFG_TRAJ_BUDGET=24
 # -fno-tree-switch-conversion: GCC would turn a switch of calls into a table of function pointers
 # (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
-# Board configuration of the portable code (see firmware/ports/stm32f405/README.md): the planner's
-# work per control cycle. Measured in QEMU (test_app_m4): 64 units make a planning cycle of
-# 172k instructions, 1.7..2.2 ms at 168 MHz, too close to the 2 ms cycle; 24 make 92k
-# (0.9..1.2 ms) and plan the test move in 253 cycles (0.5 s) instead of 109.
-STM_CFG    ?= -DPCW_CFG_TRAJ_BUDGET=24
 STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
               -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su $(STM_CFG)
 STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
@@ -124,10 +128,10 @@ TGT_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
 TGT_RT_OBJ  := $(TGT_OUT)/obj/startup_mps2.o $(TGT_OUT)/obj/semihost.o
 STM_CORE_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_CORE_SRC))
 
-$(TGT_OUT)/obj/startup_mps2.o: $(TGT_DIR)/mps2/startup_mps2.c $(TGT_DIR)/semihost.h
+$(TGT_OUT)/obj/startup_mps2.o: $(TGT_DIR)/mps2/startup_mps2.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -c $< -o $@
-$(TGT_OUT)/obj/%.o: $(TGT_DIR)/%.c $(TGT_DIR)/semihost.h
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -MMD -MP -c $< -o $@
+$(TGT_OUT)/obj/%.o: $(TGT_DIR)/%.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -MMD -MP -c $< -o $@
 -include $(wildcard $(TGT_OUT)/obj/*.d)
@@ -150,9 +154,9 @@ bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_a
 	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(TGT_OUT)/profile_m4.json $(OUT)/bench.json
 
 # Flat profile of the benchmark from QEMU's trace (a developer tool, not part of bench or test).
-$(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h
+$(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
 $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 .PHONY: profile-m4
@@ -185,12 +189,13 @@ TGT_VECTORS_H := $(TGT_OUT)/gen/tgt_vectors.h
 $(TGT_VECTORS_H): $(TGT_DIR)/gen_vectors.py $(wildcard host_sim/pcwsim/reference/*.py) | $(VENV_STAMP)
 	@mkdir -p $(@D)
 	@$(PY) $(TGT_DIR)/gen_vectors.py $@
-$(TGT_OUT)/obj/test_vectors_m4.o: $(TGT_DIR)/test_vectors_m4.c $(TGT_VECTORS_H)
+$(TGT_OUT)/obj/test_vectors_m4.o: $(TGT_DIR)/test_vectors_m4.c $(TGT_VECTORS_H) $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(TGT_OUT)/gen -c $< -o $@
-$(TGT_OUT)/obj/test_core_m4.o: $(TGT_DIR)/test_core_m4.c $(TGT_DIR)/tgt_check.h $(TGT_DIR)/semihost.h
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(TGT_OUT)/gen -MMD -MP -c $< -o $@
+$(TGT_OUT)/obj/test_core_m4.o: $(TGT_DIR)/test_core_m4.c $(TGT_DIR)/tgt_check.h $(TGT_DIR)/semihost.h \
+                               $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DPCW_HAVE_VECTORS -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DPCW_HAVE_VECTORS -MMD -MP -c $< -o $@
 
 TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o \
                      $(TGT_OUT)/obj/test_vectors_m4.o
