@@ -3,7 +3,8 @@
 # build/gen/pcw_can.[ch]      cantools generate_c_source (build output, never committed)
 # build/host/libpcw_can.so    generated code + pcw_e2e, for the ctypes round-trip tests
 # build/arm/protocol/*.o      the same sources cross-compiled for the Cortex-M4F (a build check)
-# test-protocol               cmocka test of pcw_e2e, plus the cross-compile check
+# test-protocol               cmocka test of pcw_e2e (plain and under ASan/UBSan), plus the
+#                             cross-compile check
 
 PROTO_DBC      := protocol/pcw.dbc
 PROTO_GEN_DIR  := $(BUILD)/gen
@@ -66,5 +67,12 @@ $(PROTO_TEST_BIN): tests/c/protocol/test_e2e.c $(PROTO_HOST_DIR)/pcw_e2e.o $(PRO
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -o $@ $< $(PROTO_HOST_DIR)/pcw_e2e.o -lcmocka
 
-test-protocol: $(PROTO_TEST_BIN) protocol-arm $(PROTO_SO)
+# The same test under AddressSanitizer and UndefinedBehaviorSanitizer (aborts on the first report).
+PROTO_SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+$(PROTO_TEST_BIN)-san: tests/c/protocol/test_e2e.c $(PROTO_E2E_SRC) $(PROTO_E2E_HDR)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(CWARN) -O1 -g $(PROTO_SAN_FLAGS) $(PROTO_INC) -o $@ $< $(PROTO_E2E_SRC) -lcmocka
+
+test-protocol: $(PROTO_TEST_BIN) $(PROTO_TEST_BIN)-san protocol-arm $(PROTO_SO)
 	@$(PROTO_TEST_BIN)
+	@$(PROTO_TEST_BIN)-san
