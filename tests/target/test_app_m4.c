@@ -35,7 +35,9 @@ static uint64_t s_now;
 static float s_phi[4];
 static float s_qd[8];
 static pcw_vec3_t s_pose;
-static uint32_t s_tx_frames, s_tx_bad_crc, s_torque_over;
+static uint32_t s_tx_frames, s_tx_bad_crc, s_torque_over, s_tlim_over;
+static float s_t_lim[8];
+static float s_tau_seen; /* largest |torque| commanded: the checks above are not vacuous */
 static float s_tau_max[2];
 static uint32_t s_step_max, s_step_plan_max, s_step_noplan_max;
 static uint64_t s_step_sum;
@@ -126,13 +128,18 @@ static void send_drive_states(void)
     }
 }
 
+/* raw[0..3] are joints first_joint..first_joint+3 in qa order. Limits plus half an LSB (the
+ * frame's 0.005 N m resolution). */
 static void check_torques(const int16_t raw[4], int first_joint)
 {
     for (int j = 0; j < 4; ++j) {
-        const float tau = (float)raw[j] * 0.005f;
-        const float lim = s_tau_max[(first_joint + j) % 2] + 0.0025f; /* half an LSB */
-        if (fabsf(tau) > lim) {
+        const float tau = fabsf((float)raw[j] * 0.005f);
+        s_tau_seen = tau > s_tau_seen ? tau : s_tau_seen;
+        if (tau > s_tau_max[(first_joint + j) % 2] + 0.0025f) {
             ++s_torque_over;
+        }
+        if (tau > s_t_lim[first_joint + j] + 0.0025f) {
+            ++s_tlim_over; /* limits on: T_lim = min(actuator, Eq. 12) must hold */
         }
     }
 }
@@ -158,7 +165,7 @@ static void drain_tx(void)
             if (pcw_can_drive_cmd34_unpack(&m, f.data, f.len) == 0) {
                 const int16_t raw[4] = {m.torque_roll3, m.torque_steer3, m.torque_roll4,
                                         m.torque_steer4};
-                check_torques(raw, 0);
+                check_torques(raw, 4);
             }
         }
     }
@@ -254,6 +261,7 @@ int main(void)
     (void)pcw_app_get_params(&s_app, &p);
     s_tau_max[0] = p.tau_roll_max;
     s_tau_max[1] = p.tau_steer_max;
+    pcw_params_torque_limits(&p, s_t_lim);
     s_now = 1000u;
 
     tgt_check_true("BOOT -> IDLE", run_until(PCW_APP_STATE_IDLE, 5u));
@@ -281,6 +289,8 @@ int main(void)
     tgt_check_true("frames sent", s_tx_frames > 0u);
     tgt_check_true("every frame's E2E CRC is valid", s_tx_bad_crc == 0u);
     tgt_check_true("no torque above the actuator limits", s_torque_over == 0u);
+    tgt_check_true("no torque above T_lim (limits on)", s_tlim_over == 0u);
+    tgt_check_true("the move commanded torque (> 0.1 N m)", s_tau_seen > 0.1f);
 
     sh_puts("app: ");
     sh_put_u32(s_steps);
@@ -288,7 +298,9 @@ int main(void)
     sh_put_u32(s_tx_frames);
     sh_puts(" frames sent, move T = ");
     sh_put_f32(info.move_duration);
-    sh_puts(" s, planned in ");
+    sh_puts(" s, max |torque| ");
+    sh_put_f32(s_tau_seen);
+    sh_puts(" N m, planned in ");
     sh_put_u32(plan_cycles);
     sh_puts(" cycles\nBENCH app_plan_cycles ");
     sh_put_u32(plan_cycles);
