@@ -153,15 +153,22 @@ bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_a
 	@tail -2 $(TGT_OUT)/profile_m4.txt
 	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(TGT_OUT)/profile_m4.json $(OUT)/bench.json
 
-# Flat profile of the benchmark from QEMU's trace (a developer tool, not part of bench or test).
+# Flat profile of the benchmark from QEMU's trace (also used by bench-m4 for the cycle estimate).
+# make profile-m4 PROFILE_SCENARIOS=2 profiles only the limited scenario (1 nominal, 4 MTN).
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
 $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+PROFILE_SCENARIOS ?= 7
+$(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_RT_OBJ) $(STM_CORE_OBJ)
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u \
+	  -c $< -o $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o \
+	  $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)
 .PHONY: profile-m4
-profile-m4: $(TGT_OUT)/bench_m4_prof.elf
-	@python3 $(TGT_DIR)/profile_m4.py $(filter-out -kernel,$(QEMU_RUN)) -- $< 30 | tee $(TGT_OUT)/profile_m4.txt
+profile-m4: $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf
+	@python3 $(TGT_DIR)/profile_m4.py $(filter-out -kernel,$(QEMU_RUN)) -- $< 30 | tee $(TGT_OUT)/profile_m4_s$(PROFILE_SCENARIOS).txt
 
 # ---- make test-target ---------------------------------------------------------------------------
 TEST_STEPS += test-target

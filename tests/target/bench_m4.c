@@ -30,6 +30,10 @@
 #define BENCH_STEPS 200u
 #endif
 #define STEPS BENCH_STEPS
+/* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn (the profile can pick one). */
+#ifndef BENCH_SCENARIOS
+#define BENCH_SCENARIOS 7u
+#endif
 #define CAL_ITER 200000u
 
 static void systick_start(void)
@@ -185,21 +189,27 @@ int main(void)
         return 1;
     }
     bench_result_t r;
-    if (run("nominal", &p, PCW_DIST_SCHEME_MIFDC, 0.0f, &r) != 0) {
-        return 1;
+    if ((BENCH_SCENARIOS & 1u) != 0u) {
+        if (run("nominal", &p, PCW_DIST_SCHEME_MIFDC, 0.0f, &r) != 0) {
+            return 1;
+        }
+        report("mifdc_nominal", &r, ipt, overhead);
     }
-    report("mifdc_nominal", &r, ipt, overhead);
-    if (run("limited", &p, PCW_DIST_SCHEME_MIFDC, 0.2f, &r) != 0) {
-        return 1;
+    if ((BENCH_SCENARIOS & 2u) != 0u) {
+        if (run("limited", &p, PCW_DIST_SCHEME_MIFDC, 0.2f, &r) != 0) {
+            return 1;
+        }
+        report("mifdc_limited", &r, ipt, overhead);
+        if (r.limited_or == 0u) {
+            sh_puts("bench: the limited scenario did not engage the limits\n");
+            return 1;
+        }
     }
-    report("mifdc_limited", &r, ipt, overhead);
-    if (r.limited_or == 0u) {
-        sh_puts("bench: the limited scenario did not engage the limits\n");
-        return 1;
+    if ((BENCH_SCENARIOS & 4u) != 0u) {
+        if (run("mtn", &p, PCW_DIST_SCHEME_MTN, 0.0f, &r) != 0) {
+            return 1;
+        }
+        report("mtn_nominal", &r, ipt, overhead);
     }
-    if (run("mtn", &p, PCW_DIST_SCHEME_MTN, 0.0f, &r) != 0) {
-        return 1;
-    }
-    report("mtn_nominal", &r, ipt, overhead);
     return 0;
 }
