@@ -144,3 +144,69 @@ def test_multiplexed_diag_roundtrip():
     assert frame["Page"] == "TIMING" and frame["CycleTimeMax"] == 1999 and frame.counter == 15
     with pytest.raises(pcwproto.ProtocolError, match="missing"):
         pcwproto.encode("CtrlDiag", {"Page": "TIMING", "CycleOverruns": 1}, counter=0)
+
+
+def _physical_values(msg):
+    """Strategy: physical values (or choice names) for every signal of one page of msg."""
+    from hypothesis import strategies as st
+
+    from pcwproto.codec import raw_limits
+
+    def page_sigs(page):
+        out = []
+        for node in msg.signal_tree:
+            if isinstance(node, str):
+                out.append(node)
+            else:
+                for mux, pages in node.items():
+                    out.append(mux)
+                    out.extend(pages[page])
+        return [s for s in out if s not in ("Counter", "CRC")]
+
+    pages = [None]
+    for node in msg.signal_tree:
+        if isinstance(node, dict):
+            pages = sorted(next(iter(node.values())))
+
+    @st.composite
+    def build(draw):
+        page = draw(st.sampled_from(pages))
+        values = {}
+        for name in page_sigs(page):
+            sig = msg.get_signal_by_name(name)
+            lo, hi = raw_limits(msg.name, name)
+            if sig.is_multiplexer:
+                values[name] = page
+            elif sig.is_float:
+                values[name] = draw(st.floats(-1e6, 1e6, width=32))
+            elif sig.choices and draw(st.booleans()):
+                key = draw(st.sampled_from(sorted(k for k in sig.choices if lo <= k <= hi)))
+                values[name] = str(sig.choices[key])  # by name
+            else:
+                raw = draw(st.integers(int(lo), int(hi)))
+                values[name] = raw * sig.scale + sig.offset
+        return values
+
+    return build()
+
+
+@pytest.mark.parametrize("msg", sorted(DB.messages, key=lambda m: m.frame_id), ids=lambda m: m.name)
+def test_encode_decode_physical_roundtrip(msg):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=40, deadline=None, database=None)
+    @given(_physical_values(msg), st.integers(0, 15))
+    def check(values, counter):
+        frame = pcwproto.decode(pcwproto.encode(msg.name, values, counter))
+        assert frame.counter == counter and frame.name == msg.name
+        for name, value in values.items():
+            got = frame[name]
+            if isinstance(value, str):
+                assert got == value
+            else:
+                sig = msg.get_signal_by_name(name)
+                tol = 1e-6 * max(1.0, abs(value)) if sig.is_float else sig.scale / 2 + 1e-9
+                assert abs(float(frame.num(name)) - value) <= tol, (name, value, got)
+
+    check()
