@@ -465,6 +465,7 @@ def main(argv=None) -> int:
         "plant_substeps": 10,
         "plant_defaults": _plant_defaults(),
         "sil_library": str(lib),
+        "repo": _repo_state(),
         "torque_lsb_nm": TORQUE_LSB,
         "metric_notes": {
             "window": "from the first MOVING cycle to the move's end plus settle_s",
@@ -498,6 +499,21 @@ def main(argv=None) -> int:
     print(f"wrote {out}/results.json" + (f", {out}/slip.json" if slip_res else "")
           + ("" if args.no_plots else f" and the figures in {out}/"))
     return 0
+
+
+def _repo_state() -> dict:
+    """The commit the run was made from, and whether the tree had local changes."""
+    import subprocess
+    from .sil import REPO
+    try:
+        head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--",
+                                "firmware", "host_sim", "protocol"], capture_output=True,
+                               text=True, timeout=10, check=True).stdout.strip() != ""
+        return {"commit": head, "local_changes": dirty}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "local_changes": None}
 
 
 def _plant_defaults() -> dict:
