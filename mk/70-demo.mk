@@ -5,11 +5,11 @@
 # run inside test-python; they load the SIL library and the core library built here.
 
 PAPER_OUT := $(OUT)/paper
-SIL_LIB   := $(BUILD)/host/libpcw_sil.so
+DEMO_SIL_LIB := $(BUILD)/host/libpcw_sil.so
 
 .PHONY: demo
-demo: deps venv $(SIL_LIB)
+demo: deps venv $(DEMO_SIL_LIB)
 	@mkdir -p $(PAPER_OUT)
 	$(PY) -m pcwsim.paper --out $(PAPER_OUT)
 
-test-python: $(SIL_LIB)
+test-python: $(DEMO_SIL_LIB)
