@@ -2,7 +2,7 @@
 #
 # out/paper/results.json, slip.json, *.png   written by python -m pcwsim.paper (host_sim/pcwsim)
 # The SIL, interface and paper tests (tests/python/test_sil_*, test_interface_*, test_paper_*)
-# run inside test-python; they load the SIL library and the core library built here.
+# run inside test-python and load the SIL library (its rule is in mk/30-app.mk).
 
 PAPER_OUT := $(OUT)/paper
 DEMO_SIL_LIB := $(BUILD)/host/libpcw_sil.so
