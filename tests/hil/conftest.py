@@ -72,3 +72,28 @@ def bus_factory(channel):
     yield make
     for bus in opened:
         bus.shutdown()
+
+
+@pytest.fixture
+def firmware(channel):
+    """A fresh `pcw-fw --lockstep` on the robot's channel; stopped (SIGTERM) after the test,
+    which must end it cleanly: exit status 0 and zero torque sent."""
+    from fwharness import Firmware, require_fw
+
+    require_fw()
+    fw = Firmware(channel)
+    yield fw
+    if fw.proc is not None:
+        rc = fw.stop()
+        assert rc == 0, f"pcw-fw exited with {rc}:\n{fw.log()}"
+        assert "zero torque sent" in fw.log(), fw.log()
+
+
+@pytest.fixture
+def rig(bus_factory, firmware):
+    """The lockstep rig (fake drives, host, SimTick) around a started firmware."""
+    from fwharness import Rig
+
+    bus = bus_factory()  # opened first, so the firmware's first frames are seen too
+    firmware.start()
+    return Rig(bus)
