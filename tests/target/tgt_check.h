@@ -14,5 +14,7 @@ void tgt_check_status(const char *what, pcw_status_t rc);
 int tgt_check_summary(const char *name);
 /* Golden vectors from the numpy reference (test_vectors_m4.c). */
 void tgt_run_vectors(const pcw_params_t *p);
+/* The reference's shared golden vectors, pcw_vectors.h (test_ref_vectors_m4.c). */
+void tgt_run_ref_vectors(const pcw_params_t *p);
 
 #endif /* TGT_CHECK_H */
