@@ -16,7 +16,7 @@ from pcwsim import native
 from pcwsim.reference import control as ctrl, distribution as dist, dynamics as dyn
 from pcwsim.reference import ground, kinematics as kin, nonslip, trajectory as tr
 from pcwsim.reference.params import Params
-from pcwsim.reference.testing import payloads, phis, twists, wrenches
+from pcwsim.reference.testing import payloads as _payloads, phis, twists, wrenches
 from pcwsim.reference.tolerances import (BRANCH_MARGIN, COND_MAX, DET_BAND, FLOOR_MU, PIVOT_BAND,
                                          TOL_CHAIN, TOL_DIST, TOL_DYN, TOL_KIN, TOL_MU, TOL_PER_COND,
                                          TOL_PLAN, TOL_TRAJ, TOL_UTIL)
@@ -24,11 +24,12 @@ from pcwsim.reference.tolerances import (BRANCH_MARGIN, COND_MAX, DET_BAND, FLOO
 # float32 tolerances: written once, in pcwsim.reference.tolerances (also in the vector header).
 N_CONFIGS = 1000     # random configurations per main property (issue 2: at least 1000)
 
-P = Params()
+P = Params().as_float32()      # the values the C core holds
 MANY = settings(max_examples=N_CONFIGS, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])
 SOME = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 SCHEMES = list(dist.Scheme)
+payloads = _payloads.map(lambda par: par.as_float32())
 
 
 def close(c, r, tol, floor=0.0, what=""):

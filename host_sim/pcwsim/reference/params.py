@@ -133,6 +133,13 @@ class Params:
     def with_(self, **kw) -> "Params":
         return replace(self, **kw)
 
+    def as_float32(self) -> "Params":
+        """The same set with every value rounded to float32: exactly what the C core holds,
+        so comparisons against it see only the arithmetic's rounding, not the inputs'."""
+        def r32(v):
+            return tuple(float(np.float32(x)) for x in v) if isinstance(v, tuple) else float(np.float32(v))
+        return replace(self, **{f.name: r32(getattr(self, f.name)) for f in fields(self)})
+
     def validate(self) -> None:
         """Raise ValueError naming the first offending field; the set is never half-applied."""
         for f in fields(self):
