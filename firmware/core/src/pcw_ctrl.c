@@ -102,7 +102,11 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (out == NULL) {
         return PCW_ERR_ARG;
     }
-    memset(out, 0, sizeof(*out));
+    /* only gamma is defined on error; the rest is written on success (no memset: newlib-nano's
+     * is byte by byte, and this runs every cycle) */
+    for (size_t j = 0; j < 8; j++) {
+        out->gamma[j] = 0.0f;
+    }
     if (s == NULL || p == NULL || js == NULL || ref == NULL || mode == NULL || !mode_ok(mode)) {
         return PCW_ERR_ARG;
     }
@@ -197,8 +201,7 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
         st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &d);
     }
     if (st != PCW_OK) {
-        memset(out, 0, sizeof(*out));
-        return st;
+        return st; /* d.gamma is not copied: out->gamma stays zero */
     }
     /* commit */
     s->pose = pose;
@@ -219,6 +222,7 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     out->e_p = ep;
     memcpy(out->slip_residual, e, sizeof(e));
     memcpy(out->slip, slip, sizeof(slip));
+    out->slip_mask = 0;
     for (size_t i = 0; i < 4; i++) {
         if (slip[i] > p->slip_threshold) {
             out->slip_mask = (uint8_t)(out->slip_mask | (1u << i));

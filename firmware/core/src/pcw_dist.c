@@ -143,14 +143,10 @@ static size_t popcount8(uint8_t m)
     return c;
 }
 
-pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
-                                   float reg_fraction, pcw_dist_out_t *out)
+/* T_lim finite and positive, 0 < p < 1. */
+static pcw_status_t check_limits(const float t_lim[8], float reg_fraction)
 {
-    if (gp == NULL || n == NULL || t_lim == NULL || out == NULL) {
-        return PCW_ERR_ARG;
-    }
-    if (!pcw_isfinite_n(gp->v, 8) || !pcw_isfinite_n(&n->m[0][0], 64) ||
-        !pcw_isfinite_n(t_lim, 8) || !isfinite(reg_fraction)) {
+    if (!pcw_isfinite_n(t_lim, 8) || !isfinite(reg_fraction)) {
         return PCW_ERR_NONFINITE;
     }
     for (size_t j = 0; j < 8; j++) {
@@ -160,6 +156,22 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
     }
     if (!(reg_fraction > 0.0f && reg_fraction < 1.0f)) {
         return PCW_ERR_RANGE;
+    }
+    return PCW_OK;
+}
+
+pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
+                                   float reg_fraction, pcw_dist_out_t *out)
+{
+    if (gp == NULL || n == NULL || t_lim == NULL || out == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(gp->v, 8) || !pcw_isfinite_n(&n->m[0][0], 64)) {
+        return PCW_ERR_NONFINITE;
+    }
+    const pcw_status_t lst = check_limits(t_lim, reg_fraction);
+    if (lst != PCW_OK) {
+        return lst;
     }
     float g[8];
     memcpy(g, gp->v, sizeof(g));
@@ -189,9 +201,8 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
             }
         }
         /* N_S N_S^T y = (t - Gp)_S, G_o = N_S^T y */
-        pcw_mat8_t nn, l;
-        memset(&nn, 0, sizeof(nn));
-        float rhs[8] = {0};
+        pcw_mat8_t nn, l; /* only the leading m x m blocks are used */
+        float rhs[8];
         for (size_t a = 0; a < m; a++) {
             for (size_t c = 0; c <= a; c++) {
                 float acc = 0.0f;
@@ -252,19 +263,37 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
     return PCW_OK;
 }
 
+static void clear_out(pcw_dist_out_t *out)
+{
+    for (size_t j = 0; j < 8; j++) {
+        out->gamma[j] = 0.0f;
+    }
+    out->limited = 0;
+    out->flags = 0;
+    out->passes = 0;
+    out->delivered = 0.0f;
+    out->achieved.v[0] = 0.0f;
+    out->achieved.v[1] = 0.0f;
+    out->achieved.v[2] = 0.0f;
+}
+
 pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_dist_config_t *cfg,
                             const pcw_vec3_t *f, pcw_dist_out_t *out)
 {
     if (k == NULL || cfg == NULL || f == NULL || out == NULL || !scheme_ok(cfg->scheme)) {
         return PCW_ERR_ARG;
     }
-    memset(out, 0, sizeof(*out));
+    clear_out(out);
     pcw_vec8_t gp;
     pcw_status_t st = pcw_dist_particular(k, cfg->scheme, f, &gp);
     if (st != PCW_OK) {
         return st;
     }
-    if (cfg->limits) {
+    /* The projector is needed only when Gp violates a limit (step 1 of the redistribution),
+     * except for Eq. 28, whose singularity guard runs on every limited solve. */
+    const bool need_n = cfg->limits && (cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 ||
+                                        violations(gp.v, cfg->t_lim) != 0u);
+    if (need_n) {
         pcw_mat8_t n;
         st = pcw_dist_projector(k, cfg->scheme, ma, cfg->eq28_tol, &n);
         if (st != PCW_OK) {
@@ -275,11 +304,19 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
         }
         st = pcw_dist_redistribute(&gp, &n, cfg->t_lim, cfg->reg_fraction, out);
         if (st != PCW_OK) {
-            memset(out, 0, sizeof(*out));
+            clear_out(out);
             return st;
         }
     } else {
-        memcpy(out->gamma, gp.v, sizeof(gp.v));
+        if (cfg->limits) {
+            st = check_limits(cfg->t_lim, cfg->reg_fraction); /* as the redistribution would */
+            if (st != PCW_OK) {
+                return st;
+            }
+        }
+        for (size_t j = 0; j < 8; j++) {
+            out->gamma[j] = gp.v[j];
+        }
         out->delivered = 1.0f;
     }
     pcw_vec8_t g;

@@ -116,37 +116,41 @@ static void caster_point(const pcw_kin_t *k, size_t i, float d, const float jphi
     bd->jw[2] += 1.0f;
 }
 
+static void set3(float v[3], float a, float b, float c)
+{
+    v[0] = a;
+    v[1] = b;
+    v[2] = c;
+}
+
 /* Body `index` (3i: base link i, 3i+1: fork i, 3i+2: wheel i, 12: payload) at the configuration
  * of k; one at a time so the model needs one body on the stack, not thirteen. */
 static void fill_body(const pcw_params_t *p, const pcw_kin_t *k, size_t index, pcw_dyn_body_t *bd)
 {
-    memset(bd, 0, sizeof(*bd));
-    if (index >= 12) {
-        bd->kind = PCW_DYN_BODY_PAYLOAD;
-        bd->wheel = -1;
-        bd->mass = p->payload_mass;
-        bd->izz = p->payload_izz;
-        bd->jv[0][0] = 1.0f;
-        bd->jv[1][1] = 1.0f;
-        bd->jw[2] = 1.0f;
+    /* Every field is written explicitly: no memset, which newlib-nano runs byte by byte. */
+    set3(bd->js, 0.0f, 0.0f, 0.0f);
+    set3(bd->djs, 0.0f, 0.0f, 0.0f);
+    bd->ispin = 0.0f;
+    if (index >= 12 || index % 3 == 0) {
+        /* payload at the centre, or base link i (rod from the steering axis to the centre) */
+        const bool payload = index >= 12;
+        bd->kind = payload ? PCW_DYN_BODY_PAYLOAD : PCW_DYN_BODY_BASE_LINK;
+        bd->wheel = payload ? -1 : (int)(index / 3);
+        bd->mass = payload ? p->payload_mass : p->m_base;
+        bd->izz = payload ? p->payload_izz : p->m_base * p->h * p->h / 12.0f;
+        bd->pos[0] = payload ? 0.0f : 0.5f * k->ps[index / 3][0];
+        bd->pos[1] = payload ? 0.0f : 0.5f * k->ps[index / 3][1];
+        set3(bd->jv[0], 1.0f, 0.0f, -bd->pos[1]);
+        set3(bd->jv[1], 0.0f, 1.0f, bd->pos[0]);
+        set3(bd->jw, 0.0f, 0.0f, 1.0f);
+        set3(bd->djv[0], 0.0f, 0.0f, 0.0f);
+        set3(bd->djv[1], 0.0f, 0.0f, 0.0f);
+        set3(bd->djw, 0.0f, 0.0f, 0.0f);
         return;
     }
     const size_t i = index / 3;
     const float *u = k->u[i], *n = k->n[i], *ps = k->ps[i];
     bd->wheel = (int)i;
-    if (index % 3 == 0) {
-        bd->kind = PCW_DYN_BODY_BASE_LINK;
-        bd->mass = p->m_base;
-        bd->izz = p->m_base * p->h * p->h / 12.0f;
-        bd->pos[0] = 0.5f * ps[0];
-        bd->pos[1] = 0.5f * ps[1];
-        bd->jv[0][0] = 1.0f;
-        bd->jv[0][2] = -bd->pos[1];
-        bd->jv[1][1] = 1.0f;
-        bd->jv[1][2] = bd->pos[0];
-        bd->jw[2] = 1.0f;
-        return;
-    }
     const float ib = 1.0f / p->b;
     const float psxu = ps[0] * u[1] - ps[1] * u[0];
     const float jphi[3] = {k->J_I.m[2 * i + 1][0], k->J_I.m[2 * i + 1][1], k->J_I.m[2 * i + 1][2]};
@@ -167,12 +171,8 @@ static void fill_body(const pcw_params_t *p, const pcw_kin_t *k, size_t index, p
     bd->ispin = p->m_wheel * p->r * p->r / 2.0f;
     caster_point(k, i, p->b, jphi, djphi, bd);
     /* spin rate rho_dot = J_I,rho xdot, J_I,rho = (1/r)[u, p_S x u], d/dphi = -(1/r)[n, p_S x n] */
-    for (size_t c = 0; c < 3; c++) {
-        bd->js[c] = k->J_I.m[2 * i][c];
-    }
-    bd->djs[0] = -n[0] * ir;
-    bd->djs[1] = -n[1] * ir;
-    bd->djs[2] = -psxn * ir;
+    set3(bd->js, k->J_I.m[2 * i][0], k->J_I.m[2 * i][1], k->J_I.m[2 * i][2]);
+    set3(bd->djs, -n[0] * ir, -n[1] * ir, -psxn * ir);
 }
 
 pcw_status_t pcw_dyn_bodies(const pcw_params_t *p, const pcw_kin_t *k,
@@ -192,6 +192,50 @@ static float dot3(const float a[3], const float b[3])
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+/* Adds one translating point body to Lambda* (upper triangle) and mu*: mass m at pos in B,
+ * moving with the caster of its wheel as pos(phi) with dpos/dphi = r1, d2pos/dphi2 = r2 (both
+ * zero for bodies fixed in B). Its velocity Jacobian is jv = E'(pos) + r1 jphi^T with
+ * E'(pos) = [[1, 0, -pos_y], [0, 1, pos_x]]; the velocity part of its base-frame acceleration is
+ * phid (djv/dphi) xdot + w x v. This is pcw_dyn_bodies()' body sum, expanded (tests compare). */
+static void add_point(float m, const float pos[2], const float r1[2], const float r2[2],
+                      const float jphi[3], float phid, float dphid, const float x[3],
+                      float lam[3][3], float mu[3])
+{
+    const float w = x[2];
+    const float v0 = x[0] - w * pos[1] + r1[0] * phid;
+    const float v1 = x[1] + w * pos[0] + r1[1] * phid;
+    const float dj0 = r2[0] * phid + r1[0] * dphid - r1[1] * w; /* (djv/dphi xdot)_x */
+    const float dj1 = r2[1] * phid + r1[1] * dphid + r1[0] * w;
+    const float a0 = phid * dj0 - w * v1;
+    const float a1 = phid * dj1 + w * v0;
+    const float ra = r1[0] * a0 + r1[1] * a1;
+    mu[0] += m * (a0 + jphi[0] * ra);
+    mu[1] += m * (a1 + jphi[1] * ra);
+    mu[2] += m * (-pos[1] * a0 + pos[0] * a1 + jphi[2] * ra);
+    /* jv^T jv = E'^T E' + c jphi^T + jphi c^T + |r1|^2 jphi jphi^T, c = E'^T r1 */
+    const float e[3][3] = {{1.0f, 0.0f, -pos[1]},
+                           {0.0f, 1.0f, pos[0]},
+                           {-pos[1], pos[0], pos[0] * pos[0] + pos[1] * pos[1]}};
+    const float c[3] = {r1[0], r1[1], -pos[1] * r1[0] + pos[0] * r1[1]};
+    const float rr = r1[0] * r1[0] + r1[1] * r1[1];
+    for (size_t i = 0; i < 3; i++) {
+        for (size_t j = i; j < 3; j++) {
+            lam[i][j] += m * (e[i][j] + c[i] * jphi[j] + jphi[i] * c[j] + rr * jphi[i] * jphi[j]);
+        }
+    }
+}
+
+/* Adds a yaw (or spin) inertia I with rate jr . xdot and rate derivative ar (velocity part). */
+static void add_rotor(float inertia, const float jr[3], float ar, float lam[3][3], float mu[3])
+{
+    for (size_t i = 0; i < 3; i++) {
+        mu[i] += inertia * jr[i] * ar;
+        for (size_t j = i; j < 3; j++) {
+            lam[i][j] += inertia * jr[i] * jr[j];
+        }
+    }
+}
+
 pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_vec3_t *xdot,
                            pcw_mat3_t *lambda, pcw_vec3_t *mu)
 {
@@ -202,39 +246,53 @@ pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_
         return PCW_ERR_NONFINITE;
     }
     const float *x = xdot->v;
-    const float w = x[2];
-    pcw_mat3_t lam;
-    memset(&lam, 0, sizeof(lam));
-    pcw_vec3_t m = {{0.0f, 0.0f, 0.0f}};
-    for (size_t b = 0; b < PCW_DYN_NUM_BODIES; b++) {
-        pcw_dyn_body_t body;
-        fill_body(p, k, b, &body);
-        const pcw_dyn_body_t *bd = &body;
-        /* phi_dot of the body's own wheel (fixed bodies have zero derivatives anyway) */
-        const float phid = (bd->wheel >= 0) ? dot3(k->J_I.m[2 * (size_t)bd->wheel + 1], x) : 0.0f;
-        const float v0 = dot3(bd->jv[0], x), v1 = dot3(bd->jv[1], x);
-        /* velocity part of the base-frame acceleration: Jdot xdot + w x v */
-        const float a0 = phid * dot3(bd->djv[0], x) - w * v1;
-        const float a1 = phid * dot3(bd->djv[1], x) + w * v0;
-        const float aw = phid * dot3(bd->djw, x);
-        const float as = phid * dot3(bd->djs, x);
+    float lam[3][3] = {{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}};
+    float m[3] = {0.0f, 0.0f, 0.0f};
+    const float ib = 1.0f / p->b, ir = 1.0f / p->r;
+    const float zero2[2] = {0.0f, 0.0f};
+    const float zero3[3] = {0.0f, 0.0f, 0.0f};
+    const float e3[3] = {0.0f, 0.0f, 1.0f};
+    const float i_base = p->m_base * p->h * p->h / 12.0f;
+    /* fork and wheel yaw together: they share the rate w - phi_dot_i */
+    const float i_yaw = p->m_fork * p->b * p->b / 12.0f + p->m_wheel * p->r * p->r / 4.0f;
+    const float i_spin = p->m_wheel * p->r * p->r / 2.0f;
+    for (size_t i = 0; i < 4; i++) {
+        const float *u = k->u[i], *n = k->n[i], *ps = k->ps[i];
+        const float *jphi = k->J_I.m[2 * i + 1], *jrho = k->J_I.m[2 * i];
+        const float phid = dot3(jphi, x);
+        /* (d J_I,phi / dphi) xdot and (d J_I,rho / dphi) xdot */
+        const float dphid = (u[0] * x[0] + u[1] * x[1] + (ps[0] * u[1] - ps[1] * u[0]) * x[2]) * ib;
+        const float drhod = -(n[0] * x[0] + n[1] * x[1] + (ps[0] * n[1] - ps[1] * n[0]) * x[2]) * ir;
+        /* base link: rod from the steering axis to the centre, fixed in B */
+        const float pb[2] = {0.5f * ps[0], 0.5f * ps[1]};
+        add_point(p->m_base, pb, zero2, zero2, zero3, 0.0f, 0.0f, x, lam, m);
+        lam[2][2] += i_base;
+        /* fork (centre at b/2 along u) and wheel (centre above the contact, b along u) */
+        const float hb = 0.5f * p->b;
+        const float pf[2] = {ps[0] + hb * u[0], ps[1] + hb * u[1]};
+        const float f1[2] = {-hb * n[0], -hb * n[1]}, f2[2] = {-hb * u[0], -hb * u[1]};
+        add_point(p->m_fork, pf, f1, f2, jphi, phid, dphid, x, lam, m);
+        const float w1[2] = {-p->b * n[0], -p->b * n[1]}, w2[2] = {-p->b * u[0], -p->b * u[1]};
+        add_point(p->m_wheel, k->pc[i], w1, w2, jphi, phid, dphid, x, lam, m);
+        const float jw[3] = {-jphi[0], -jphi[1], 1.0f - jphi[2]};
+        add_rotor(i_yaw, jw, -phid * dphid, lam, m);
+        add_rotor(i_spin, jrho, phid * drhod, lam, m);
+    }
+    if (p->payload_mass != 0.0f || p->payload_izz != 0.0f) {
+        add_point(p->payload_mass, zero2, zero2, zero2, zero3, 0.0f, 0.0f, x, lam, m);
+        add_rotor(p->payload_izz, e3, 0.0f, lam, m);
+    }
+    if (lambda != NULL) {
         for (size_t r = 0; r < 3; r++) {
-            m.v[r] += bd->mass * (bd->jv[0][r] * a0 + bd->jv[1][r] * a1) + bd->izz * bd->jw[r] * aw +
-                      bd->ispin * bd->js[r] * as;
-            for (size_t c = r; c < 3; c++) { /* upper triangle; mirrored below */
-                lam.m[r][c] += bd->mass * (bd->jv[0][r] * bd->jv[0][c] + bd->jv[1][r] * bd->jv[1][c]) +
-                               bd->izz * bd->jw[r] * bd->jw[c] + bd->ispin * bd->js[r] * bd->js[c];
+            for (size_t c = 0; c < 3; c++) {
+                lambda->m[r][c] = (c >= r) ? lam[r][c] : lam[c][r];
             }
         }
     }
-    lam.m[1][0] = lam.m[0][1];
-    lam.m[2][0] = lam.m[0][2];
-    lam.m[2][1] = lam.m[1][2];
-    if (lambda != NULL) {
-        *lambda = lam;
-    }
     if (mu != NULL) {
-        *mu = m;
+        mu->v[0] = m[0];
+        mu->v[1] = m[1];
+        mu->v[2] = m[2];
     }
     return PCW_OK;
 }

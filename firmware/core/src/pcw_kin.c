@@ -66,66 +66,67 @@ pcw_status_t pcw_kin_update(pcw_kin_t *k, const pcw_params_t *p, const float phi
     if (!pcw_isfinite_n(phi, 4)) {
         return PCW_ERR_NONFINITE;
     }
-    pcw_kin_t t;
-    memset(&t, 0, sizeof(t));
+    /* Written in place, every field explicitly (this runs every control cycle). */
+    const float ir = 1.0f / p->r, ib = 1.0f / p->b;
+    float sx = 0.0f, sy = 0.0f, sr = 0.0f; /* sums of p_Cx, p_Cy, |p_C|^2 for A^T A */
     for (size_t i = 0; i < PCW_NUM_WHEELS; i++) {
         const float psi = p->beta[i] - phi[i];
         const float cp = cosf(psi), sp = sinf(psi);
-        t.phi[i] = phi[i];
-        t.psi[i] = psi;
-        t.u[i][0] = cp;
-        t.u[i][1] = sp;
-        t.n[i][0] = -sp;
-        t.n[i][1] = cp;
-        t.ps[i][0] = p->h * cosf(p->beta[i]);
-        t.ps[i][1] = p->h * sinf(p->beta[i]);
-        t.pc[i][0] = t.ps[i][0] + p->b * cp;
-        t.pc[i][1] = t.ps[i][1] + p->b * sp;
+        k->phi[i] = phi[i];
+        k->psi[i] = psi;
+        k->u[i][0] = cp;
+        k->u[i][1] = sp;
+        k->n[i][0] = -sp;
+        k->n[i][1] = cp;
+        k->ps[i][0] = p->h * cosf(p->beta[i]);
+        k->ps[i][1] = p->h * sinf(p->beta[i]);
+        const float pcx = k->ps[i][0] + p->b * cp;
+        const float pcy = k->ps[i][1] + p->b * sp;
+        k->pc[i][0] = pcx;
+        k->pc[i][1] = pcy;
+        sx += pcx;
+        sy += pcy;
+        sr += pcx * pcx + pcy * pcy;
         /* A_i = [[1, 0, -p_Cy], [0, 1, p_Cx]] */
-        t.A.m[2 * i][0] = 1.0f;
-        t.A.m[2 * i][2] = -t.pc[i][1];
-        t.A.m[2 * i + 1][1] = 1.0f;
-        t.A.m[2 * i + 1][2] = t.pc[i][0];
-        t.B.b[i][0][0] = p->r * cp;
-        t.B.b[i][0][1] = -p->b * sp;
-        t.B.b[i][1][0] = p->r * sp;
-        t.B.b[i][1][1] = p->b * cp;
+        k->A.m[2 * i][0] = 1.0f;
+        k->A.m[2 * i][1] = 0.0f;
+        k->A.m[2 * i][2] = -pcy;
+        k->A.m[2 * i + 1][0] = 0.0f;
+        k->A.m[2 * i + 1][1] = 1.0f;
+        k->A.m[2 * i + 1][2] = pcx;
+        k->B.b[i][0][0] = p->r * cp;
+        k->B.b[i][0][1] = -p->b * sp;
+        k->B.b[i][1][0] = p->r * sp;
+        k->B.b[i][1][1] = p->b * cp;
         /* B_i^-1 = [[C/r, S/r], [-S/b, C/b]] in closed form (det B_i = r b > 0 always):
          * rho_dot = u.v_c / r, phi_dot = n.v_c / b with v_c = A_i xdot. */
-        const float ir = 1.0f / p->r, ib = 1.0f / p->b;
-        const float pcxu = t.pc[i][0] * sp - t.pc[i][1] * cp; /* p_C x u */
-        const float pcxn = t.pc[i][0] * cp + t.pc[i][1] * sp; /* p_C x n */
-        t.J_I.m[2 * i][0] = cp * ir;
-        t.J_I.m[2 * i][1] = sp * ir;
-        t.J_I.m[2 * i][2] = pcxu * ir;
-        t.J_I.m[2 * i + 1][0] = -sp * ib;
-        t.J_I.m[2 * i + 1][1] = cp * ib;
-        t.J_I.m[2 * i + 1][2] = pcxn * ib;
+        const float pcxu = pcx * sp - pcy * cp; /* p_C x u */
+        const float pcxn = pcx * cp + pcy * sp; /* p_C x n */
+        k->J_I.m[2 * i][0] = cp * ir;
+        k->J_I.m[2 * i][1] = sp * ir;
+        k->J_I.m[2 * i][2] = pcxu * ir;
+        k->J_I.m[2 * i + 1][0] = -sp * ib;
+        k->J_I.m[2 * i + 1][1] = cp * ib;
+        k->J_I.m[2 * i + 1][2] = pcxn * ib;
     }
-    /* J_F = (A^T A)^-1 A^T B; A^T A is SPD (rank 3 with two distinct contact points). */
-    pcw_mat3_t ata, l;
-    pcw_mat8x3_gram(&t.A, &ata);
-    pcw_status_t st = pcw_mat3_chol(&ata, PCW_MAT_CHOL_RTOL, &l);
+    /* J_F = (A^T A)^-1 A^T B. A^T A = [[4, 0, -Sy], [0, 4, Sx], [-Sy, Sx, S|p_C|^2]] is SPD
+     * (rank 3 with two distinct contact points); inverted once by Cholesky. */
+    const pcw_mat3_t ata = {{{4.0f, 0.0f, -sy}, {0.0f, 4.0f, sx}, {-sy, sx, sr}}};
+    pcw_mat3_t atai;
+    pcw_status_t st = pcw_mat3_inv_spd(&ata, PCW_MAT_CHOL_RTOL, &atai);
     if (st != PCW_OK) {
+        memset(k, 0, sizeof(*k));
         return st;
     }
-    /* rows of (A^T B): (A^T B)_{r, c} = sum_k A_{k r} B_{k c} = (B^T A)^T */
-    pcw_mat3x8_t atb;
     for (size_t c = 0; c < 8; c++) {
+        /* column c of A^T B: A_i^T [B_0c, B_1c] = [B_0c, B_1c, -p_Cy B_0c + p_Cx B_1c] */
         const size_t i = c / 2, cc = c % 2;
+        const float b0 = k->B.b[i][0][cc], b1 = k->B.b[i][1][cc];
+        const float col[3] = {b0, b1, -k->pc[i][1] * b0 + k->pc[i][0] * b1};
         for (size_t r = 0; r < 3; r++) {
-            atb.m[r][c] = t.A.m[2 * i][r] * t.B.b[i][0][cc] + t.A.m[2 * i + 1][r] * t.B.b[i][1][cc];
+            k->J_F.m[r][c] = atai.m[r][0] * col[0] + atai.m[r][1] * col[1] + atai.m[r][2] * col[2];
         }
     }
-    for (size_t c = 0; c < 8; c++) {
-        pcw_vec3_t col = {{atb.m[0][c], atb.m[1][c], atb.m[2][c]}};
-        pcw_vec3_t x;
-        pcw_mat3_chol_solve(&l, &col, &x);
-        t.J_F.m[0][c] = x.v[0];
-        t.J_F.m[1][c] = x.v[1];
-        t.J_F.m[2][c] = x.v[2];
-    }
-    *k = t;
     return PCW_OK;
 }
 

@@ -9,12 +9,15 @@ bool pcw_isfinite_n(const float *x, size_t n)
     if (x == NULL) {
         return false;
     }
+    /* exponent bits all ones = inf or NaN; a bit test instead of isfinite(), which newlib
+     * turns into a __fpclassifyf call per element */
+    uint32_t acc = 0u;
     for (size_t i = 0; i < n; i++) {
-        if (!isfinite(x[i])) {
-            return false;
-        }
+        uint32_t bits;
+        memcpy(&bits, &x[i], sizeof(bits));
+        acc |= ((bits & 0x7F800000u) == 0x7F800000u) ? 1u : 0u;
     }
-    return true;
+    return acc == 0u;
 }
 
 void pcw_mat3_identity(pcw_mat3_t *out)
@@ -91,8 +94,7 @@ pcw_status_t pcw_mat3_chol(const pcw_mat3_t *a, float rtol, pcw_mat3_t *l)
         return PCW_ERR_NONFINITE;
     }
     const float tol = rtol * max_abs_diag3(a);
-    pcw_mat3_t t;
-    memset(&t, 0, sizeof(t));
+    pcw_mat3_t t = {{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}}};
     for (size_t j = 0; j < 3; j++) {
         float d = a->m[j][j];
         for (size_t k = 0; k < j; k++) {
@@ -325,42 +327,37 @@ void pcw_mat8_eye_minus_8x3_3x8(const pcw_mat8x3_t *a, const pcw_mat3x8_t *b, pc
 
 pcw_status_t pcw_mat8_chol_n(const pcw_mat8_t *a, size_t n, float rtol, pcw_mat8_t *l)
 {
-    if (a == NULL || l == NULL || n == 0 || n > 8) {
+    if (a == NULL || l == NULL || a == l || n == 0 || n > 8) {
         return PCW_ERR_ARG;
     }
     float dmax = 0.0f;
     for (size_t i = 0; i < n; i++) {
-        for (size_t j = 0; j <= i; j++) {
-            if (!isfinite(a->m[i][j])) {
-                memset(l, 0, sizeof(*l));
-                return PCW_ERR_NONFINITE;
-            }
+        if (!pcw_isfinite_n(&a->m[i][0], i + 1)) {
+            return PCW_ERR_NONFINITE;
         }
         dmax = fmaxf(dmax, fabsf(a->m[i][i]));
     }
     const float tol = rtol * dmax;
-    pcw_mat8_t t;
-    memset(&t, 0, sizeof(t));
+    /* in place into *l, lower triangle of the n x n block only (no full-struct memset/copy:
+     * this runs in every redistribution pass) */
     for (size_t j = 0; j < n; j++) {
         float d = a->m[j][j];
         for (size_t k = 0; k < j; k++) {
-            d -= t.m[j][k] * t.m[j][k];
+            d -= l->m[j][k] * l->m[j][k];
         }
         if (!(d > tol) || !(d > 0.0f)) {
-            memset(l, 0, sizeof(*l));
             return PCW_ERR_SINGULAR;
         }
         const float ljj = sqrtf(d);
-        t.m[j][j] = ljj;
+        l->m[j][j] = ljj;
         for (size_t i = j + 1; i < n; i++) {
-            float s = a->m[i][j];
+            float s_ = a->m[i][j];
             for (size_t k = 0; k < j; k++) {
-                s -= t.m[i][k] * t.m[j][k];
+                s_ -= l->m[i][k] * l->m[j][k];
             }
-            t.m[i][j] = s / ljj;
+            l->m[i][j] = s_ / ljj;
         }
     }
-    *l = t;
     return PCW_OK;
 }
 

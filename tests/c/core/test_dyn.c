@@ -214,6 +214,61 @@ static void test_dyn_energy_identity(void **state)
     }
 }
 
+/* pcw_dyn_model's expanded per-wheel sums against the generic body sum over pcw_dyn_bodies():
+ * Lambda* = sum J^T m J + ..., mu* = sum J^T m (phi_dot dJ xdot + w x v) + ... */
+static void test_dyn_model_matches_generic_body_sum(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    p.payload_mass = 60.0f;
+    p.payload_izz = 3.0f;
+    rng_t r = rng_seed(23);
+    for (int n = 0; n < N_RANDOM; n++) {
+        float phi[4];
+        rng_phi(&r, phi);
+        pcw_kin_t k;
+        pcw_kin_update(&k, &p, phi);
+        const pcw_vec3_t x = rng_vec3(&r, 1.5, 1.5, 2.0);
+        pcw_dyn_body_t b[PCW_DYN_NUM_BODIES];
+        pcw_dyn_bodies(&p, &k, b);
+        double lam[3][3] = {{0}}, mu[3] = {0};
+        for (int j = 0; j < PCW_DYN_NUM_BODIES; j++) {
+            const double phid = b[j].wheel >= 0 ? (double)k.J_I.m[2 * b[j].wheel + 1][0] * x.v[0] +
+                                                      (double)k.J_I.m[2 * b[j].wheel + 1][1] * x.v[1] +
+                                                      (double)k.J_I.m[2 * b[j].wheel + 1][2] * x.v[2]
+                                                : 0.0;
+            double v[2], dv[2], dw = 0, ds = 0;
+            for (int a = 0; a < 2; a++) {
+                v[a] = dv[a] = 0;
+                for (int c = 0; c < 3; c++) {
+                    v[a] += (double)b[j].jv[a][c] * x.v[c];
+                    dv[a] += (double)b[j].djv[a][c] * x.v[c];
+                }
+            }
+            for (int c = 0; c < 3; c++) {
+                dw += (double)b[j].djw[c] * x.v[c];
+                ds += (double)b[j].djs[c] * x.v[c];
+            }
+            const double a0 = phid * dv[0] - x.v[2] * v[1], a1 = phid * dv[1] + x.v[2] * v[0];
+            for (int i = 0; i < 3; i++) {
+                mu[i] += b[j].mass * (b[j].jv[0][i] * a0 + b[j].jv[1][i] * a1) + b[j].izz * b[j].jw[i] * phid * dw +
+                         b[j].ispin * b[j].js[i] * phid * ds;
+                for (int c = 0; c < 3; c++)
+                    lam[i][c] += b[j].mass * ((double)b[j].jv[0][i] * b[j].jv[0][c] + (double)b[j].jv[1][i] * b[j].jv[1][c]) +
+                                 b[j].izz * (double)b[j].jw[i] * b[j].jw[c] + b[j].ispin * (double)b[j].js[i] * b[j].js[c];
+            }
+        }
+        pcw_mat3_t l;
+        pcw_vec3_t m;
+        pcw_dyn_model(&p, &k, &x, &l, &m);
+        for (int i = 0; i < 3; i++) {
+            assert_near(m.v[i], mu[i], 2e-5, 1 + fabs(mu[i]), "mu*: expanded vs generic body sum");
+            for (int c = 0; c < 3; c++)
+                assert_near(l.m[i][c], lam[i][c], 2e-5, 200, "Lambda*: expanded vs generic body sum");
+        }
+    }
+}
+
 static void test_dyn_payload_and_invalid(void **state)
 {
     (void)state;
@@ -253,6 +308,7 @@ int main(void)
         cmocka_unit_test(test_dyn_lambda_body_sum_equals_chain_sum),
         cmocka_unit_test(test_dyn_mu_against_body_motion_finite_differences),
         cmocka_unit_test(test_dyn_energy_identity),
+        cmocka_unit_test(test_dyn_model_matches_generic_body_sum),
         cmocka_unit_test(test_dyn_payload_and_invalid),
     };
     return cmocka_run_group_tests_name("dyn", tests, NULL, NULL);

@@ -17,8 +17,8 @@
  *     torques are valid and within limits).
  * The integral is reset by pcw_ctrl_init, pcw_ctrl_reset_integral, pcw_ctrl_set_pose and
  * pcw_ctrl_reset_odometry (a pose jump would otherwise dump a stale integral into the command).
- * No outputs are written to the caller's torque path on error: on any non-OK status out->gamma
- * is all zero.
+ * On any non-OK status out->gamma is all zero and the other fields of *out are unspecified;
+ * on PCW_OK every field is written.
  */
 #ifndef PCW_CTRL_H
 #define PCW_CTRL_H
@@ -90,7 +90,7 @@ pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s);
 
 /* One step. p must have passed pcw_params_validate() (re-checking costs more than the step;
  * a NULL or non-finite input is still rejected). dt in (0, PCW_CTRL_DT_MAX]. On error the
- * state is unchanged and out->gamma is zero. */
+ * state is unchanged and out->gamma is zero (the rest of *out unspecified). */
 pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw_ctrl_joints_t *js,
                            const pcw_ctrl_ref_t *ref, const pcw_ctrl_mode_t *mode, float dt,
                            pcw_ctrl_out_t *out);

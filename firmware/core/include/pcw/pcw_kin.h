@@ -39,7 +39,8 @@ pcw_status_t pcw_kin_wheel_jacobian(const pcw_params_t *p, size_t wheel, float p
 /* Contact point p_C,i in B of wheel i at steering angle phi (for geometry checks). */
 pcw_status_t pcw_kin_contact_point(const pcw_params_t *p, size_t wheel, float phi, float pc[2]);
 
-/* A, B, J_I, J_F at phi[4]. PCW_ERR_NONFINITE on a NaN/inf angle. */
+/* A, B, J_I, J_F at phi[4]. PCW_ERR_NONFINITE on a NaN/inf angle (*k untouched);
+ * PCW_ERR_SINGULAR if A^T A is singular, impossible with validated parameters (*k zeroed). */
 pcw_status_t pcw_kin_update(pcw_kin_t *k, const pcw_params_t *p, const float phi[4]);
 
 /* qa_dot = J_I xdot and sigma_dot_i = w - phi_dot_i (either output may be NULL). */

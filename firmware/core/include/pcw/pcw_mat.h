@@ -8,7 +8,7 @@
  *  - singularity is detected against a documented relative tolerance, never against exact 0:
  *    a Cholesky pivot d_k is rejected when d_k <= tol * max_j |A_jj| (tol defaults to
  *    PCW_MAT_CHOL_RTOL), a 3x3 general inverse when |det| <= tol * (product of row norms).
- *    On PCW_ERR_SINGULAR the outputs are zeroed.
+ *    On PCW_ERR_SINGULAR the outputs are zeroed (except pcw_mat8_chol_n, see there).
  */
 #ifndef PCW_MAT_H
 #define PCW_MAT_H
@@ -67,7 +67,8 @@ void pcw_mat8_mulv(const pcw_mat8_t *a, const pcw_vec8_t *x, pcw_vec8_t *out);
 void pcw_mat8_eye_minus_8x3_3x8(const pcw_mat8x3_t *a, const pcw_mat3x8_t *b, pcw_mat8_t *out);
 
 /* Cholesky of the leading n x n block (1 <= n <= 8) of an SPD matrix (lower triangle read).
- * Entries outside the block of *l are zeroed. */
+ * Only the lower triangle of the leading n x n block of *l is written and meaningful (l must
+ * not alias a); on error *l is unspecified. */
 pcw_status_t pcw_mat8_chol_n(const pcw_mat8_t *a, size_t n, float rtol, pcw_mat8_t *l);
 /* Solve L L^T x = b for the leading n entries (b and x may alias). */
 void pcw_mat8_chol_solve_n(const pcw_mat8_t *l, size_t n, const float *b, float *x);
