@@ -21,7 +21,9 @@
  *   - TX: a bounded software FIFO (PCW_CFG_CAN_TXQ_LEN) feeds the three mailboxes from the TX
  *     ISR. TXFP = 1 keeps the mailboxes in request order, so frames leave in the order the
  *     application queued them (it queues by priority) and no two frames of one ID are
- *     reordered. A full queue returns PCW_ERR_BUSY and counts a tx_overrun.
+ *     reordered. A full queue returns PCW_ERR_BUSY and counts a tx_overrun. A mailbox that
+ *     makes no progress for a whole tick (no acknowledgement, or starved) is aborted with the
+ *     others and the queue: stale frames are dropped (tx_overruns), never sent late.
  *   - Errors: LEC is read on every error interrupt and counted by type; error warning/passive
  *     are read from CAN_ESR when the status is asked for.
  *   - Bus-off recovery policy (ABOM = 0, manual with back-off): entering bus-off aborts the
@@ -62,6 +64,8 @@ typedef struct {
     uint64_t active_since_us;
     uint32_t backoff_ms;
     bool recovering;
+    uint32_t mb_seq[3];  /* loads per mailbox (incremented by mailbox_load) */
+    uint32_t mb_seen[3]; /* mb_seq at the previous poll */
 } pcw_can_drv_t;
 
 static pcw_can_drv_t s_can;
@@ -219,6 +223,7 @@ static void mailbox_load(uint32_t mb, const pcw_can_frame_t *f)
     m->TDHR = w[1];
     const uint32_t rtr = (f->flags & PCW_CAN_FLAG_RTR) != 0u ? CAN_XIR_RTR : 0u;
     m->TIR = (f->id << CAN_XIR_STID_POS) | rtr | CAN_TIR_TXRQ;
+    ++s_can.mb_seq[mb];
 }
 
 /* Move queued frames into free mailboxes. Called with the TX interrupt unable to preempt. */
@@ -342,12 +347,44 @@ void CAN1_SCE_IRQHandler(void)
     can->MSR = CAN_MSR_ERRI; /* rc_w1 */
 }
 
+/* A request still pending with the same frame as at the previous poll (one tick, 2 ms, about 15
+ * frame times at 1 Mbit/s) makes no progress: nobody acknowledges (alone on the bus, error
+ * passive) or higher-priority traffic starves it. Its data is stale by now, so every mailbox is
+ * aborted and the queue dropped; the application's next cycle sends fresh frames. */
+static void drop_stale_tx(void)
+{
+    stm32_can_t *const can = STM32_CAN1;
+    pcw_stm32_critical_enter();
+    const uint32_t tsr = can->TSR;
+    bool stuck = false;
+    for (uint32_t mb = 0u; mb < 3u; ++mb) {
+        const bool pending = (tsr & (CAN_TSR_TME0 << mb)) == 0u;
+        if (pending && s_can.mb_seq[mb] == s_can.mb_seen[mb]) {
+            stuck = true;
+        }
+        s_can.mb_seen[mb] = s_can.mb_seq[mb];
+    }
+    if (stuck) {
+        uint32_t dropped = s_can.txq_head - s_can.txq_tail;
+        for (uint32_t mb = 0u; mb < 3u; ++mb) {
+            dropped += (tsr & (CAN_TSR_TME0 << mb)) == 0u ? 1u : 0u;
+        }
+        can->TSR = CAN_TSR_ABRQ0 | CAN_TSR_ABRQ1 | CAN_TSR_ABRQ2;
+        s_can.txq_tail = s_can.txq_head;
+        s_can.st.tx_overruns += dropped;
+    }
+    pcw_stm32_critical_exit();
+}
+
 void pcw_stm32_can_poll(uint64_t now_us)
 {
     if (!s_can.started) {
         return;
     }
     stm32_can_t *const can = STM32_CAN1;
+    if (!s_can.bus_off) {
+        drop_stale_tx();
+    }
     const uint32_t esr = can->ESR;
     if (s_can.bus_off && !s_can.recovering) {
         if (s_can.bus_off_at_us == 0u) {
