@@ -23,7 +23,8 @@
  *     application queued them (it queues by priority) and no two frames of one ID are
  *     reordered. A full queue returns PCW_ERR_BUSY and counts a tx_overrun. A mailbox that
  *     makes no progress for a whole tick (no acknowledgement, or starved) is aborted with the
- *     others and the queue: stale frames are dropped (tx_overruns), never sent late.
+ *     others and the queue: stale frames are dropped (tx_overruns), so nothing leaves more than
+ *     2..4 ms after it was queued.
  *   - Errors: LEC is read on every error interrupt and counted by type; error warning/passive
  *     are read from CAN_ESR when the status is asked for.
  *   - Bus-off recovery policy (ABOM = 0, manual with back-off): entering bus-off aborts the
