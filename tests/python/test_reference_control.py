@@ -120,3 +120,22 @@ def test_closed_loop_with_limits_stays_within_them():
           f"max error {1e3 * est_nolim.max():.2f} / {1e3 * est.max():.2f} mm")
     assert peak_nolim > 1.1 and peak <= 1.0 + 1e-9
     assert est.max() < 3e-3
+
+
+@settings(max_examples=200, deadline=None)
+@given(phis, twists, st.tuples(*[st.floats(-2, 2)] * 9).map(np.array), st.sampled_from(list(dist.Scheme)),
+       st.booleans(), st.booleans(), st.floats(0.0, 0.2))
+def test_workspace_step_equals_step(phi, xd, ref, scheme, comp, limits, slipq):
+    # The preallocated step of the benchmark is the same computation as step().
+    ws = ctrl.Workspace(P)
+    s1, s2 = ctrl.CtrlState(pose=np.array([0.1, 0.2, 0.3])), ctrl.CtrlState(pose=np.array([0.1, 0.2, 0.3]))
+    qd = kin.J_I(P, phi) @ xd
+    qd[3] += slipq / P.b
+    for _ in range(3):
+        a = ctrl.step(P, s1, phi, qd, 0.004, ref[:3], ref[3:6], ref[6:], scheme, comp, limits)
+        g, lim, flags, dl = ws.step(s2, phi, qd, 0.004, ref[:3], ref[3:6], ref[6:], scheme, comp, limits)
+        np.testing.assert_allclose(ws.F, a.f_star, rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(g, a.gamma, rtol=1e-9, atol=1e-8)
+        assert (lim, flags) == (a.limited, a.flags) and dl == pytest.approx(a.delivered, abs=1e-12)
+        np.testing.assert_allclose(s2.pose, s1.pose, atol=1e-14)
+        np.testing.assert_allclose(s2.integral, s1.integral, atol=1e-14)
