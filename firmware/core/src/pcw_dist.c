@@ -160,19 +160,10 @@ static pcw_status_t check_limits(const float t_lim[8], float reg_fraction)
     return PCW_OK;
 }
 
-pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
-                                   float reg_fraction, pcw_dist_out_t *out)
+/* Steps 1-4 on checked inputs (pcw_dist_solve's own Gp and N are finite by construction). */
+static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
+                              float reg_fraction, pcw_dist_out_t *out)
 {
-    if (gp == NULL || n == NULL || t_lim == NULL || out == NULL) {
-        return PCW_ERR_ARG;
-    }
-    if (!pcw_isfinite_n(gp->v, 8) || !pcw_isfinite_n(&n->m[0][0], 64)) {
-        return PCW_ERR_NONFINITE;
-    }
-    const pcw_status_t lst = check_limits(t_lim, reg_fraction);
-    if (lst != PCW_OK) {
-        return lst;
-    }
     float g[8];
     memcpy(g, gp->v, sizeof(g));
     uint8_t s = 0;
@@ -260,6 +251,22 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
         out->limited = 0xFFu;
     }
     memcpy(out->gamma, g, sizeof(g));
+}
+
+pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
+                                   float reg_fraction, pcw_dist_out_t *out)
+{
+    if (gp == NULL || n == NULL || t_lim == NULL || out == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!pcw_isfinite_n(gp->v, 8) || !pcw_isfinite_n(&n->m[0][0], 64)) {
+        return PCW_ERR_NONFINITE;
+    }
+    const pcw_status_t lst = check_limits(t_lim, reg_fraction);
+    if (lst != PCW_OK) {
+        return lst;
+    }
+    redistribute_impl(gp, n, t_lim, reg_fraction, out);
     return PCW_OK;
 }
 
@@ -289,6 +296,12 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
     if (st != PCW_OK) {
         return st;
     }
+    if (cfg->limits) {
+        st = check_limits(cfg->t_lim, cfg->reg_fraction);
+        if (st != PCW_OK) {
+            return st;
+        }
+    }
     /* The projector is needed only when Gp violates a limit (step 1 of the redistribution),
      * except for Eq. 28, whose singularity guard runs on every limited solve. */
     const bool need_n = cfg->limits && (cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 ||
@@ -302,18 +315,8 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
             }
             return st;
         }
-        st = pcw_dist_redistribute(&gp, &n, cfg->t_lim, cfg->reg_fraction, out);
-        if (st != PCW_OK) {
-            clear_out(out);
-            return st;
-        }
+        redistribute_impl(&gp, &n, cfg->t_lim, cfg->reg_fraction, out);
     } else {
-        if (cfg->limits) {
-            st = check_limits(cfg->t_lim, cfg->reg_fraction); /* as the redistribution would */
-            if (st != PCW_OK) {
-                return st;
-            }
-        }
         for (size_t j = 0; j < 8; j++) {
             out->gamma[j] = gp.v[j];
         }

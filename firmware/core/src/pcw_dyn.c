@@ -264,9 +264,19 @@ pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_
         const float dphid = (u[0] * x[0] + u[1] * x[1] + (ps[0] * u[1] - ps[1] * u[0]) * x[2]) * ib;
         const float drhod = -(n[0] * x[0] + n[1] * x[1] + (ps[0] * n[1] - ps[1] * n[0]) * x[2]) * ir;
         /* base link: rod from the steering axis to the centre, fixed in B */
-        const float pb[2] = {0.5f * ps[0], 0.5f * ps[1]};
-        add_point(p->m_base, pb, zero2, zero2, zero3, 0.0f, 0.0f, x, lam, m);
-        lam[2][2] += i_base;
+        {
+            const float bx = 0.5f * ps[0], by = 0.5f * ps[1];
+            const float v0 = x[0] - x[2] * by, v1 = x[1] + x[2] * bx;
+            const float a0 = -x[2] * v1, a1 = x[2] * v0; /* w x v only: no relative motion */
+            m[0] += p->m_base * a0;
+            m[1] += p->m_base * a1;
+            m[2] += p->m_base * (-by * a0 + bx * a1);
+            lam[0][0] += p->m_base;
+            lam[1][1] += p->m_base;
+            lam[0][2] -= p->m_base * by;
+            lam[1][2] += p->m_base * bx;
+            lam[2][2] += p->m_base * (bx * bx + by * by) + i_base;
+        }
         /* fork (centre at b/2 along u) and wheel (centre above the contact, b along u) */
         const float hb = 0.5f * p->b;
         const float pf[2] = {ps[0] + hb * u[0], ps[1] + hb * u[1]};

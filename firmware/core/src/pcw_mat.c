@@ -11,13 +11,14 @@ bool pcw_isfinite_n(const float *x, size_t n)
     }
     /* exponent bits all ones = inf or NaN; a bit test instead of isfinite(), which newlib
      * turns into a __fpclassifyf call per element */
-    uint32_t acc = 0u;
     for (size_t i = 0; i < n; i++) {
         uint32_t bits;
         memcpy(&bits, &x[i], sizeof(bits));
-        acc |= ((bits & 0x7F800000u) == 0x7F800000u) ? 1u : 0u;
+        if ((bits & 0x7F800000u) == 0x7F800000u) {
+            return false;
+        }
     }
-    return acc == 0u;
+    return true;
 }
 
 void pcw_mat3_identity(pcw_mat3_t *out)
