@@ -8,7 +8,7 @@ disassembly (push / vpush / sub sp at the function's entry, bl / b.w to other sy
 
 Roots: Reset_Handler (thread mode, including main) and every interrupt or exception handler in the
 vector table. Handlers are assumed to nest on each other (conservative: in the firmware they use
-three NVIC levels), each adding an exception frame with FPU state (26 words + alignment,
+four NVIC levels), each adding an exception frame with FPU state (26 words + alignment,
 PM0214 §2.3.7). Fails on recursion, on unbounded (dynamic) frames, on indirect calls, on functions
 whose frame is unknown, and when the total exceeds the budget.
 """
