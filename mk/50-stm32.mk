@@ -180,14 +180,29 @@ $(TGT_HOST_BIN): $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_
 	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include -o $@ \
 	  $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c -lcmocka
 
-# The bxCAN driver's pure parts on the host; the stack check must reject a budget it exceeds.
-test-target-host: $(TGT_HOST_BIN) firmware
+# Self-test image of the checks: recursion and an indirect call (tests/target/selftest).
+TGT_SELFTEST_ELF := $(TGT_OUT)/selftest_recursive.elf
+$(TGT_SELFTEST_ELF): $(TGT_DIR)/selftest/recursive.c $(TGT_RT_OBJ)
+	@mkdir -p $(TGT_OUT)/obj/selftest
+	$(STM_CC) $(TGT_CFLAGS) -fcallgraph-info=su -c $< -o $(TGT_OUT)/obj/selftest/recursive.o
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(TGT_OUT)/obj/selftest/recursive.o $(TGT_RT_OBJ) $(STM_LIBS)
+
+# The bxCAN driver's pure parts on the host; the firmware checks must fail where they should:
+# the stack check on an exceeded budget, on recursion and on an indirect call, the image check on
+# an image that is not laid out for the STM32F405.
+test-target-host: $(TGT_HOST_BIN) firmware $(TGT_SELFTEST_ELF)
 	@$(TGT_HOST_BIN)
-	@if [ -f $(STM_ELF) ]; then \
-	  if python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
-	       --budget 256 $(STM_OBJ:.o=.ci) > /dev/null; then \
-	    echo "FAIL: stack_report.py accepted a 256-byte budget"; exit 1; \
-	  else echo "stack_report.py: rejects an exceeded budget (as it must)"; fi; fi
+	@if python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
+	     --budget 256 $(STM_OBJ:.o=.ci) > /dev/null; then \
+	  echo "FAIL: stack_report.py accepted a 256-byte budget"; exit 1; fi
+	@out=$$(python3 $(STM_DIR)/tools/stack_report.py --elf $(TGT_SELFTEST_ELF) \
+	     --objdump $(STM_OBJDUMP) --budget 65536 $(TGT_OUT)/obj/selftest/recursive.ci) && \
+	  { echo "FAIL: stack_report.py accepted recursion and an indirect call"; exit 1; } || true; \
+	  echo "$$out" | grep -q "recursion: walk -> walk" && echo "$$out" | grep -q "indirect call" || \
+	  { echo "FAIL: stack_report.py did not name the recursion and the indirect call: $$out"; exit 1; }
+	@if python3 $(STM_DIR)/tools/check_image.py --objdump $(STM_OBJDUMP) $(TGT_SELFTEST_ELF) \
+	     > /dev/null; then echo "FAIL: check_image.py accepted a non-STM32F405 image"; exit 1; fi
+	@echo "check self-tests: stack_report.py rejects an exceeded budget, recursion and an indirect call; check_image.py rejects a foreign image"
 
 test-target: test-target-host test-target-qemu
 
