@@ -97,7 +97,8 @@ def main(argv):
     if len(argv) != 2:
         sys.stderr.write(__doc__)
         return 2
-    p = Params()
+    # The parameters as the C core holds them (float32), where the reference offers it.
+    p = Params().as_float32() if hasattr(Params, "as_float32") else Params()
     rng = np.random.default_rng(SEED)
     cases = []
     structured = [
