@@ -220,15 +220,12 @@ $(TGT_OUT)/obj/test_core_m4.o: $(TGT_DIR)/test_core_m4.c $(TGT_DIR)/tgt_check.h 
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DPCW_HAVE_VECTORS \
 	  $(if $(TGT_HAVE_REF_VECTORS),-DPCW_HAVE_REF_VECTORS) -MMD -MP -c $< -o $@
 
-# The reference's shared golden vectors (python -m pcwsim.reference.vectors), a private copy.
-TGT_HAVE_REF_VECTORS := $(wildcard host_sim/pcwsim/reference/vectors.py)
-TGT_REF_VECTORS_H := $(TGT_OUT)/gen/pcw_vectors.h
-$(TGT_REF_VECTORS_H): $(wildcard host_sim/pcwsim/reference/*.py) | $(VENV_STAMP)
+# The reference's shared golden vectors: $(GEN_VECTORS) (build/gen/pcw_vectors.h) from
+# mk/15-reference.mk, the file the host tests use.
+TGT_HAVE_REF_VECTORS := $(if $(GEN_VECTORS),$(wildcard host_sim/pcwsim/reference/vectors.py))
+$(TGT_OUT)/obj/test_ref_vectors_m4.o: $(TGT_DIR)/test_ref_vectors_m4.c $(GEN_VECTORS) $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	@$(PY) -m pcwsim.reference.vectors $@
-$(TGT_OUT)/obj/test_ref_vectors_m4.o: $(TGT_DIR)/test_ref_vectors_m4.c $(TGT_REF_VECTORS_H) $(STM_FLAGS_FILE)
-	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(TGT_OUT)/gen -MMD -MP -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(dir $(GEN_VECTORS)) -MMD -MP -c $< -o $@
 
 TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o \
                      $(TGT_OUT)/obj/test_vectors_m4.o \
