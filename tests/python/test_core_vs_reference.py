@@ -361,11 +361,12 @@ def test_planner_check_utilisation(goal, phi0, T, scheme):
     ((-1.0, 0.5, 1.0), (0.3, -1.2, 2.0, 0.1), dist.Scheme.MIFDC),
     ((0.0, 0.0, 3.0), (0.0, 0.0, 0.0, 0.0), dist.Scheme.MTN),           # pure rotation
 ])
-def test_planner_duration(goal, phi0, scheme):
+def test_planner_duration(goal, phi0, scheme, capsys):
     start = (0.0, 0.0, 0.0)
     T_ref = tr.plan_duration(P, start, goal, np.array(phi0), scheme)
     plan = native.traj_plan(start, goal, phi0, int(scheme))
-    print(f"\nplan to {goal} ({scheme.name}): C {plan.duration:.4f} s ({plan.candidates} candidates, "
-          f"{plan.iterations} iterations), numpy {T_ref:.4f} s")
+    with capsys.disabled():   # shown in `make test`
+        print(f"\n[core vs reference] plan to {goal} ({scheme.name}): C {plan.duration:.4f} s "
+              f"({plan.candidates} candidates, {plan.iterations} iterations), numpy {T_ref:.4f} s")
     assert plan.outcome == "shortest"
     assert plan.duration == pytest.approx(T_ref, rel=TOL_PLAN)

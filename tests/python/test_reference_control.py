@@ -98,26 +98,28 @@ def simulate(scheme, compensation, limits, T=2.5, dt=0.004, sub=2, tail=0.2):
     return np.array(err), np.array(est), peak
 
 
-def test_closed_loop_tracks_and_compensation_helps():
+def test_closed_loop_tracks_and_compensation_helps(capsys):
     # MIF-1 vs MIF-2 on an exact plant: the tracking error the controller sees (reference minus
     # its odometry) comes only from the one-step delay when compensating; the true error also
     # carries the odometry's O(dt) integration lag (xhat held over each tick).
     true_on, est_on, _ = simulate(dist.Scheme.MIFDC, True, False)
     true_off, est_off, _ = simulate(dist.Scheme.MIFDC, False, False)
-    print(f"\nMIFDC: max tracking error (estimate) {1e3 * est_on.max():.2f} mm with compensation, "
-          f"{1e3 * est_off.max():.2f} mm without; true {1e3 * true_on.max():.2f} / "
-          f"{1e3 * true_off.max():.2f} mm; final true {1e3 * true_on[-1]:.2f} / {1e3 * true_off[-1]:.2f} mm")
+    with capsys.disabled():   # shown in `make test`
+        print(f"\n[reference] MIFDC: max tracking error (estimate) {1e3 * est_on.max():.2f} mm with compensation, "
+              f"{1e3 * est_off.max():.2f} mm without; true {1e3 * true_on.max():.2f} / "
+              f"{1e3 * true_off.max():.2f} mm; final true {1e3 * true_on[-1]:.2f} / {1e3 * true_off[-1]:.2f} mm")
     assert est_on.max() < 2e-3
     assert est_off.max() > 5 * est_on.max()
     assert true_on.max() < 8e-3 and true_on[-1] < 1e-3 < true_off[-1]
 
 
-def test_closed_loop_with_limits_stays_within_them():
+def test_closed_loop_with_limits_stays_within_them(capsys):
     # MTN needs up to 1.4 T_lim on this move from radial wheels: the redistribution holds it.
     _, est_nolim, peak_nolim = simulate(dist.Scheme.MTN, True, False, tail=0.0)
     _, est, peak = simulate(dist.Scheme.MTN, True, True, tail=0.0)
-    print(f"\nMTN: peak |G|/T_lim {peak_nolim:.2f} without limits, {peak:.2f} with; "
-          f"max error {1e3 * est_nolim.max():.2f} / {1e3 * est.max():.2f} mm")
+    with capsys.disabled():   # shown in `make test`
+        print(f"\n[reference] MTN: peak |G|/T_lim {peak_nolim:.2f} without limits, {peak:.2f} with; "
+              f"max error {1e3 * est_nolim.max():.2f} / {1e3 * est.max():.2f} mm")
     assert peak_nolim > 1.1 and peak <= 1.0 + 1e-9
     assert est.max() < 3e-3
 

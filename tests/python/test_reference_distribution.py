@@ -56,7 +56,7 @@ def test_eq28_satisfies_its_own_eq27(phi):
     np.testing.assert_allclose(N @ kin.J_F(P, phi).T, 0.0, atol=1e-9)
 
 
-def test_eq28_null_space_leaks_and_its_matrix_changes_sign():
+def test_eq28_null_space_leaks_and_its_matrix_changes_sign(capsys):
     """Measure, print and assert the Eq. 28 leak (MATH.md §6: median ~38 N per 1 N m)."""
     rng = np.random.default_rng(20261213)
     n = 3000
@@ -76,9 +76,10 @@ def test_eq28_null_space_leaks_and_its_matrix_changes_sign():
         leak.append(np.linalg.norm(JIt @ N @ g))
         raw.append(np.linalg.norm(JIt @ g))
     med, med_raw, frac = np.median(leak), np.median(raw), flips / n
-    print(f"\nEq. 28 null-space leak: median {med:.1f} N per 1 N m of Gamma_o "
-          f"(no projection at all: {med_raw:.1f} N); det(J_F M_a J_I) changes sign in "
-          f"{100 * frac:.2f}% of {n} configurations; {singular} rejected as singular")
+    with capsys.disabled():   # shown in `make test`, not only with -s
+        print(f"\n[reference] Eq. 28 null-space leak: median {med:.1f} N per 1 N m of Gamma_o "
+              f"(no projection at all: {med_raw:.1f} N); det(J_F M_a J_I) changes sign in "
+              f"{100 * frac:.2f}% of {n} configurations; {singular} rejected as singular")
     assert med > 10.0                  # clearly nonzero: the leak is real
     assert 20.0 < med < 60.0           # and of the size MATH.md reports (~38 N)
     assert 0.003 < frac < 0.1          # a small fraction, MATH.md says about 2%
@@ -177,3 +178,12 @@ def test_redistribution_follows_the_written_algorithm_on_a_hand_case():
     Gp = np.array([0.0, 0.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0])
     g, lim, k, scaled, _ = dist.redistribute(Gp, np.eye(8), T, 0.5)
     assert scaled and np.isclose(k, 2.0 / 3.0)
+
+
+def test_eq28_is_the_consistent_projector_when_M_a_is_a_multiple_of_E(monkeypatch):
+    # MATH.md §6: Eq. 28 reduces to Jbar_F^T = J_I^T only if M_a is proportional to E.
+    phi = np.array([0.4, -1.1, 2.2, 0.9])
+    _, N_cons = dist.particular_and_null(P, phi, np.zeros(3), dist.Scheme.MIFDC)
+    monkeypatch.setattr(dist, "M_actuated", lambda p, ph: 3.7 * np.eye(8))
+    _, N28 = dist.particular_and_null(P, phi, np.zeros(3), dist.Scheme.MIFDC_EQ28)
+    np.testing.assert_allclose(N28, N_cons, atol=1e-12)

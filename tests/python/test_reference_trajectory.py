@@ -42,14 +42,15 @@ def test_eval_ends_hold_and_theta_is_literal(start, goal, T):
     np.testing.assert_allclose(x, 0.5 * (np.array(start) + np.array(goal)), atol=1e-12)
 
 
-def test_planner_finds_the_shortest_safe_duration():
+def test_planner_finds_the_shortest_safe_duration(capsys):
     start, goal, phi0 = (0.0, 0.0, 0.0), (2.0, 1.0, 0.0), np.zeros(4)
     T = tr.plan_duration(P, start, goal, phi0)
     ok, worst = tr.check(P, tr.Trajectory(start, goal, T), phi0)
     ok_short, worst_short = tr.check(P, tr.Trajectory(start, goal, T * (1 - 1.5 * tr.REL_TOL)), phi0)
-    print(f"\nplanned 2 m x 1 m from radial wheels: T = {T:.3f} s (worst use {worst:.3f}; "
-          f"{T * (1 - 1.5 * tr.REL_TOL):.3f} s uses {worst_short:.3f}); mu g bound "
-          f"{tr.accel_lower_bound(P, start, goal):.3f} s")
+    with capsys.disabled():   # shown in `make test`
+        print(f"\n[reference] planned 2 m x 1 m from radial wheels: T = {T:.3f} s (worst use {worst:.3f}; "
+              f"{T * (1 - 1.5 * tr.REL_TOL):.3f} s uses {worst_short:.3f}); mu g bound "
+              f"{tr.accel_lower_bound(P, start, goal):.3f} s")
     assert ok and not ok_short
     assert T >= tr.accel_lower_bound(P, start, goal)
     # Peak planar acceleration of the plan within margin * mu * g.
