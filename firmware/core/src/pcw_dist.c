@@ -169,9 +169,20 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
     uint8_t s = 0;
     uint8_t passes = 0;
     bool infeasible = false;
+    /* (N N^T)_{jl} for j, l in S, computed once per pair: S only grows */
+    float gram[8][8];
+    uint8_t have = 0; /* joints whose Gram entries against every joint of S exist */
     for (;;) {
         const uint8_t v = violations(g, t_lim);
         if (v == 0) {
+            break;
+        }
+        if (passes > 0 && (v & (uint8_t)~s) == 0u) {
+            /* No new violator: the algorithm stops. A regulated joint sits at p T_lim < T_lim in
+             * exact arithmetic, so a violation here is rounding in an ill-conditioned solve; it
+             * is treated as infeasible so the output never exceeds T_lim (the numpy reference
+             * stops the same way). */
+            infeasible = true;
             break;
         }
         if (passes >= PCW_DIST_MAX_PASSES) {
@@ -191,17 +202,28 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
                 idx[m++] = j;
             }
         }
+        /* new Gram entries: pairs with at least one joint new to S */
+        for (size_t a = 0; a < m; a++) {
+            for (size_t c = 0; c <= a; c++) {
+                const size_t ja = idx[a], jc = idx[c];
+                if ((((unsigned)have >> ja) & 1u) && (((unsigned)have >> jc) & 1u)) {
+                    continue;
+                }
+                float acc = 0.0f;
+                for (size_t j = 0; j < 8; j++) {
+                    acc += n->m[ja][j] * n->m[jc][j];
+                }
+                gram[ja][jc] = acc;
+                gram[jc][ja] = acc;
+            }
+        }
+        have = s;
         /* N_S N_S^T y = (t - Gp)_S, G_o = N_S^T y */
         pcw_mat8_t nn, l; /* only the leading m x m blocks are used */
         float rhs[8];
         for (size_t a = 0; a < m; a++) {
             for (size_t c = 0; c <= a; c++) {
-                float acc = 0.0f;
-                for (size_t j = 0; j < 8; j++) {
-                    acc += n->m[idx[a]][j] * n->m[idx[c]][j];
-                }
-                nn.m[a][c] = acc;
-                nn.m[c][a] = acc;
+                nn.m[a][c] = gram[idx[a]][idx[c]];
             }
             const float gj = g[idx[a]];
             const float t = (gj >= 0.0f ? 1.0f : -1.0f) * reg_fraction * t_lim[idx[a]];

@@ -13,7 +13,9 @@
  * Without limits Gamma = Gp (Gamma_o = 0). With limits, the redistribution:
  *   1. G = Gp; done if every |G_j| <= T_lim_j.
  *   2. S |= {j : |G_j| > T_lim_j}; t_j = sgn(G_j) p T_lim_j; G_o = N_S^T (N_S N_S^T)^-1 (t - Gp)_S.
- *   3. G = Gp + N G_o; repeat 2 while joints violate, at most PCW_DIST_MAX_PASSES passes.
+ *   3. G = Gp + N G_o; repeat 2 while new joints violate, at most PCW_DIST_MAX_PASSES passes.
+ *      (A regulated joint is at p T_lim < T_lim; if rounding alone leaves one above T_lim with no
+ *      new violator, that counts as infeasible, so the output never exceeds T_lim.)
  *   4. Infeasible (|S| > 5, N_S N_S^T singular to PCW_DIST_REDIST_RTOL, passes exhausted):
  *      G *= k = min_j T_lim_j / |G_j|, flags SCALED | INFEASIBLE, limited = all joints,
  *      delivered = k. Otherwise limited = mask of S, delivered = 1.
