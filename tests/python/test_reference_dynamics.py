@@ -86,12 +86,11 @@ def coefficients(data):
     return np.array([c0, c1, c2 * 0.5])
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.data(), phis, payloads)
-def test_mu_star_against_finite_differences_of_the_motion(data, phi0, par):
-    c = coefficients(data)
-    # Evaluate at t* = m h, away from the start; 5-point stencils (error O(h^4)) because a
-    # swivelling caster turns at up to v / b ~ 75 rad/s.
+def inertia_force_by_fd(par, c, phi0):
+    """At t* = m h along xdot(t) = c0 + c1 t + c2 t^2: the steering state, xdot, xddot, the
+    generalized inertia force from finite differences of the bodies' geometric motion, and the
+    size of the summed body terms. 5-point stencils (error O(h^4)) because a swivelling caster
+    turns at up to v / b ~ 75 rad/s."""
     h, m = 1e-4, 100
     states, rho_dot, xdot = rollout(par, c, np.array([0.3, -0.1, 0.7]), phi0, h, m + 2)
     t = m * h
@@ -108,12 +107,15 @@ def test_mu_star_against_finite_differences_of_the_motion(data, phi0, par):
     terms = np.concatenate([np.einsum("kai,k,ka->ki", bd.Jv, bd.mass, a_B),
                             bd.Jw * (bd.izz * alpha)[:, None],
                             bd.Js * (bd.i_spin * rho_dd)[:, None]])
-    F_inertia = terms.sum(axis=0)
-    xd = xdot(t)
-    xdd = c[1] + 2 * c[2] * t
-    L, mu = dyn.model(par, s[3:], xd)
+    return s[3:], xdot(t), c[1] + 2 * c[2] * t, terms.sum(axis=0), 1.0 + np.abs(terms).sum(axis=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.data(), phis, payloads)
+def test_mu_star_against_finite_differences_of_the_motion(data, phi0, par):
+    phi, xd, xdd, F_inertia, scale = inertia_force_by_fd(par, coefficients(data), phi0)
+    L, mu = dyn.model(par, phi, xd)
     # Tolerance relative to the size of the individual body terms that are summed.
-    scale = 1.0 + np.abs(terms).sum(axis=0)
     err = np.abs(L @ xdd + mu - F_inertia)
     assert np.all(err <= 1e-5 * scale), (L @ xdd + mu, F_inertia, err / scale)
 
@@ -171,3 +173,46 @@ def test_lambda_star_is_spd_and_mu_is_quadratic(phi):
     np.testing.assert_allclose(dyn.mu_star(P, phi, 2 * xd), 4 * dyn.mu_star(P, phi, xd), rtol=1e-12,
                                atol=1e-12)
     np.testing.assert_allclose(dyn.mu_star(P, phi, np.zeros(3)), 0.0, atol=0)
+
+
+def mu_chain_recipe(p, phi, xd):
+    """The recipe MATH.md §3 warns about: mu_i from the phi-dependence of the chain's own M_i and
+    J_i (Christoffel terms of M_i(phi), Lambda_i Jdot_i qdot), summed. Kept here only to show
+    that the energy identity cannot tell it from the true mu*, and the motion test can."""
+    mu = np.zeros(3)
+    d = 1e-6
+    for b, f in zip(p.beta_arr, phi):
+        J = kin.J_chain(p, b, f)
+        qd = np.linalg.solve(J, xd)                       # [sigma, rho, phi] rates
+        dM = (dyn.M_chain(p, f + d) - dyn.M_chain(p, f - d)) / (2 * d)
+        dJ = (kin.J_chain(p, b, f + d) - kin.J_chain(p, b, f - d)) / (2 * d)
+        Cq = dM @ qd * qd[2]
+        Cq[2] -= 0.5 * qd @ dM @ qd
+        Jinv = np.linalg.inv(J)
+        mu += Jinv.T @ Cq - dyn.Lambda_chain(p, b, f) @ (dJ * qd[2]) @ qd
+    return mu
+
+
+def test_chain_recipe_passes_the_energy_identity_but_not_the_motion(capsys):
+    rng = np.random.default_rng(11)
+    diffs, trues = [], []
+    for _ in range(400):
+        phi = rng.uniform(-np.pi, np.pi, 4)
+        xd = rng.uniform([-1, -1, -1.5], [1, 1, 1.5])
+        qd = kin.J_I(P, phi) @ xd
+        dL = (dyn.lambda_star(P, phi + 1e-6 * qd[1::2]) - dyn.lambda_star(P, phi - 1e-6 * qd[1::2])) / 2e-6
+        wrong = mu_chain_recipe(P, phi, xd)
+        assert np.isclose(xd @ wrong, 0.5 * xd @ dL @ xd, rtol=1e-4, atol=1e-5)   # energy: passes
+        true = dyn.mu_star(P, phi, xd)
+        diffs.append(np.linalg.norm(wrong - true))
+        trues.append(np.linalg.norm(true))
+    # The motion test rejects it where it accepts the body-by-body mu*.
+    c = np.array([[0.6, -0.4, 1.0], [0.5, 0.3, -1.0], [0.0, 0.0, 0.0]])
+    phi, xd, xdd, F_inertia, scale = inertia_force_by_fd(P, c, np.array([0.2, 1.0, -2.0, 2.9]))
+    L, mu = dyn.model(P, phi, xd)
+    assert np.all(np.abs(L @ xdd + mu - F_inertia) <= 1e-5 * scale)
+    assert np.any(np.abs(L @ xdd + mu_chain_recipe(P, phi, xd) - F_inertia) > 1e-2 * scale)
+    with capsys.disabled():
+        print(f"\n[reference] chain-recipe mu*: median error {np.median(diffs):.1f} N where the body-by-body "
+              f"mu* has median {np.median(trues):.1f} N (|v| <= 1.4 m/s, |w| <= 1.5 rad/s)")
+    assert np.median(diffs) > np.median(trues)
