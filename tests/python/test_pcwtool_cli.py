@@ -212,3 +212,12 @@ def test_reset_pose(channel, capsys):
         ctrl.state = "ENABLED"
         assert run(channel, "reset-pose") == 2
     assert "RESET_POSE rejected by the controller in state ENABLED" in capsys.readouterr().err
+
+
+def test_slow_controller_clear_from_estop(channel, capsys):
+    """Statuses still saying ESTOP after CLEAR_FAULT are not a new fault: wait for IDLE."""
+    with FakeCtrl(channel, command_delay=0.15) as ctrl:
+        ctrl.state, ctrl.fault = "ESTOP", "ESTOP"
+        assert run(channel, "clear") == 0
+        assert ctrl.state == "IDLE"
+    assert "CLEAR_FAULT: state IDLE" in capsys.readouterr().out

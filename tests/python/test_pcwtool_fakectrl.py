@@ -42,7 +42,7 @@ class FakeCtrl:
     def __init__(self, channel: str, *, protocol_version: int | None = None,
                  require_heartbeat: bool = True, move_duration: float = 0.4,
                  fault_during_move: bool = False, status_period: float = 0.02,
-                 info_period: float = 0.1) -> None:
+                 info_period: float = 0.1, command_delay: float = 0.0) -> None:
         self.channel = channel
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.protocol_version = pcwproto.PROTOCOL_VERSION if protocol_version is None else protocol_version
@@ -51,6 +51,8 @@ class FakeCtrl:
         self.fault_during_move = fault_during_move
         self.status_period = status_period
         self.info_period = info_period
+        self.command_delay = command_delay  # a slow controller: commands act this much later
+        self._pending: list[tuple[float, pcwproto.Frame]] = []
         self.state = "IDLE"
         self.fault = "NONE"
         self.scheme, self.compensation, self.torque_limits = "MTN", 0, 0
@@ -106,7 +108,10 @@ class FakeCtrl:
         if frame.name == "HostHeartbeat":
             self.heartbeats.append((now, frame.counter))
         elif frame.name == "HostCommand":
-            self._command(frame, now)
+            if self.command_delay:
+                self._pending.append((now + self.command_delay, frame))
+            else:
+                self._command(frame, now)
         elif frame.name == "HostMoveGoal":
             self._move(frame, now)
         elif frame.name == "HostParamRequest":
@@ -223,6 +228,8 @@ class FakeCtrl:
             now = time.monotonic()
             if msg is not None:
                 self._on_frame(msg, now)
+            while self._pending and self._pending[0][0] <= now:
+                self._command(self._pending.pop(0)[1], now)
             self._advance(now)
             if now >= next_status:
                 self._send_status()

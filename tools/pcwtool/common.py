@@ -82,6 +82,7 @@ class Session:
         self._notifier: can.Notifier | None = None
         self._heartbeat_started = 0.0
         self._commands_synced = False
+        self._status_since_mark = 0
 
     # -- life cycle -------------------------------------------------------------------------
     def __enter__(self) -> Session:
@@ -128,6 +129,8 @@ class Session:
             key = frame.name
             if frame.name == "CtrlDiag":
                 key = f"CtrlDiag.{choice_name(frame['Page'])}"
+            if key == "CtrlStatus":
+                self._status_since_mark += 1
             self.latest[key] = frame
             self.received[key] = self.received.get(key, 0) + 1
             self._lock.notify_all()
@@ -191,6 +194,11 @@ class Session:
         if st is None:
             raise NoResponse(f"no CtrlStatus from the controller within {timeout:g} s")
         return st
+
+    def mark_status(self) -> None:
+        """Start counting the CtrlStatus frames that arrive from now on."""
+        with self._lock:
+            self._status_since_mark = 0
 
     def seed_counter(self, name: str, start: int) -> None:
         """Start the counter of stream ``name`` at ``start`` (e.g. after what the controller saw)."""
@@ -263,21 +271,24 @@ class Session:
                    "Compensation": int(before.num("Compensation")),
                    "TorqueLimits": int(before.num("TorqueLimits"))}
         signals.update(extra or {})
-        sent_at = self.frames_received("CtrlStatus")
+        state_before = choice_name(before["State"])
+        self.mark_status()
         self.send("HostCommand", signals)
 
         def settled():
             st = self.latest.get("CtrlStatus")
             # The first status after sending may predate the command's processing: judge from
             # the second one on (the controller acts within a control cycle, status is slower).
-            if st is None or self.received.get("CtrlStatus", 0) < sent_at + 2:
+            # A command whose target is the current state (DISABLE in IDLE, RESET_POSE) is
+            # taken as done when no reject shows in those statuses.
+            if st is None or self._status_since_mark < 2:
                 return None
             state = choice_name(st["State"])
             if int(st["RxRejects"]) != rejects_before:
                 return ("rejected", st)
             if state in want_states:
                 return ("ok", st)
-            if state in ("FAULT", "ESTOP"):
+            if state in ("FAULT", "ESTOP") and state != state_before:
                 return ("fault", st)
             return None
 
