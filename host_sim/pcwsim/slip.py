@@ -14,9 +14,12 @@ Scoring, per wheel, on the frames the host receives:
   (default: the firmware's own slip_threshold, so both sides judge the same speed);
 - an episode is a maximal stretch of truth slip; episodes shorter than `min_episode_s` are
   ignored (the regularised contact has sub-millisecond micro-slip at reversals);
-- detected: a flag for that wheel while the episode lasts or within one telemetry period after
-  it ends; delay = first flag time - episode onset;
-- false alarm: a flagged telemetry sample with no truth slip on that wheel within one period;
+- tolerance: one telemetry period, at least MIN_GRACE_S = 10 ms;
+- detected: a flag for that wheel while the episode lasts or within the tolerance after it
+  ends; delay = first flag time - episode onset;
+- false alarm: a flagged sample with no truth slip on any wheel within the tolerance;
+  misattributed: flagged while that wheel does not slip but another does (the least-squares
+  residual spreads one wheel's inconsistency over all four);
 - time coverage (sample_detection_rate): of the telemetry samples at which a wheel truly slips,
   the share that carries its flag. This is the number that shows the residual's blind spot.
 A second run on the nominal floor (mu = 0.6, same move) counts false alarms where nothing slips.
@@ -39,8 +42,13 @@ from .scenario import MoveRun, MoveSpec, run_move
 SLIP_MU = 0.2
 NOMINAL_MU = 0.6
 MIN_EPISODE_S = 0.010
+# Tolerance between a flag and the truth: one telemetry period, at least 10 ms (the slip speed of
+# a wheel in the 250 Hz limit cycle crosses the threshold every 2 ms; a flag between two such
+# crossings is not a false alarm).
+MIN_GRACE_S = 0.010
 SOURCES = (("SlipWheels", "CtrlStatus.SlipWheels (50 ms)"),
-           ("CtrlSlip", "CtrlSlip residual > slip_threshold (20 ms)"))
+           ("CtrlSlip", "CtrlSlip residual > slip_threshold (20 ms)"),
+           ("mask", "slip mask every cycle (SIL status, 2 ms)"))
 
 
 def slip_spec(mu: float = SLIP_MU, goal=(2.0, 1.0, 0.0), scheme: str = "MIFDC",
@@ -58,7 +66,14 @@ def _episodes(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def flags_from_telemetry(run: MoveRun, source: str, threshold: float):
-    """(t, flags[n, 4]) of one telemetry source."""
+    """(t, flags[n, 4]) of one source: a telemetry message, or the firmware's own per-cycle mask
+    (read from the SIL status after each step; not on the bus, but free of the telemetry's
+    sampling, which matters when the slip oscillates at 250 Hz and a 20 ms sample always lands
+    on the same phase)."""
+    if source == "mask":
+        t = run.arrays["t"] - (run.arrays["t"][1] - run.arrays["t"][0])   # the cycle's start
+        bits = run.arrays["slip_mask"].astype(int)
+        return t, np.stack([(bits >> i) & 1 for i in range(4)], axis=1).astype(bool)
     if source == "SlipWheels":
         rows = run.telemetry.get("CtrlStatus", [])
         t = np.array([r[0] for r in rows])
@@ -89,10 +104,12 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
     for src, label in SOURCES:
         tf, flags = flags_from_telemetry(run, src, thr_fw)
         period = float(np.median(np.diff(tf))) if tf.size > 1 else dt
-        grace = period
+        grace = max(period, MIN_GRACE_S)
         n_ep = n_det = 0
         delays = []
         fa = 0
+        misattr = 0
+        any_truth = truth.any(axis=1)
         flagged = 0
         for i in range(4):
             for s, e in _episodes(truth[:, i]):
@@ -109,7 +126,12 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
                 flagged += 1
                 near = (t >= tf[k] - grace) & (t <= tf[k] + grace)
                 if not truth[near, i].any():
-                    fa += 1
+                    # another wheel slipping: the least-squares residual spreads one wheel's
+                    # inconsistency over the others, so this is a wrong wheel, not a false alarm
+                    if any_truth[near].any():
+                        misattr += 1
+                    else:
+                        fa += 1
         # time coverage: of the telemetry samples at which a wheel truly slips, the flagged share
         idx = np.clip(np.searchsorted(t, tf - 1e-9), 0, len(t) - 1)
         tr_s = truth[idx]                              # (n_samples, 4)
@@ -129,6 +151,7 @@ def analyse(run: MoveRun, truth_threshold: float | None = None,
             "sample_detection_rate": (n_hit / n_truth) if n_truth else None,
             "flagged_samples": flagged,
             "false_alarm_samples": fa,
+            "misattributed_samples": misattr,
             "false_alarms_per_s": fa / dur,
         }
     return out
@@ -143,6 +166,7 @@ def analyse_pair(runs: dict[str, MoveRun]) -> dict:
     res = {key: analyse(runs[key]) for key in ("slippery", "nominal")}
     res["params"] = {key: runs[key].spec.as_dict() for key in ("slippery", "nominal")}
     res["params"]["min_episode_s"] = MIN_EPISODE_S
+    res["params"]["min_tolerance_s"] = MIN_GRACE_S
     res["params"]["scoring"] = "pcwsim/slip.py module docstring"
     res["sim_s"] = sum(r.sim_time_s for r in runs.values())
     return res
@@ -165,7 +189,8 @@ def run_and_analyse(progress_desc: str | None = "slip scenario", goal=(2.0, 1.0,
 def table(res: dict) -> str:
     lines = ["slip detection (firmware residual vs plant ground truth)",
              f"{'floor':10s} {'source':44s} {'episodes':>8s} {'detected':>8s} {'rate':>6s} "
-             f"{'delay mean/max [ms]':>20s} {'coverage':>8s} {'false alarms':>12s}"]
+             f"{'delay mean/max [ms]':>20s} {'coverage':>8s} {'false alarms':>12s} "
+             f"{'wrong wheel':>11s}"]
     for key in ("slippery", "nominal"):
         r = res[key]
         for src, s in r["sources"].items():
@@ -175,7 +200,8 @@ def table(res: dict) -> str:
             cov = "-" if s["sample_detection_rate"] is None else f"{s['sample_detection_rate']:.2f}"
             lines.append(f"{key + ' mu=' + format(r['plant_mu'], 'g'):10s} {s['label']:44s} "
                          f"{s['episodes']:8d} {s['detected']:8d} {rate:>6s} {dl:>20s} "
-                         f"{cov:>8s} {s['false_alarm_samples']:12d}")
+                         f"{cov:>8s} {s['false_alarm_samples']:12d} "
+                         f"{s['misattributed_samples']:11d}")
     return "\n".join(lines)
 
 
