@@ -221,3 +221,18 @@ def test_slow_controller_clear_from_estop(channel, capsys):
         assert run(channel, "clear") == 0
         assert ctrl.state == "IDLE"
     assert "CLEAR_FAULT: state IDLE" in capsys.readouterr().out
+
+
+def test_enable_hold_exits_nonzero_when_the_controller_faults(channel, capsys):
+    with FakeCtrl(channel) as ctrl:
+        def fault_later():
+            time.sleep(0.6)
+            ctrl.state, ctrl.fault = "FAULT", "DRIVE_TIMEOUT"
+        t = threading.Thread(target=fault_later)
+        t.start()
+        t0 = time.monotonic()
+        assert run(channel, "enable", "--hold") == 2
+        t.join()
+        assert time.monotonic() - t0 >= 0.6
+        assert len(ctrl.heartbeats) >= 0.6 / 0.05 - 2  # the heartbeat ran while holding
+    assert "the controller left ENABLED: state FAULT, fault DRIVE_TIMEOUT" in capsys.readouterr().err

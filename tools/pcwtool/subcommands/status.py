@@ -63,6 +63,7 @@ def _run(args: argparse.Namespace) -> int:
         session.status(args.timeout)
         # Let the slower messages (CtrlInfo once a second, the diagnostic pages) come in.
         session.wait_for(lambda: "CtrlInfo" in session.latest, args.info_timeout)
+        session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= 7, 0.3)
         while True:
             lines = render(session)
             if args.watch:
