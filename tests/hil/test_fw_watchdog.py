@@ -77,7 +77,7 @@ def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, record_pro
     rig.boot()
     rig.enable()
     rig.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
-    rig.run_until(lambda r: r.state() == "MOVING", 100)
+    rig.run_until(lambda r: r.state() == "MOVING", 300)  # the planner: ~110 ticks
     rig.step(40)  # under way
     assert rig.state() == "MOVING", rig.status_summary()
     v0 = float(rig.latest["CtrlTwist"]["Vx"]) if "CtrlTwist" in rig.latest else 0.0
