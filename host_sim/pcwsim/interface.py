@@ -22,6 +22,10 @@ Options (keyword arguments of `can.Bus`, all optional):
     timestamps        "wall" (default, time.time() of the simulated instant) or "sim" (sim seconds)
     rx_queue_size     frames kept for recv() before the oldest are dropped (default 100000)
 
+Every Bus is a fresh robot: it boots at the origin when the bus opens and is gone when it shuts
+down, so a sequence of separate `pcwtool` calls does not share one robot (`pcwtool move` enables,
+moves and disables within one call, which works).
+
 If the machine cannot keep up with the requested factor the simulation still runs every cycle,
 only slower; `bus.lag_s` says how far behind the wall clock it is (sim time never skips).
 """
