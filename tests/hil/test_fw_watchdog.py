@@ -73,7 +73,7 @@ def test_invalid_heartbeats_do_not_feed_the_watchdog(rig):
 def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, record_property):
     """MOVING (the plant as drives), heartbeat stops: STOPPING (controlled stop), then FAULT
     HOST_TIMEOUT and zero torque, the robot at rest."""
-    rig.use_plant()
+    rig.use_plant(substeps=1)  # 500 Hz plant: enough for a stop, half the cost in the VM
     rig.boot()
     rig.enable()
     rig.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
