@@ -253,7 +253,7 @@ def table(results: dict) -> str:
 
 
 def markdown_table(results: dict) -> str:
-    head = "| run | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
+    head = "| run | " + " | ".join(h.replace("|", "&#124;") for _, h, _, _ in COLUMNS) + " |"
     sep = "|---|" + "---:|" * len(COLUMNS)
     rows = [head, sep]
     for name in RUN_ORDER:
