@@ -230,10 +230,12 @@ class Session:
         if self._commands_synced:
             return
         st = self.status()
+        self.mark_status()
         self.send("HostCommand", {"Command": "NOP", "Scheme": choice_name(st["Scheme"]),
                                   "Compensation": int(st.num("Compensation")),
                                   "TorqueLimits": int(st.num("TorqueLimits"))})
-        self.wait_new("CtrlStatus", 0.5)
+        # As for a command: the second status after it includes its reject, if any.
+        self.wait_for(lambda: self._status_since_mark >= 2, 1.0)
         self._commands_synced = True
 
     def reject_counts(self) -> dict[str, int]:
