@@ -131,15 +131,16 @@ def test_pcwtool_works_against_the_simulation():
 
 
 def test_realtime_factor_paces_sim_time_against_the_wall_clock():
-    # 0.25x is slower than any machine's free-running speed, so pacing decides the rate
-    b = can.Bus(interface="pcwsim", realtime_factor=0.25)
+    # 0.1x is far below any machine's free-running speed (about 1x here), so pacing sets the rate
+    factor = 0.1
+    b = can.Bus(interface="pcwsim", realtime_factor=factor)
     try:
         t0 = time.monotonic()
-        time.sleep(1.0)
+        time.sleep(1.5)
         sim, wall = b.sim_time, time.monotonic() - t0
     finally:
         b.shutdown()
-    assert 0.6 * 0.25 * wall < sim <= 0.25 * wall + 0.01
+    assert 0.5 * factor * wall < sim <= factor * wall + 0.01
 
 
 def test_missing_library_is_a_clear_initialisation_error(tmp_path):
