@@ -403,7 +403,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m pcwsim.paper",
         description="Reproduce the paper's simulations (Sec. V, Fig. 5-8) and the slip scenario "
-                    "in SIL: the firmware library against the plant, over CAN frames.")
+                    "in SIL: the firmware library against the plant, over CAN frames.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off), MTN-lim, MIF-lim, "
+               "MIF28-lim\n(redistribution on, tau_roll_max = 4.2 N m over CAN, 60 kg payload "
+               "the firmware\ndoes not know), all on one planner-accepted trajectory; slip: "
+               "mu = 0.2 floor.\nwrites OUT/results.json, OUT/slip.json and PNG figures; "
+               "docs/RESULTS.md explains them.")
     ap.add_argument("--out", default="out/paper", help="output folder (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                     help="runs in parallel processes (default: %(default)s)")
