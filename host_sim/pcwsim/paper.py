@@ -66,7 +66,7 @@ def window(run: MoveRun) -> np.ndarray:
 def metrics(run: MoveRun) -> dict:
     """The results.json entry of one run.
 
-    Tracking error: the firmware's reference (its trajectory, read from its info accessor) vs
+    Tracking error: the firmware's reference (its trajectory, read from its SIL status snapshot) vs
     the PLANT's true pose, not the odometry. Torques: what the drives received (DriveCmd).
     """
     a = run.arrays

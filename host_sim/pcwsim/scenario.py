@@ -10,7 +10,7 @@
    until GoalStatus is DONE (or the move fails), then `settle_s` more;
 5. HostCommand DISABLE.
 The host heartbeat runs all along in sim time. Everything the metrics use comes from the CAN
-frames, the plant's ground truth, and the firmware's read-only info accessor (for the reference
+frames, the plant's ground truth, and the firmware's read-only SIL status (for the reference
 trajectory, which is not in the telemetry).
 """
 

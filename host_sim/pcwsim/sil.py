@@ -270,7 +270,7 @@ class Recording:
     Per-cycle channels (one row per control cycle, sampled after the plant integrated it):
     ``t``, ``pose`` (plant truth, world), ``twist_world``, ``slip_speed`` / ``slipping`` (4,
     truth), ``friction_ratio`` (4), ``internal_norm``, ``gamma`` (8, the torques the drives
-    received in that cycle, decoded from DriveCmd12/34); from the firmware's info accessor after
+    received in that cycle, decoded from DriveCmd12/34); from the firmware's status snapshot after
     its step: ``ref`` (its reference pose), ``odom`` (its odometry pose), ``fw_state``,
     ``limited`` (joint mask), ``delivered``, ``slip_mask``, ``goal_status``.
     ``telemetry[name]`` is a list of ``(t, signals)`` of every host-bound frame.
@@ -314,7 +314,7 @@ class Recording:
                 log.on_message_received(can.Message(
                     timestamp=t0 + fr.t, arbitration_id=fr.can_id, data=fr.data,
                     is_extended_id=False, dlc=len(fr.data), channel=fr.src,
-                    is_rx=fr.src == "ctrl"))
+                    is_rx=fr.src != "host"))
                 n += 1
         return n
 
