@@ -13,3 +13,11 @@ demo: deps venv $(DEMO_SIL_LIB)
 	$(PY) -m pcwsim.paper --out $(PAPER_OUT)
 
 test-python: $(DEMO_SIL_LIB)
+
+# SIL cycle benchmark: time per control cycle split by part, merged into out/bench.json.
+.PHONY: bench-sil
+BENCH_STEPS += bench-sil
+BENCH_DEPS  += $(DEMO_SIL_LIB)
+bench-sil: venv $(DEMO_SIL_LIB)
+	@mkdir -p $(OUT)
+	$(PY) -m pcwsim.sil --json $(OUT)/bench.json

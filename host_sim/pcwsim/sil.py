@@ -523,3 +523,76 @@ class SilRunner:
             if int(s["Index"]) == int(index) and str(s["Op"]) == op:
                 return str(s["Result"]), float(s["Value"])
         raise AssertionError("unreachable")
+
+
+# ----- benchmark: where a SIL cycle's time goes -----------------------------------------------
+
+def bench(cycles: int = 1000) -> dict:
+    """Time `cycles` control cycles of a Fig. 5 move (MIFDC) and split them by part.
+
+    The parts are timed by wrapping the runner's own calls (perf_counter around each); the split
+    costs a few microseconds per call, included in the total.
+    """
+    import time
+    r = SilRunner(keep_frames=False)
+    r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE")
+    r.command("ENABLE", "MIFDC", True, False)
+    r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
+    r.move_goal(2.0, 1.0, 0.0, 4.3)
+    r.run(0.2)                                     # into the move
+    acc: dict[str, float] = {}
+
+    def timed(obj, name, key):
+        fn = getattr(obj, name)
+
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            out = fn(*a, **k)
+            acc[key] = acc.get(key, 0.0) + time.perf_counter() - t0
+            return out
+        setattr(obj, name, wrapper)
+
+    timed(r.drives, "advance", "plant_ms")
+    timed(r.drives, "tx", "drive_state_encode_ms")
+    timed(r.drives, "rx", "drive_cmd_decode_ms")
+    timed(r.fw, "step", "fw_step_ms")
+    timed(r, "_record_truth", "record_ms")
+    timed(r, "_telemetry", "telemetry_decode_ms")
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    for _ in range(cycles):
+        r.cycle()
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    out = {"sil_cycle_ms": 1e3 * wall / cycles,
+           "sil_realtime_factor": r.period_s * cycles / wall,
+           "sil_realtime_factor_cpu": r.period_s * cycles / cpu}
+    for k, v in acc.items():
+        out[f"sil_{k}"] = 1e3 * v / cycles
+    return out
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(prog="python -m pcwsim.sil",
+                                 description="SIL benchmark: time control cycles of a move and "
+                                             "split them by part (plant, drives, firmware, ...).")
+    ap.add_argument("--cycles", type=int, default=1000, help="cycles to time (default: %(default)s)")
+    ap.add_argument("--json", help="merge the numbers into this JSON file (e.g. out/bench.json)")
+    args = ap.parse_args(argv)
+    res = bench(args.cycles)
+    for k, v in res.items():
+        print(f"{k:32s} {v:10.4f}")
+    if args.json:
+        p = Path(args.json)
+        doc = json.loads(p.read_text()) if p.exists() else {}
+        doc.update(res)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(doc, indent=2) + "\n")
+        print(f"merged into {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
