@@ -2,7 +2,7 @@
 
     pcw-fw --can vcan0 --lockstep       the firmware, its own process (firmware/ports/linux)
     python -m pcwsim.hil plant          the plant as the four drives and the lockstep master
-    pcwtool move X Y THETA              the host (heartbeat, ENABLE, HostMoveGoal, DISABLE)
+    ScenarioHost / pcwtool move         the host (heartbeat, ENABLE, HostMoveGoal, DISABLE)
 
 The plant process owns time: each control cycle it sends the drive states owed for the last
 DriveCmd pair, then a SimTick, waits for the firmware's DriveCmd12/34, hands them to the drives
@@ -156,6 +156,112 @@ def plant_main(args: argparse.Namespace) -> int:
     return rc
 
 
+# ----- the host: a scenario runner (or pcwtool) -------------------------------------------
+
+class HostError(RuntimeError):
+    pass
+
+
+class ScenarioHost:
+    """The host side of a move, as `pcwtool move` does it, with timeouts that scale.
+
+    A real-time host: HostHeartbeat every 50 ms of wall time from a thread, then NOP, ENABLE,
+    HostMoveGoal (its counter continued from CtrlStatus.GoalCounter), follow CtrlStatus until
+    GoalStatus DONE for this goal, DISABLE. Unlike pcwtool (which expects a CtrlStatus within
+    1 s, right for a robot), every wait is `slowdown` times longer, so it also works against a
+    lockstep simulation running far below real time in the TCG VM.
+    """
+
+    def __init__(self, bus, slowdown: float = 1.0) -> None:
+        import pcwproto
+
+        self.pcwproto = pcwproto
+        self.bus = bus
+        self.slowdown = slowdown
+        self.counters: dict[str, Any] = {}
+        self.latest: dict[str, Any] = {}
+        self._new = threading.Condition()
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self.log: list[str] = []
+
+    def _send(self, name: str, signals: dict | None = None, counter: int | None = None) -> int:
+        with self._lock:
+            sender = self.counters.setdefault(name, self.pcwproto.CounterSender())
+            if counter is not None:
+                sender = self.counters[name] = self.pcwproto.CounterSender(counter)
+            c = sender.next()
+            self.bus.send(self.pcwproto.encode(name, signals or {}, c), timeout=1.0)
+        return c
+
+    def _heartbeat(self) -> None:
+        while not self._stop.wait(0.05):
+            self._send("HostHeartbeat")
+
+    def _listen(self) -> None:
+        status_id = self.pcwproto.message("CtrlStatus").frame_id
+        pose_id = self.pcwproto.message("CtrlPose").frame_id
+        while not self._stop.is_set():
+            msg = self.bus.recv(timeout=0.1)
+            if msg is None or msg.arbitration_id not in (status_id, pose_id):
+                continue
+            fr = self.pcwproto.decode(msg)
+            with self._new:
+                self.latest[fr.name] = (self.latest.get(fr.name, (0, None))[0] + 1, fr)
+                self._new.notify_all()
+
+    def wait(self, pred, seconds: float, what: str):
+        """Wait for a CtrlStatus newer than now that satisfies `pred`; HostError naming `what`."""
+        deadline = time.monotonic() + seconds * self.slowdown
+        with self._new:
+            seen = self.latest.get("CtrlStatus", (0, None))[0]
+            while True:
+                n, st = self.latest.get("CtrlStatus", (0, None))
+                if n > seen:
+                    seen = n
+                    if pred(st):
+                        return st
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    last = "none" if st is None else (f"State {st['State']} GoalStatus "
+                                                     f"{st['GoalStatus']} FaultCode {st['FaultCode']}")
+                    raise HostError(f"{what}: not within {seconds * self.slowdown:g} s (last "
+                                    f"CtrlStatus: {last})")
+                self._new.wait(min(left, 0.2))
+
+    def move(self, goal: tuple[float, float, float], scheme: str = "MIFDC",
+             move_timeout_s: float = 30.0) -> str:
+        threads = [threading.Thread(target=f, daemon=True) for f in (self._heartbeat, self._listen)]
+        for t in threads:
+            t.start()
+        try:
+            self.wait(lambda st: st["State"] == "IDLE", 2.0, "controller IDLE")
+            time.sleep(0.15)  # three heartbeats out before commanding (pcwproto README)
+            flags = {"Scheme": scheme, "Compensation": 1, "TorqueLimits": 1}
+            self._send("HostCommand", {"Command": "NOP", **flags})
+            self._send("HostCommand", {"Command": "ENABLE", **flags})
+            st = self.wait(lambda st: st["State"] in ("ENABLED", "FAULT", "ESTOP"), 2.0, "ENABLED")
+            if st["State"] != "ENABLED":
+                raise HostError(f"ENABLE failed: {st['State']} {st['FaultCode']}")
+            counter = self._send("HostMoveGoal", {"X": goal[0], "Y": goal[1], "Theta": goal[2],
+                                                  "Duration": 0.0},
+                                 counter=(int(st["GoalCounter"]) + 1) % 16)
+            st = self.wait(lambda st: (int(st["GoalCounter"]) == counter
+                                       and st["GoalStatus"] in DONE_STATES)
+                           or st["State"] in ("FAULT", "ESTOP"), move_timeout_s, "move DONE")
+            self.log.append(f"goal {goal}: {st['GoalStatus']}, state {st['State']}")
+            if st["GoalStatus"] != "DONE":
+                raise HostError(f"move failed: GoalStatus {st['GoalStatus']}, State {st['State']}, "
+                                f"FaultCode {st['FaultCode']}")
+            self._send("HostCommand", {"Command": "DISABLE", **flags})
+            self.wait(lambda st: st["State"] == "IDLE", 2.0, "IDLE after DISABLE")
+            return "DONE"
+        finally:
+            self._stop.set()
+            for t in threads:
+                t.join(timeout=2.0)
+
+
 # ----- the orchestrated run -----------------------------------------------------------------
 
 class _Proc:
@@ -201,10 +307,13 @@ class _Proc:
 
 def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MIFDC",
             fw: Path = DEFAULT_FW, record: Path, slowdown: float = 1.0,
-            substeps: int = SUBSTEPS, mu: float = 0.6) -> dict[str, Any]:
-    """pcw-fw + plant process + `pcwtool move`; returns the plant's record plus the outcome.
+            substeps: int = SUBSTEPS, mu: float = 0.6, host: str = "scenario") -> dict[str, Any]:
+    """pcw-fw + plant process + the host; returns the plant's record plus the outcome.
 
-    `slowdown` stretches every wall-clock timeout (20 in the TCG VM).
+    `host`: "scenario" (ScenarioHost in this process) or "pcwtool" (`pcwtool move` as a process;
+    it expects a CtrlStatus within 1 s of wall time, so it needs the simulation to run at 1/20 of
+    real time or faster: fine natively, not in the loaded TCG VM). `slowdown` stretches every
+    wall-clock timeout (20 in the VM).
     """
     t0 = time.monotonic()
     fw_proc = _Proc([str(fw), "--can", channel, "--lockstep"], "pcw-fw")
@@ -218,18 +327,30 @@ def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MI
         # Python start-up of the plant (numpy, cantools) is the slow part in the VM.
         if not plant.wait_line("ticking", 10.0 * slowdown):
             raise RuntimeError("the plant process did not start:\n" + plant.log())
-        tool = [str(Path(sys.executable).parent / "pcwtool"), "move", *(f"{v:g}" for v in goal),
-                "--scheme", scheme, "--quiet", "--interface", "socketcan", "--channel", channel,
-                "--timeout", f"{2.0 * slowdown:g}", "--info-timeout", f"{2.5 * slowdown:g}",
-                "--move-timeout", f"{30.0 * slowdown:g}"]
-        host = subprocess.run(tool, capture_output=True, text=True, timeout=120.0 * slowdown)
+        if host == "pcwtool":
+            tool = [str(Path(sys.executable).parent / "pcwtool"), "move", *(f"{v:g}" for v in goal),
+                    "--scheme", scheme, "--quiet", "--interface", "socketcan", "--channel", channel,
+                    "--timeout", f"{2.0 * slowdown:g}", "--info-timeout", f"{2.5 * slowdown:g}",
+                    "--move-timeout", f"{30.0 * slowdown:g}"]
+            done = subprocess.run(tool, capture_output=True, text=True, timeout=120.0 * slowdown)
+            host_rc, host_out = done.returncode, done.stdout + done.stderr
+        else:
+            import can
+
+            with can.Bus(interface="socketcan", channel=channel) as bus:
+                runner = ScenarioHost(bus, slowdown)
+                try:
+                    runner.move(goal, scheme)
+                    host_rc, host_out = 0, "\n".join(runner.log)
+                except HostError as exc:
+                    host_rc, host_out = 2, "\n".join([*runner.log, str(exc)])
     finally:
         plant_rc = plant.stop(5.0 * slowdown) if plant is not None else None
         fw_rc = fw_proc.stop(2.0 * slowdown)
     rec = json.loads(Path(record).read_text()) if Path(record).is_file() else {}
     rec.update({
         "mode": "hil", "goal": list(goal), "scheme": scheme, "substeps": substeps, "mu": mu,
-        "pcwtool_rc": host.returncode, "pcwtool_out": (host.stdout + host.stderr)[-2000:],
+        "host": host, "host_rc": host_rc, "host_out": host_out[-2000:],
         "plant_rc": plant_rc, "fw_rc": fw_rc, "fw_log": fw_proc.log()[-2000:],
         "plant_log": plant.log()[-2000:] if plant is not None else "",
         "total_wall_s": round(time.monotonic() - t0, 2),
@@ -366,8 +487,9 @@ GOAL_TOLERANCE_M = 0.01
 def check(hil: dict[str, Any], sil: dict[str, Any] | None) -> list[str]:
     """Failures of a HIL run (and of its comparison with SIL), as messages; [] = passed."""
     bad = []
-    if hil.get("pcwtool_rc") != 0:
-        bad.append(f"pcwtool move exited {hil.get('pcwtool_rc')}: {hil.get('pcwtool_out', '')}")
+    if hil.get("host_rc") != 0:
+        bad.append(f"the host ({hil.get('host')}) failed ({hil.get('host_rc')}): "
+                   f"{hil.get('host_out', '')}")
     if not hil.get("reached_done"):
         bad.append(f"GoalStatus DONE never seen (last {hil.get('goal_status_last')})")
     if hil.get("faults"):
@@ -424,6 +546,10 @@ def main(argv: list[str] | None = None) -> int:
     add_move(r)
     r.add_argument("--channel", default="vcan0", help="SocketCAN interface (default vcan0)")
     r.add_argument("--fw", default=str(DEFAULT_FW), help="the pcw-fw binary")
+    r.add_argument("--host", choices=("scenario", "pcwtool"), default="scenario",
+                   help="who commands the move: the scenario runner here (default; its timeouts "
+                        "scale with --slowdown) or `pcwtool move` (needs the simulation at 1/20 "
+                        "of real time or faster)")
     r.add_argument("--sil", help="a SIL record (python -m pcwsim.hil sil) to compare with")
     r.add_argument("--slowdown", type=float,
                    default=float(os.environ.get("PCW_HIL_SLOWDOWN",
@@ -451,7 +577,7 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         rec = run_hil(args.channel, tuple(args.goal), scheme=args.scheme, fw=Path(args.fw),
                       record=Path(args.out), slowdown=args.slowdown, substeps=args.substeps,
-                      mu=args.mu)
+                      mu=args.mu, host=args.host)
         sil = json.loads(Path(args.sil).read_text()) if args.sil else None
         print(f"HIL move written to {args.out}")
         _print_summary(rec)
