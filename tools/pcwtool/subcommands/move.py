@@ -62,9 +62,10 @@ def _run(args: argparse.Namespace) -> int:
         with tqdm(total=100.0, unit="%", disable=args.quiet,
                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} % [{elapsed}]") as bar:
             while True:
-                st = session.wait_new("CtrlStatus", 1.0)
+                st = session.wait_new("CtrlStatus", max(1.0, args.timeout))
                 if st is None:
-                    raise NoResponse("CtrlStatus stopped during the move")
+                    raise NoResponse(f"no CtrlStatus for {max(1.0, args.timeout):g} s during the move "
+                                     "(--timeout sets how long to wait)")
                 bar.update(float(st["MoveProgress"]) - bar.n)
                 status, state = choice_name(st["GoalStatus"]), choice_name(st["State"])
                 if status == "DONE":
