@@ -27,7 +27,11 @@ vm-kernel:
 	@scripts/vm/fetch-kernel.sh
 
 TEST_STEPS += test-hil
+# Byte-compiled natively first: compiling in the TCG guest costs seconds per module.
+HIL_PYC      = @$(PY) -m compileall -q tests/hil protocol/pcwproto host_sim/pcwsim tools/pcwtool >/dev/null
+
 test-hil: venv $(HIL_FW) $(if $(HIL_SIL_LIB),$(HIL_SIL_REF))
+	$(HIL_PYC)
 	@$(VM_RUN) --timeout $(HIL_TIMEOUT) '$(HIL_ENV) $(HIL_PYTEST) $(HIL_ARGS)'
 
 # Issue 4's HIL run on its own: pcw-fw, the plant process and `pcwtool move` on vcan (in the VM
@@ -35,6 +39,7 @@ test-hil: venv $(HIL_FW) $(if $(HIL_SIL_LIB),$(HIL_SIL_REF))
 HIL_GOAL ?= 0.2 0.1 0
 hil: venv $(BUILD)/host/pcw-fw $(HIL_SIL_LIB)
 	@mkdir -p $(BUILD)/hil $(OUT)
+	$(HIL_PYC)
 	@$(PY) -m pcwsim.hil sil --goal $(HIL_GOAL) --out $(BUILD)/hil/sil.json
 	@$(VM_RUN) --timeout $(HIL_TIMEOUT) --out $(BUILD)/vm/hil \
 	  '$(PY) -m pcwsim.hil run --goal $(HIL_GOAL) --sil $(abspath $(BUILD))/hil/sil.json --out $$PCW_VM_OUT/hil.json'

@@ -449,8 +449,23 @@ def summarise(rec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def compare(hil: dict[str, Any], sil: dict[str, Any]) -> dict[str, float]:
-    """HIL against SIL: plant pose over the move (aligned on motion onset) and final poses."""
+def _transitions(rec: dict[str, Any]) -> list[tuple[str, str]]:
+    """The sequence of distinct (State, GoalStatus) pairs in the CtrlStatus stream."""
+    out: list[tuple[str, str]] = []
+    for _, st in rec["telemetry"]["CtrlStatus"]:
+        pair = (st["State"], st["GoalStatus"])
+        if not out or out[-1] != pair:
+            out.append(pair)
+    return out
+
+
+def compare(hil: dict[str, Any], sil: dict[str, Any]) -> dict[str, Any]:
+    """HIL against SIL, aligned on the plant's motion onset (the host's commands land on
+    different ticks in the two runs):
+    - the plant's pose over the move (ground truth, every tick);
+    - the firmware's CtrlPose telemetry, sample by sample where both runs sent one at the same
+      aligned tick (+-1: frames are attributed to the tick they arrive in);
+    - the final poses, and the CtrlStatus (State, GoalStatus) sequence from ENABLED on."""
     hi, si = motion_onset(hil["truth"]), motion_onset(sil["truth"])
     if hi is None or si is None:
         raise ValueError("one of the runs never moved")
@@ -461,26 +476,53 @@ def compare(hil: dict[str, Any], sil: dict[str, Any]) -> dict[str, float]:
         _, xs, ys, th_s = sil["truth"][si + k]
         dpos = max(dpos, ((xh - xs) ** 2 + (yh - ys) ** 2) ** 0.5)
         dth = max(dth, abs(th_h - th_s))
+    offset = hi - si
+    sil_pose = {t: p for t, p in sil["telemetry"]["CtrlPose"]}
+    matched, dodom = 0, 0.0
+    for t, p in hil["telemetry"]["CtrlPose"]:
+        if t < hi - 50:
+            continue  # at rest before the move: nothing to compare
+        q = next((sil_pose[t - offset + d] for d in (0, -1, 1) if t - offset + d in sil_pose), None)
+        if q is None:
+            continue
+        matched += 1
+        dodom = max(dodom, ((p["X"] - q["X"]) ** 2 + (p["Y"] - q["Y"]) ** 2) ** 0.5)
+
+    def from_enabled(seq):
+        """From ENABLED to the first DONE: the host's DISABLE after it is not part of the move
+        (and the HIL record may stop before its status arrives)."""
+        seq = seq[next((i for i, (s, _) in enumerate(seq) if s == "ENABLED"), 0):]
+        end = next((i for i, (_, g) in enumerate(seq) if g == "DONE"), len(seq) - 1)
+        return seq[:end + 1]
+
+    seq_h, seq_s = from_enabled(_transitions(hil)), from_enabled(_transitions(sil))
     fo_h, fo_s = hil.get("final_odom"), sil.get("final_odom")
     return {
         "aligned_samples": n,
         "max_truth_pos_diff_m": dpos,
         "max_truth_theta_diff_rad": dth,
+        "odom_samples_matched": matched,
+        "max_odom_pos_diff_m": dodom if matched else float("inf"),
         "final_truth_diff_m": float(sum((a - b) ** 2 for a, b in
                                         zip(hil["final_truth"][:2], sil["final_truth"][:2])) ** 0.5),
         "final_odom_diff_m": float(sum((a - b) ** 2 for a, b in zip(fo_h[:2], fo_s[:2])) ** 0.5)
-        if fo_h and fo_s else float("nan"),
+        if fo_h and fo_s else float("inf"),
         "moving_status_count_diff": abs(hil["moving_status_count"] - sil["moving_status_count"]),
+        "status_sequence_equal": seq_h == seq_s,
+        "status_sequence_hil": [f"{a}/{b}" for a, b in seq_h],
     }
 
 
-# Tolerances of a HIL-vs-SIL comparison. The two runs are the same firmware, plant and order of
-# frames; what differs is when the real-time host's frames land (ENABLE, the goal: +-1 tick) and
-# the float path (the HIL firmware is pcw-fw, the SIL one libpcw_sil.so, both from the same
-# sources and flags). One tick at the move's speed is about 1 mm.
-TOLERANCES = {"max_truth_pos_diff_m": 0.003, "max_truth_theta_diff_rad": 0.003,
-              "final_truth_diff_m": 0.002, "final_odom_diff_m": 0.002,
-              "moving_status_count_diff": 2}
+# Tolerances of a HIL-vs-SIL comparison. The two runs are the same firmware sources and flags
+# (pcw-fw and libpcw_sil.so), the same plant and the same order of frames in a cycle; what differs
+# is the tick on which the real-time host's frames land, which the alignment on motion onset
+# removes while the robot is at rest. So the runs should agree to rounding; 1 mm / 1 mrad (five
+# CtrlPose LSBs) leaves room for a reordering of float operations between the two builds and
+# still catches a lost or late frame (a tick late at the move's 0.3 m/s is 0.6 mm per tick, and it
+# accumulates). Measured in the VM: 2.2e-6 m.
+TOLERANCES = {"max_truth_pos_diff_m": 0.001, "max_truth_theta_diff_rad": 0.001,
+              "max_odom_pos_diff_m": 0.001, "final_truth_diff_m": 0.001,
+              "final_odom_diff_m": 0.001, "moving_status_count_diff": 1}
 GOAL_TOLERANCE_M = 0.01
 
 
@@ -504,6 +546,10 @@ def check(hil: dict[str, Any], sil: dict[str, Any] | None) -> list[str]:
         for key, tol in TOLERANCES.items():
             if not diff[key] <= tol:
                 bad.append(f"HIL vs SIL: {key} = {diff[key]:.4g} > {tol}")
+        if diff["odom_samples_matched"] < 10:
+            bad.append(f"HIL vs SIL: only {diff['odom_samples_matched']} CtrlPose samples matched")
+        if not diff["status_sequence_equal"]:
+            bad.append(f"HIL vs SIL: CtrlStatus sequences differ: HIL {diff['status_sequence_hil']}")
     return bad
 
 
@@ -584,6 +630,7 @@ def main(argv: list[str] | None = None) -> int:
         if sil is not None:
             for k, v in compare(rec, sil).items():
                 print(f"  vs SIL {k:26s} {v:.4g}" if isinstance(v, float) else f"  vs SIL {k:26s} {v}")
+            print(f"  tolerances {TOLERANCES}")
         bad = check(rec, sil)
         for msg in bad:
             print(f"FAILED: {msg}", file=sys.stderr)
