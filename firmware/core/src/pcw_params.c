@@ -44,7 +44,7 @@ void pcw_params_default(pcw_params_t *p)
         p->int_limit[i] = 0.01f;
     }
     p->eps_roll = 0.5f;
-    p->eps_twist = 0.5f;
+    p->eps_twist = 0.01f;
     p->slip_threshold = 0.02f;
     p->plan_margin = 0.8f;
     p->plan_t_max = 120.0f;
@@ -100,7 +100,7 @@ static const param_row_t k_rows[] = {
     ROW(int_limit[1], "int_limit_y", "m s", 0.0f, 10.0f, 0.01f),
     ROW(int_limit[2], "int_limit_theta", "rad s", 0.0f, 10.0f, 0.01f),
     ROW(eps_roll, "eps_roll", "rad/s", 1.0e-4f, 100.0f, 0.5f),
-    ROW(eps_twist, "eps_twist", "rad/s", 1.0e-4f, 100.0f, 0.5f),
+    ROW(eps_twist, "eps_twist", "rad/s", 1.0e-4f, 100.0f, 0.01f),
     ROW(slip_threshold, "slip_threshold", "m/s", 1.0e-4f, 10.0f, 0.02f),
     ROW(plan_margin, "plan_margin", "-", 0.05f, 1.0f, 0.8f),
     ROW(plan_t_max, "plan_t_max", "s", 0.5f, 3600.0f, 120.0f),

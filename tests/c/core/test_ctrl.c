@@ -181,8 +181,13 @@ static void test_ctrl_inverse_dynamics_is_the_model(void **state)
 
 typedef struct {
     double rms, max_err, final_err, max_torque_ratio;
+    double th_rms, th_final; /* orientation error of the plant, rad */
     int scaled_steps;
 } loop_result_t;
+
+/* The plant's regularisation of the Coulomb resistances (rad/s): that of the SIL plant
+ * (host_sim/pcwsim/plant, eps_roll = eps_turn = 1e-2 rad/s), well below the controller's. */
+#define PLANT_EPS 0.01f
 
 /* Track the paper's move with the controller on the rigid model. */
 static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, float duration)
@@ -197,9 +202,10 @@ static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, fl
     float tl[8];
     pcw_params_torque_limits(p, tl);
     const float dt = 0.002f;
-    const int sub = 10;
+    const int sub = 40; /* 50 us: the plant's twist resistance at PLANT_EPS is stiff (explicit Euler) */
     const int n = (int)((duration + 3.0f) / dt); /* 3 s to settle: stick-slip at rest is slow */
-    loop_result_t res = {0, 0, 0, 0, 0};
+    loop_result_t res = {0, 0, 0, 0, 0, 0, 0};
+    double th = 0.0;
     for (int it = 0; it < n; it++) {
         const float t = it * dt;
         pcw_kin_t k;
@@ -225,6 +231,9 @@ static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, fl
         res.rms += e * e;
         res.max_err = fmax(res.max_err, e);
         res.final_err = e;
+        const double eth = (double)ref.x.v[2] - th;
+        res.th_rms += eth * eth;
+        res.th_final = fabs(eth);
         /* plant: Lambda* xdd + mu* + F_res = J_I^T gamma, with a near-Coulomb sign */
         pcw_vec8_t g;
         memcpy(g.v, o.gamma, sizeof(g.v));
@@ -239,7 +248,7 @@ static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, fl
             float q8[8], sd[4];
             pcw_dyn_model(p, &kk, &xb, &lam, &mu);
             pcw_kin_joint_rates(&kk, &xb, q8, sd);
-            pcw_ground_fres_eps(p, &kk, q8, sd, 0.02f, 0.02f, &fr);
+            pcw_ground_fres_eps(p, &kk, q8, sd, PLANT_EPS, PLANT_EPS, &fr);
             pcw_mat8x3_tmulv(&kk.J_I, &g, &fj);
             for (int j = 0; j < 3; j++)
                 rhs.v[j] = fj.v[j] - mu.v[j] + fr.v[j];
@@ -250,11 +259,13 @@ static loop_result_t closed_loop(const pcw_params_t *p, pcw_ctrl_mode_t mode, fl
                 rho[i] += h * q8[2 * i];
             }
             pcw_kin_odom_step(&pose, &xb, h);
+            th = pose.v[2];
             for (int j = 0; j < 3; j++)
                 xb.v[j] += h * acc.v[j];
         }
     }
     res.rms = sqrt(res.rms / n);
+    res.th_rms = sqrt(res.th_rms / n);
     return res;
 }
 
@@ -267,18 +278,27 @@ static void test_ctrl_closed_loop_tracking(void **state)
     for (int c = 0; c < 4; c++) {
         const pcw_ctrl_mode_t mode = {c < 2 ? PCW_DIST_SCHEME_MTN : PCW_DIST_SCHEME_MIFDC, (c % 2) == 0, true};
         r[c] = closed_loop(&p, mode, 5.0f);
-        print_message("%-16s rms %.2f mm  max %.2f mm  final %.3f mm  max |gamma|/T_lim %.3f  scaled %d\n",
-                      names[c], r[c].rms * 1e3, r[c].max_err * 1e3, r[c].final_err * 1e3, r[c].max_torque_ratio,
-                      r[c].scaled_steps);
+        print_message("%-16s rms %.2f mm  max %.2f mm  final %.3f mm  theta rms %.2f mrad final %.2f mrad"
+                      "  max |gamma|/T_lim %.3f  scaled %d\n",
+                      names[c], r[c].rms * 1e3, r[c].max_err * 1e3, r[c].final_err * 1e3, r[c].th_rms * 1e3,
+                      r[c].th_final * 1e3, r[c].max_torque_ratio, r[c].scaled_steps);
         assert_true(r[c].max_torque_ratio <= 1.0);
         /* At rest the plant's near-Coulomb resistances and the integral make a stick-slip limit
          * cycle of a few mm (MATH.md §4 predicts a ~6 mm dead band without integral action). */
         assert_true(r[c].final_err < 8e-3);
         assert_true(r[c].max_err < 0.05);
+        if (c % 2 == 0) {
+            /* orientation held at 0 during a pure translation: with compensation the yaw must
+             * not drift (eps_twist = 0.5 rad/s gave 27 mrad rms here, 0.01 rad/s gives < 1) */
+            assert_true(r[c].th_rms < 5e-3);
+            assert_true(r[c].th_final < 5e-3);
+        }
     }
     /* the paper's claim: compensation tracks better */
     assert_true(r[0].rms < r[1].rms);
     assert_true(r[2].rms < r[3].rms);
+    assert_true(r[0].th_rms < r[1].th_rms);
+    assert_true(r[2].th_rms < r[3].th_rms);
 }
 
 int main(void)

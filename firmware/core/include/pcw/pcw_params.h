@@ -52,7 +52,7 @@ typedef struct {
     float int_limit[3]; /* clamp of the integral of the position error, 0.01 m s / rad s */
     /* smooth sign tanh(v / eps) of the resistances in control and planning */
     float eps_roll;  /* on rho_dot, 0.5 rad/s (about 27 mm/s at the contact) */
-    float eps_twist; /* on sigma_dot, 0.5 rad/s */
+    float eps_twist; /* on sigma_dot, 0.01 rad/s (firmware/core/README.md: why so small) */
     /* slip detection: per-wheel |e_i| of the residual B qa_dot - A J_F qa_dot, m/s */
     float slip_threshold; /* 0.02 m/s */
     /* planner: required torques must stay below margin * T_lim (and the friction bounds) */
