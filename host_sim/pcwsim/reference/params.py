@@ -60,9 +60,12 @@ class Params:
     ki: tuple[float, float, float] = _tuple3(200.0)
     int_limit: tuple[float, float, float] = _tuple3(0.01)   # m s, m s, rad s
     # Smooth sign tanh(v / eps) of the resistances in control and planning, rad/s:
-    # eps_roll on rho_dot (0.5 rad/s is about 27 mm/s at the contact), eps_twist on sigma_dot.
+    # eps_roll on rho_dot (0.5 rad/s is about 27 mm/s at the contact), eps_twist on sigma_dot
+    # (0.01 rad/s: trailing casters creep at |sigma_dot| of a few mrad/s while the turning
+    # resistance already holds, and each wheel's M_T reaches the yaw through h/b, about 11x;
+    # firmware/core/README.md has the measurement).
     eps_roll: float = 0.5
-    eps_twist: float = 0.5
+    eps_twist: float = 0.01
     # Slip detection: per-wheel |e_i| of the slip residual above this, m/s.
     slip_threshold: float = 0.02
     # Planner: fraction of T_lim, of the friction circle and of mu*g a plan may use.
