@@ -72,7 +72,14 @@ def test_slip_flag():
     np.testing.assert_allclose(out.slip, np.hypot(out.slip_residual[0::2], out.slip_residual[1::2]))
 
 
-def simulate(scheme, compensation, limits, T=2.5, dt=0.004, sub=2, tail=0.2):
+# The closed loops below integrate the plant explicitly at 2 ms with the controller at 4 ms: they
+# need resistances that are smooth on that time scale, so both use eps_twist = 0.5 rad/s (the
+# default, 0.01 rad/s, is a stiff twist resistance, h/b amplified into the yaw; it is exercised
+# against a 50 us plant in tests/c/core/test_ctrl.c and against the implicit plant in SIL).
+P_SOFT = P.with_(eps_twist=0.5)
+
+
+def simulate(scheme, compensation, limits, T=2.5, dt=0.004, sub=2, tail=0.2, P=P_SOFT):
     """Reference rigid-body plant, Lambda* xdd + mu* = J_I^T Gamma + F_res, with the same
     smooth-sign resistances the controller models: with compensation the model is exact."""
     traj = tr.Trajectory((0.0, 0.0, 0.0), (2.0, 1.0, 0.0), T)
