@@ -19,11 +19,10 @@ STM_SIZE   := arm-none-eabi-size
 STM_NM     := arm-none-eabi-nm
 STM_OBJDUMP := arm-none-eabi-objdump
 STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-# Board configuration of the portable code (see firmware/ports/stm32f405/README.md): the planner's
-# work per control cycle. Measured in QEMU (test_app_m4): the core's default of 64 units makes a
-# planning cycle of 142k instructions, 1.4..1.8 ms at 168 MHz, too close to the 2 ms cycle; 24
-# make 73k (0.7..0.9 ms) and plan the test move in 253 cycles (0.5 s) instead of 109.
-STM_CFG    ?= -DPCW_CFG_TRAJ_BUDGET=24
+# Board configuration of the portable code (see firmware/ports/stm32f405/README.md). Empty by
+# default: the planner's work per control cycle (PCW_CFG_TRAJ_BUDGET) is the core's default, 24
+# units, sized for this board (pcw_traj.h has the measurement), so host, SIL and board agree.
+STM_CFG    ?=
 # -fno-tree-switch-conversion: GCC would turn a switch of calls into a table of function pointers
 # (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
 STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \

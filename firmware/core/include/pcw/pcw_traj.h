@@ -36,10 +36,14 @@ extern "C" {
 #endif
 
 /* Work units per pcw_traj_plan_iterate() call. One unit (an RK2 step) is about 0.4 us on a
- * 2020s x86 host and of the order of 20 us on a 168 MHz Cortex-M4F (about 20 sinf/cosf), so the
- * default 64 keeps an iterate call around a millisecond on the target; a port may override it. */
+ * 2020s x86 host and about 1,900 instructions on the Cortex-M4F (about 20 sinf/cosf). Measured
+ * in QEMU (tests/target/test_app_m4.c, -icount): with 64 a control cycle in which the planner
+ * runs took 142k instructions (1.4..1.8 ms at 168 MHz, too close to the 2 ms cycle); with the
+ * default 24 it takes about 68k (0.7..0.9 ms) and the paper's move plans in about 250 cycles
+ * (0.5 s) instead of 109. The same default holds on every build (host, SIL, board), so planning
+ * latency measured in SIL is the board's; a port may still override it. */
 #ifndef PCW_CFG_TRAJ_BUDGET
-#define PCW_CFG_TRAJ_BUDGET 64
+#define PCW_CFG_TRAJ_BUDGET 24
 #endif
 #define PCW_TRAJ_BUDGET PCW_CFG_TRAJ_BUDGET
 #define PCW_TRAJ_CHECKS 128
