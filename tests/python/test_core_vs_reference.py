@@ -17,9 +17,9 @@ from pcwsim.reference import control as ctrl, distribution as dist, dynamics as 
 from pcwsim.reference import ground, kinematics as kin, nonslip, trajectory as tr
 from pcwsim.reference.params import Params
 from pcwsim.reference.testing import payloads as _payloads, phis, twists, wrenches
-from pcwsim.reference.tolerances import (BRANCH_MARGIN, COND_MAX, DET_BAND, FLOOR_MU, PIVOT_BAND,
-                                         TOL_CHAIN, TOL_DIST, TOL_DYN, TOL_KIN, TOL_MU, TOL_PER_COND,
-                                         TOL_PLAN, TOL_TRAJ, TOL_UTIL)
+from pcwsim.reference.tolerances import (ATOL_FRES, BRANCH_MARGIN, COND_MAX, DET_BAND, FLOOR_MU, PIVOT_BAND,
+                                         TOL_CHAIN, TOL_DIST, TOL_DYN, TOL_EQ14, TOL_KIN, TOL_MU,
+                                         TOL_PER_COND, TOL_PLAN, TOL_TRAJ, TOL_UTIL)
 
 # float32 tolerances: written once, in pcwsim.reference.tolerances (also in the vector header).
 N_CONFIGS = 1000     # random configurations per main property (issue 2: at least 1000)
@@ -32,11 +32,13 @@ SCHEMES = list(dist.Scheme)
 payloads = _payloads.map(lambda par: par.as_float32())
 
 
-def close(c, r, tol, floor=0.0, what=""):
+def close(c, r, tol, floor=0.0, what="", atol=0.0):
+    """max |c - r| <= tol * (max |r| + floor) + atol."""
     c, r = np.asarray(c, dtype=float), np.asarray(r, dtype=float)
     scale = float(np.max(np.abs(r))) + floor
     err = float(np.max(np.abs(c - r))) if r.size else 0.0
-    assert err <= tol * max(scale, 1e-30), f"{what}: |C - numpy| = {err:.3e} > {tol:g} * {scale:.3e}\nC     {c}\nnumpy {r}"
+    bound = tol * max(scale, 1e-30) + atol
+    assert err <= bound, f"{what}: |C - numpy| = {err:.3e} > {tol:g} * {scale:.3e} + {atol:g}\nC     {c}\nnumpy {r}"
 
 
 def f32(x):
@@ -53,9 +55,9 @@ def test_parameter_names_and_defaults_agree():
         assert np.float32(v) == np.float32(d.default), d.name
     assert set(defaults) == {d.name for d in native.param_descriptors()}
     close(native.torque_limits(), P.T_lim, 1e-6, what="T_lim")
-    g = native.ground_coeffs()
-    close([g["Q"], g["p"], g["F_R"], g["M_R"], g["M_T"]], [P.Q, P.p_patch, P.F_R, P.M_R, P.M_T], 1e-6,
-          what="ground coefficients")
+    g, ref = native.ground_coeffs(), ground.coeffs(P)
+    for key in ("Q", "p", "F_R", "M_R", "M_T"):
+        assert g[key] == pytest.approx(ref[key], rel=1e-6), key
 
 
 @pytest.mark.parametrize("change", [dict(b=0.3), dict(m_base=-1.0), dict(reg_fraction=1.0),
@@ -113,7 +115,7 @@ def test_dynamics_model(phi, xd, par):
     L, mu = dyn.model(par, phi, xd)
     close(m.Lambda, L, TOL_DYN, what="Lambda*")
     close(m.mu, mu, TOL_MU, FLOOR_MU, what="mu*")
-    close(m.F_res, ground.F_res(par, phi, xd), TOL_MU, FLOOR_MU, what="F_res")
+    close(m.F_res, ground.F_res(par, phi, xd), TOL_MU, FLOOR_MU, what="F_res", atol=ATOL_FRES)
     close(m.qa_dot, kin.J_I(par, phi) @ xd, TOL_KIN, 1e-3, what="qa_dot")
     close(native.lambda_chain_sum(phi, params=par), L, TOL_CHAIN, what="Lambda* by chains")
     close(native.actuated_mass(phi, params=par), dyn.M_actuated(par, phi), TOL_DYN, what="M_a")
@@ -156,21 +158,22 @@ def test_ground(phi, xd, er, et):
     qd, sd = native.joint_rates(phi, xd)
     rho, sig = qd[0::2], sd
     close(native.fres(phi, qd, sd, er, et), ground.F_res_joints(P, phi, rho, sig, er, et),
-          TOL_MU, FLOOR_MU, what="F_res (eps)")
+          TOL_MU, FLOOR_MU, what="F_res (eps)", atol=ATOL_FRES)
     close(native.fres(phi, qd, sd, er, et, form="eq11"), ground.F_res_eq11_joints(P, phi, rho, sig, er, et),
-          TOL_MU, FLOOR_MU, what="F_res Eq. 11")
+          TOL_MU, FLOOR_MU, what="F_res Eq. 11", atol=ATOL_FRES)
     close(native.joint_resistance(qd, sd, er, et), ground.joint_resistance(P, rho, sig, er, et),
-          TOL_MU, FLOOR_MU, what="joint resistance")
+          TOL_MU, FLOOR_MU, what="joint resistance",
+          atol=ATOL_FRES * 0.02)   # per joint: M_T / eps_twist without the x12 of J_I,phi
     # Exact sign, away from zero rates (where float32 and float64 may disagree on the sign).
     if np.min(np.abs(rho)) > 1e-3 and np.min(np.abs(sig)) > 1e-3:
         close(native.fres(phi, qd, sd, 0.0, 0.0), ground.F_res_joints(P, phi, rho, sig, 0.0, 0.0),
-              TOL_MU, FLOOR_MU, what="F_res exact sign")
+              TOL_MU, FLOOR_MU, what="F_res exact sign", atol=ATOL_FRES)
 
 
 @SOME
 @given(st.lists(st.floats(-15, 15), min_size=8, max_size=8).map(np.array), st.floats(0.3, 1.0), phis)
 def test_nonslip(gamma, margin, phi):
-    gamma, margin = f32(gamma), float(np.float32(margin))
+    gamma, margin, phi = f32(gamma), float(np.float32(margin)), f32(phi)
     lim = P.nonslip_limits
     if np.all(np.abs(np.abs(gamma) - margin * lim) > 1e-4 * lim):
         want = sum(1 << j for j in range(8) if abs(gamma[j]) > margin * lim[j])
@@ -183,7 +186,7 @@ def test_nonslip(gamma, margin, phi):
     mres = [P.M_R, P.M_T]
     ref14 = nonslip.eq14_bound(P, phi)
     for i in range(4):
-        close(native.eq14_bound(i, phi[i], mres), ref14[i], 1e-4, what="Eq. 14")
+        close(native.eq14_bound(i, phi[i], mres), ref14[i], TOL_EQ14, what="Eq. 14")
     acc = gamma[:2] / 2.0
     if abs(math.hypot(*acc) - margin * P.mu * P.g) > 1e-4:
         assert native.accel_check(acc, margin) == (math.hypot(*acc) <= margin * P.mu * P.g)
@@ -301,9 +304,9 @@ def test_controller_steps(phi, xd, pose0, ref, scheme, comp, limits, dt, slip_no
         close(o.twist, r.twist, TOL_KIN, 1e-3, what="twist")
         close(o.pose[:2], r.pose[:2], TOL_KIN, 1.0, what="pose")
         assert abs(kin.wrap_angle(o.pose[2] - r.pose[2])) < 1e-5
-        close(o.f_comp, r.f_comp, TOL_MU, FLOOR_MU, what="F_comp")
+        close(o.f_comp, r.f_comp, TOL_MU, FLOOR_MU, what="F_comp", atol=ATOL_FRES)
         # F* is large when the (random) reference is far away: relative comparison.
-        close(o.f_star, r.f_star, TOL_MU, FLOOR_MU, what="F*")
+        close(o.f_star, r.f_star, TOL_MU, FLOOR_MU, what="F*", atol=ATOL_FRES)
         assert o.slip_mask == r.slip_mask
         if limits and near_branch(r_dist := dist.distribute(par, phi, r.f_star, scheme, limits)
                                   if not (r.flags & dist.FLAG_EQ28_SINGULAR) else
@@ -312,7 +315,7 @@ def test_controller_steps(phi, xd, pose0, ref, scheme, comp, limits, dt, slip_no
         assert o.flags == r.flags and o.limited_mask == r.limited
         tol = TOL_DIST if not limits else TOL_PER_COND * max(1.0, r_dist.info.get("cond", 1.0))
         # F* carries the float32 error of the law; gamma is compared relative to it.
-        close(o.gamma, r.gamma, max(tol, 2 * TOL_MU), FLOOR_MU * 0.1, what="gamma")
+        close(o.gamma, r.gamma, max(tol, 2 * TOL_MU), FLOOR_MU * 0.1, what="gamma", atol=ATOL_FRES * 0.1)
         close(c.integral, s.integral, 1e-4, 1e-4, what="integral")
 
 

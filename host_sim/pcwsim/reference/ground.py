@@ -18,6 +18,11 @@ from .kinematics import J_I, geometry
 from .params import Params, patch_radius  # noqa: F401  (re-exported)
 
 
+def coeffs(p: Params) -> dict:
+    """Magnitudes of the resistances: Q, p, F_R = f_o Q, M_R = f_o Q r, M_T = mu_o Q p."""
+    return dict(Q=p.Q, p=p.p_patch, F_R=p.F_R, M_R=p.M_R, M_T=p.M_T)
+
+
 def smooth_sign(v, eps: float):
     """tanh(v / eps); eps <= 0 gives the exact sign (0 at 0)."""
     v = np.asarray(v, dtype=float)

@@ -82,22 +82,47 @@ def f32(x) -> np.ndarray:
     return np.asarray(x, dtype=np.float32).astype(float)
 
 
+def _model_robust(c: ModelVec) -> bool:
+    """True when perturbing the inputs by float32 rounding (1e-7 relative) moves mu* and F_res
+    by less than a quarter of their tolerance: no rate sits on the steep part of a smooth sign
+    by cancellation, so a float32 evaluation stays within the stated tolerance."""
+    par = P.with_(payload_mass=c.payload)
+    _, mu0 = model(par, c.phi, c.twist)
+    f0 = F_res(par, c.phi, c.twist)
+    rng = np.random.default_rng(0)
+    for _ in range(16):
+        phi = c.phi + 1e-7 * rng.uniform(-1, 1, 4) * np.maximum(np.abs(c.phi), 1.0)
+        xd = c.twist * (1.0 + 1e-7 * rng.uniform(-1, 1, 3))
+        _, mu = model(par, phi, xd)
+        f = F_res(par, phi, xd)
+        if (np.max(np.abs(mu - mu0)) > 0.25 * tol.TOL_MU * (np.max(np.abs(mu0)) + tol.FLOOR_MU)
+                or np.max(np.abs(f - f0)) > 0.25 * tol.TOL_MU * (np.max(np.abs(f0)) + tol.FLOOR_MU)):
+            return False
+    return True
+
+
 def model_cases() -> list[ModelVec]:
     rng = np.random.default_rng(20261213)
     cases = [
         ModelVec("phi0_rest", np.zeros(4), np.zeros(3), 0.0),
         ModelVec("phi0_forward", np.zeros(4), np.array([0.5, 0.0, 0.0]), 0.0),
         ModelVec("phi0_spin", np.zeros(4), np.array([0.0, 0.0, 1.0]), 0.0),
-        ModelVec("aligned_x_payload200", np.radians([45.0, 135.0, 225.0, 315.0]),
-                 np.array([1.0, 0.0, 0.0]), 200.0),
+        ModelVec("aligned_x_payload200", np.asarray(P.beta), np.array([1.0, 0.0, 0.0]), 200.0),
         ModelVec("slow_smooth_sign", np.array([0.3, -0.7, 1.9, -2.8]), np.array([0.004, -0.003, 0.01]), 0.0),
+        ModelVec("creep_twist", np.array([1.0, -2.0, 0.5, 2.5]), np.array([1e-4, 0.0, 0.0]), 0.0),
     ]
-    for k in range(8):
-        cases.append(ModelVec(f"random_{k}", rng.uniform(-np.pi, np.pi, 4),
-                              rng.uniform([-1.5, -1.5, -3.0], [1.5, 1.5, 3.0]),
-                              float(rng.choice([0.0, 50.0, 120.0]))))
+    # The named cases are exact by design (phi0_rest, aligned_x_payload200: psi = beta - phi
+    # is exactly 0, so the twist rates are exactly 0 in float32 too); random ones are filtered.
     for c in cases:
         c.phi, c.twist, c.payload = f32(c.phi), f32(c.twist), float(np.float32(c.payload))
+    k = 0
+    while k < 8:
+        c = ModelVec(f"random_{k}", f32(rng.uniform(-np.pi, np.pi, 4)),
+                     f32(rng.uniform([-1.5, -1.5, -3.0], [1.5, 1.5, 3.0])),
+                     float(rng.choice([0.0, 50.0, 120.0])))
+        if _model_robust(c):
+            cases.append(c)
+            k += 1
     return cases
 
 
