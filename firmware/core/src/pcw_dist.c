@@ -60,38 +60,36 @@ pcw_status_t pcw_dist_particular(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
     return PCW_OK;
 }
 
-pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
-                                const pcw_blk8_t *ma, float eq28_tol, pcw_mat8_t *n)
+/* N = E - U Vt with U (8x3) and Vt (3x8) the scheme's factors:
+ *   MTN    U = (J_I^T)^+ = J_I (J_I^T J_I)^-1, Vt = J_I^T
+ *   MIFDC  U = J_F^T,                          Vt = J_I^T
+ *   EQ28   U = J_F^T,                          Vt = Jbar_F^T = (J_F M_a J_I)^-T J_I^T M_a^T
+ * (the redistribution works on these factors and never forms N). */
+typedef struct {
+    pcw_mat8x3_t u;
+    pcw_mat3x8_t vt;
+} proj_factors_t;
+
+static pcw_status_t projector_factors(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
+                                      const pcw_blk8_t *ma, float eq28_tol, proj_factors_t *f)
 {
-    if (k == NULL || n == NULL || !scheme_ok(scheme)) {
-        return PCW_ERR_ARG;
-    }
-    pcw_mat3x8_t jit;
-    pcw_mat8x3_transpose(&k->J_I, &jit);
+    pcw_mat8x3_transpose(&k->J_I, &f->vt);
     if (scheme == PCW_DIST_SCHEME_MTN) {
-        pcw_mat8x3_t pinv;
-        pcw_status_t st = mtn_pinv(k, &pinv);
-        if (st != PCW_OK) {
-            return st;
-        }
-        pcw_mat8_eye_minus_8x3_3x8(&pinv, &jit, n); /* E - (J_I^T)^+ J_I^T */
-        return PCW_OK;
+        return mtn_pinv(k, &f->u);
     }
-    pcw_mat8x3_t jft; /* J_F^T */
     for (size_t i = 0; i < 8; i++) {
         for (size_t j = 0; j < 3; j++) {
-            jft.m[i][j] = k->J_F.m[j][i];
+            f->u.m[i][j] = k->J_F.m[j][i]; /* J_F^T */
         }
     }
     if (scheme == PCW_DIST_SCHEME_MIFDC) {
-        pcw_mat8_eye_minus_8x3_3x8(&jft, &jit, n); /* E - J_F^T J_I^T */
         return PCW_OK;
     }
     /* Eq. 28 as printed: Jbar_F^T = (J_F M_a J_I)^-T J_I^T M_a^T */
     if (ma == NULL) {
         return PCW_ERR_ARG;
     }
-    if (!pcw_isfinite_n(&ma->b[0][0][0], 16) || !isfinite(eq28_tol)) {
+    if (!pcw_isfinite_n(&ma->b[0][0][0], 16) || !pcw_isfinite_n(&eq28_tol, 1)) {
         return PCW_ERR_NONFINITE;
     }
     pcw_mat8x3_t ma_ji;
@@ -100,7 +98,6 @@ pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
     pcw_mat3x8_mul8x3(&k->J_F, &ma_ji, &c);
     pcw_status_t st = pcw_mat3_inv(&c, eq28_tol, &ci, NULL);
     if (st != PCW_OK) {
-        memset(n, 0, sizeof(*n));
         return st;
     }
     pcw_mat3x8_t jit_mat; /* J_I^T M_a^T */
@@ -111,16 +108,70 @@ pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
         mat.b[i][1][0] = ma->b[i][0][1];
         mat.b[i][1][1] = ma->b[i][1][1];
     }
+    const pcw_mat3x8_t jit = f->vt;
     pcw_mat3x8_mul_blk8(&jit, &mat, &jit_mat);
-    pcw_mat3x8_t jbar; /* (C^-1)^T (J_I^T M_a^T) */
-    for (size_t r = 0; r < 3; r++) {
+    for (size_t r = 0; r < 3; r++) { /* (C^-1)^T (J_I^T M_a^T) */
         for (size_t j = 0; j < 8; j++) {
-            jbar.m[r][j] = ci.m[0][r] * jit_mat.m[0][j] + ci.m[1][r] * jit_mat.m[1][j] +
-                           ci.m[2][r] * jit_mat.m[2][j];
+            f->vt.m[r][j] = ci.m[0][r] * jit_mat.m[0][j] + ci.m[1][r] * jit_mat.m[1][j] +
+                            ci.m[2][r] * jit_mat.m[2][j];
         }
     }
-    pcw_mat8_eye_minus_8x3_3x8(&jft, &jbar, n);
     return PCW_OK;
+}
+
+pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
+                                const pcw_blk8_t *ma, float eq28_tol, pcw_mat8_t *n)
+{
+    if (k == NULL || n == NULL || !scheme_ok(scheme)) {
+        return PCW_ERR_ARG;
+    }
+    proj_factors_t f;
+    const pcw_status_t st = projector_factors(k, scheme, ma, eq28_tol, &f);
+    if (st != PCW_OK) {
+        if (st == PCW_ERR_SINGULAR) {
+            memset(n, 0, sizeof(*n));
+        }
+        return st;
+    }
+    pcw_mat8_eye_minus_8x3_3x8(&f.u, &f.vt, n); /* E - U Vt */
+    return PCW_OK;
+}
+
+/* The projector as the redistribution reads it: either a full N (pcw_dist_redistribute) or
+ * its factors with W = Vt Vt^T (pcw_dist_solve). gram_col() gives column a of N N^T. */
+typedef struct {
+    const pcw_mat8_t *n;
+    const proj_factors_t *f;
+    float w[3][3];
+} proj_t;
+
+static void gram_col(const proj_t *pr, size_t a, float col[8])
+{
+    if (pr->n != NULL) {
+        const float *na = pr->n->m[a];
+        for (size_t j = 0; j < 8; j++) {
+            const float *nj = pr->n->m[j];
+            float acc = 0.0f;
+            for (size_t c = 0; c < 8; c++) {
+                acc += nj[c] * na[c];
+            }
+            col[j] = acc;
+        }
+        return;
+    }
+    /* N N^T e_a = e_a - Vt^T U_a + U (W U_a - Vt_a), U_a = row a of U, Vt_a = column a of Vt */
+    const pcw_mat8x3_t *u = &pr->f->u;
+    const pcw_mat3x8_t *vt = &pr->f->vt;
+    const float ua0 = u->m[a][0], ua1 = u->m[a][1], ua2 = u->m[a][2];
+    float z[3];
+    for (size_t r = 0; r < 3; r++) {
+        z[r] = pr->w[r][0] * ua0 + pr->w[r][1] * ua1 + pr->w[r][2] * ua2 - vt->m[r][a];
+    }
+    for (size_t j = 0; j < 8; j++) {
+        col[j] = u->m[j][0] * z[0] + u->m[j][1] * z[1] + u->m[j][2] * z[2] -
+                 (vt->m[0][j] * ua0 + vt->m[1][j] * ua1 + vt->m[2][j] * ua2);
+    }
+    col[a] += 1.0f;
 }
 
 static uint8_t violations(const float g[8], const float t_lim[8])
@@ -146,7 +197,7 @@ static size_t popcount8(uint8_t m)
 /* T_lim finite and positive, 0 < p < 1. */
 static pcw_status_t check_limits(const float t_lim[8], float reg_fraction)
 {
-    if (!pcw_isfinite_n(t_lim, 8) || !isfinite(reg_fraction)) {
+    if (!pcw_isfinite_n(t_lim, 8) || !pcw_isfinite_n(&reg_fraction, 1)) {
         return PCW_ERR_NONFINITE;
     }
     for (size_t j = 0; j < 8; j++) {
@@ -160,8 +211,11 @@ static pcw_status_t check_limits(const float t_lim[8], float reg_fraction)
     return PCW_OK;
 }
 
-/* Steps 1-4 on checked inputs (pcw_dist_solve's own Gp and N are finite by construction). */
-static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
+/* Steps 1-4 on checked inputs (pcw_dist_solve's own Gp and N are finite by construction).
+ * G = Gp + N G_o with G_o = N_S^T y is evaluated as Gp + (N N^T)_{:,S} y: the columns of N N^T
+ * of the joints in S are computed once, when a joint enters S (S only grows), and give both
+ * the Gram matrix N_S N_S^T and the update, so no pass multiplies by N. */
+static void redistribute_impl(const pcw_vec8_t *gp, const proj_t *pr, const float t_lim[8],
                               float reg_fraction, pcw_dist_out_t *out)
 {
     float g[8];
@@ -169,9 +223,8 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
     uint8_t s = 0;
     uint8_t passes = 0;
     bool infeasible = false;
-    /* (N N^T)_{jl} for j, l in S, computed once per pair: S only grows */
-    float gram[8][8];
-    uint8_t have = 0; /* joints whose Gram entries against every joint of S exist */
+    float cols[8][8]; /* cols[j] = column j of N N^T, for j in `have` */
+    uint8_t have = 0;
     for (;;) {
         const uint8_t v = violations(g, t_lim);
         if (v == 0) {
@@ -200,30 +253,18 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
         for (size_t j = 0; j < 8; j++) {
             if (((unsigned)s >> j) & 1u) {
                 idx[m++] = j;
-            }
-        }
-        /* new Gram entries: pairs with at least one joint new to S */
-        for (size_t a = 0; a < m; a++) {
-            for (size_t c = 0; c <= a; c++) {
-                const size_t ja = idx[a], jc = idx[c];
-                if ((((unsigned)have >> ja) & 1u) && (((unsigned)have >> jc) & 1u)) {
-                    continue;
+                if (!(((unsigned)have >> j) & 1u)) {
+                    gram_col(pr, j, cols[j]);
                 }
-                float acc = 0.0f;
-                for (size_t j = 0; j < 8; j++) {
-                    acc += n->m[ja][j] * n->m[jc][j];
-                }
-                gram[ja][jc] = acc;
-                gram[jc][ja] = acc;
             }
         }
         have = s;
-        /* N_S N_S^T y = (t - Gp)_S, G_o = N_S^T y */
+        /* N_S N_S^T y = (t - Gp)_S */
         pcw_mat8_t nn, l; /* only the leading m x m blocks are used */
         float rhs[8];
         for (size_t a = 0; a < m; a++) {
             for (size_t c = 0; c <= a; c++) {
-                nn.m[a][c] = gram[idx[a]][idx[c]];
+                nn.m[a][c] = cols[idx[c]][idx[a]];
             }
             const float gj = g[idx[a]];
             const float t = (gj >= 0.0f ? 1.0f : -1.0f) * reg_fraction * t_lim[idx[a]];
@@ -235,17 +276,12 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
         }
         float y[8];
         pcw_mat8_chol_solve_n(&l, m, rhs, y);
-        pcw_vec8_t go, ngo;
         for (size_t j = 0; j < 8; j++) {
-            float acc = 0.0f;
+            float acc = gp->v[j];
             for (size_t a = 0; a < m; a++) {
-                acc += n->m[idx[a]][j] * y[a];
+                acc += cols[idx[a]][j] * y[a];
             }
-            go.v[j] = acc;
-        }
-        pcw_mat8_mulv(n, &go, &ngo);
-        for (size_t j = 0; j < 8; j++) {
-            g[j] = gp->v[j] + ngo.v[j];
+            g[j] = acc;
         }
         passes++;
     }
@@ -257,8 +293,8 @@ static void redistribute_impl(const pcw_vec8_t *gp, const pcw_mat8_t *n, const f
         float k = 1.0f;
         for (size_t j = 0; j < 8; j++) {
             const float a = fabsf(g[j]);
-            if (a > t_lim[j]) {
-                k = fminf(k, t_lim[j] / a);
+            if (a > t_lim[j] && t_lim[j] / a < k) {
+                k = t_lim[j] / a;
             }
         }
         for (size_t j = 0; j < 8; j++) {
@@ -288,7 +324,8 @@ pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, co
     if (lst != PCW_OK) {
         return lst;
     }
-    redistribute_impl(gp, n, t_lim, reg_fraction, out);
+    const proj_t pr = {n, NULL, {{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}}};
+    redistribute_impl(gp, &pr, t_lim, reg_fraction, out);
     return PCW_OK;
 }
 
@@ -329,15 +366,28 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
     const bool need_n = cfg->limits && (cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 ||
                                         violations(gp.v, cfg->t_lim) != 0u);
     if (need_n) {
-        pcw_mat8_t n;
-        st = pcw_dist_projector(k, cfg->scheme, ma, cfg->eq28_tol, &n);
+        proj_factors_t fac;
+        st = projector_factors(k, cfg->scheme, ma, cfg->eq28_tol, &fac);
         if (st != PCW_OK) {
             if (st == PCW_ERR_SINGULAR && cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
                 out->flags = PCW_DIST_FLAG_EQ28_SINGULAR;
             }
             return st;
         }
-        redistribute_impl(&gp, &n, cfg->t_lim, cfg->reg_fraction, out);
+        proj_t pr;
+        pr.n = NULL;
+        pr.f = &fac;
+        for (size_t r = 0; r < 3; r++) { /* W = Vt Vt^T */
+            for (size_t c = 0; c <= r; c++) {
+                float acc = 0.0f;
+                for (size_t j = 0; j < 8; j++) {
+                    acc += fac.vt.m[r][j] * fac.vt.m[c][j];
+                }
+                pr.w[r][c] = acc;
+                pr.w[c][r] = acc;
+            }
+        }
+        redistribute_impl(&gp, &pr, cfg->t_lim, cfg->reg_fraction, out);
     } else {
         for (size_t j = 0; j < 8; j++) {
             out->gamma[j] = gp.v[j];

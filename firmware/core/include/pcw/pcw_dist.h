@@ -81,9 +81,11 @@ pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
 pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
                                    float reg_fraction, pcw_dist_out_t *out);
 
-/* The whole distribution: Gp, and with cfg->limits the redistribution. The projector is formed
- * only when Gp violates a limit, except for MIFDC_EQ28, whose projector (and singularity guard)
- * is formed on every limited solve. MIFDC_EQ28 with limits needs ma; on a singular J_F M_a J_I
+/* The whole distribution: Gp, and with cfg->limits the redistribution. The projector's factors
+ * (N = E - U Vt, U and Vt 8x3 / 3x8) are formed only when Gp violates a limit, except for
+ * MIFDC_EQ28, whose factors (and singularity guard) are formed on every limited solve; N itself
+ * is never formed here: the redistribution needs only the columns of N N^T of the regulated
+ * joints, e_a - Vt^T U_a + U (Vt Vt^T U_a - Vt_a), about 60 multiply-adds each. MIFDC_EQ28 with limits needs ma; on a singular J_F M_a J_I
  * returns PCW_ERR_SINGULAR with out->flags = PCW_DIST_FLAG_EQ28_SINGULAR and gamma zero. */
 pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_dist_config_t *cfg,
                             const pcw_vec3_t *f, pcw_dist_out_t *out);
