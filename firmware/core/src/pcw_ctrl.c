@@ -90,9 +90,10 @@ static bool mode_ok(const pcw_ctrl_mode_t *m)
            m->scheme == PCW_DIST_SCHEME_MIFDC_EQ28;
 }
 
+/* x limited to [-lim, lim], lim >= 0, x finite (fminf/fmaxf are library calls on the M4) */
 static float clampf(float x, float lim)
 {
-    return fminf(fmaxf(x, -lim), lim);
+    return x > lim ? lim : (x < -lim ? -lim : x);
 }
 
 pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw_ctrl_joints_t *js,
@@ -111,7 +112,7 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
         return PCW_ERR_ARG;
     }
     if (!pcw_isfinite_n(js->q, 8) || !pcw_isfinite_n(js->qd, 8) || !pcw_isfinite_n(ref->x.v, 3) ||
-        !pcw_isfinite_n(ref->xd.v, 3) || !pcw_isfinite_n(ref->xdd.v, 3) || !isfinite(dt)) {
+        !pcw_isfinite_n(ref->xd.v, 3) || !pcw_isfinite_n(ref->xdd.v, 3) || !pcw_isfinite_n(&dt, 1)) {
         return PCW_ERR_NONFINITE;
     }
     if (!(dt > 0.0f && dt <= PCW_CTRL_DT_MAX)) {

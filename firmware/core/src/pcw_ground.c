@@ -11,7 +11,7 @@ pcw_status_t pcw_ground_patch_radius(float a, float b, float *p)
     if (p == NULL) {
         return PCW_ERR_ARG;
     }
-    if (!isfinite(a) || !isfinite(b)) {
+    if (!pcw_isfinite_n(&a, 1) || !pcw_isfinite_n(&b, 1)) {
         return PCW_ERR_NONFINITE;
     }
     if (!(a > 0.0f) || !(b > 0.0f)) {
@@ -56,8 +56,8 @@ static pcw_status_t check_rates(const float qa_dot[8], const float sigma_dot[4],
     if (qa_dot == NULL || sigma_dot == NULL) {
         return PCW_ERR_ARG;
     }
-    if (!pcw_isfinite_n(qa_dot, 8) || !pcw_isfinite_n(sigma_dot, 4) || !isfinite(eps_roll) ||
-        !isfinite(eps_twist)) {
+    if (!pcw_isfinite_n(qa_dot, 8) || !pcw_isfinite_n(sigma_dot, 4) ||
+        !pcw_isfinite_n(&eps_roll, 1) || !pcw_isfinite_n(&eps_twist, 1)) {
         return PCW_ERR_NONFINITE;
     }
     if (eps_roll < 0.0f || eps_twist < 0.0f) {

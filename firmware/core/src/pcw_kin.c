@@ -10,7 +10,7 @@
 
 float pcw_kin_wrap_angle(float a)
 {
-    if (!isfinite(a)) {
+    if (!pcw_isfinite_n(&a, 1)) {
         return a;
     }
     float w = fmodf(a + PCW_PI_F, 2.0f * PCW_PI_F);
@@ -200,7 +200,7 @@ pcw_status_t pcw_kin_odom_step(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float d
     if (pose == NULL || xdot == NULL) {
         return PCW_ERR_ARG;
     }
-    if (!pcw_isfinite_n(pose->v, 3) || !pcw_isfinite_n(xdot->v, 3) || !isfinite(dt)) {
+    if (!pcw_isfinite_n(pose->v, 3) || !pcw_isfinite_n(xdot->v, 3) || !pcw_isfinite_n(&dt, 1)) {
         return PCW_ERR_NONFINITE;
     }
     if (dt < 0.0f) {

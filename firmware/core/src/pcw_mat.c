@@ -9,16 +9,22 @@ bool pcw_isfinite_n(const float *x, size_t n)
     if (x == NULL) {
         return false;
     }
-    /* exponent bits all ones = inf or NaN; a bit test instead of isfinite(), which newlib
-     * turns into a __fpclassifyf call per element */
+    /* x * 0 is +-0 for every finite x and NaN for an infinity or a NaN, and a NaN stays NaN in
+     * the sum: one multiply-accumulate per element and one compare at the end, instead of
+     * isfinite(), which newlib turns into a __fpclassifyf call per element. Exact (no overflow:
+     * the terms are all zero or NaN). */
+    float acc = 0.0f;
     for (size_t i = 0; i < n; i++) {
-        uint32_t bits;
-        memcpy(&bits, &x[i], sizeof(bits));
-        if ((bits & 0x7F800000u) == 0x7F800000u) {
-            return false;
-        }
+        acc += x[i] * 0.0f;
     }
-    return true;
+    return acc == 0.0f;
+}
+
+/* max of two finite floats (fmaxf is a library call on the Cortex-M4, with NaN handling the
+ * callers never need: their inputs are checked finite) */
+static float maxf(float a, float b)
+{
+    return a > b ? a : b;
 }
 
 void pcw_mat3_identity(pcw_mat3_t *out)
@@ -81,8 +87,8 @@ void pcw_mat3_tmulv(const pcw_mat3_t *a, const pcw_vec3_t *x, pcw_vec3_t *out)
 static float max_abs_diag3(const pcw_mat3_t *a)
 {
     float d = fabsf(a->m[0][0]);
-    d = fmaxf(d, fabsf(a->m[1][1]));
-    return fmaxf(d, fabsf(a->m[2][2]));
+    d = maxf(d, fabsf(a->m[1][1]));
+    return maxf(d, fabsf(a->m[2][2]));
 }
 
 pcw_status_t pcw_mat3_chol(const pcw_mat3_t *a, float rtol, pcw_mat3_t *l)
@@ -336,7 +342,7 @@ pcw_status_t pcw_mat8_chol_n(const pcw_mat8_t *a, size_t n, float rtol, pcw_mat8
         if (!pcw_isfinite_n(&a->m[i][0], i + 1)) {
             return PCW_ERR_NONFINITE;
         }
-        dmax = fmaxf(dmax, fabsf(a->m[i][i]));
+        dmax = maxf(dmax, fabsf(a->m[i][i]));
     }
     const float tol = rtol * dmax;
     /* in place into *l, lower triangle of the n x n block only (no full-struct memset/copy:
