@@ -52,6 +52,37 @@ def pytest_configure(config: pytest.Config) -> None:
         )
 
 
+#: Numbers the tests measured (name -> value), printed at the end and written to
+#: $PCW_VM_OUT/hil-measurements.json.
+MEASURED: dict[str, float] = {}
+
+
+@pytest.fixture
+def measure():
+    """`measure(name, value)`: report a measured number (timings, round trips, errors)."""
+    def put(name: str, value: float) -> None:
+        MEASURED[name] = value
+    return put
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    if not MEASURED:
+        return
+    terminalreporter.section("HIL measurements")
+    for name, value in MEASURED.items():
+        terminalreporter.write_line(f"{name:40s} {value:.6g}" if isinstance(value, float)
+                                    else f"{name:40s} {value}")
+    out = os.environ.get("PCW_VM_OUT")
+    if out:
+        import json
+
+        try:
+            with open(os.path.join(out, "hil-measurements.json"), "w", encoding="utf-8") as f:
+                json.dump({"mode": MODE, **MEASURED}, f, indent=1)
+        except OSError:
+            pass
+
+
 @pytest.fixture
 def channel() -> str:
     return CHANNELS[0]

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import os
 import statistics
 import time
 
 import can
 
-from conftest import CHANNELS, MODE, REPO, slow
+from conftest import CHANNELS, MODE, slow
 
 
 def test_vcan_frame_round_trip(bus_factory):
@@ -40,11 +38,11 @@ def test_vcan_channels_are_separate(bus_factory):
     assert a0.recv(timeout=0.05) is None
 
 
-def test_vcan_round_trip_time(bus_factory):
+def test_vcan_round_trip_time(bus_factory, measure):
     """Measure the python-can round trip (send, echo by a second socket, receive) per frame.
 
-    Written to build/vm/vcan-rtt.json for the README's numbers; the bound only catches a
-    broken set-up (natively it is tens of microseconds, under TCG below a millisecond or two).
+    Reported with the HIL measurements (end of the run, $PCW_VM_OUT/hil-measurements.json);
+    the bound only catches a broken set-up (natively it is tens of microseconds, under TCG below a millisecond or two).
     """
     a = bus_factory()
     b = bus_factory()
@@ -67,12 +65,6 @@ def test_vcan_round_trip_time(bus_factory):
         "round_trip_p95_ms": round(sorted(samples)[int(0.95 * n)] * 1e3, 4),
         "round_trip_max_ms": round(max(samples) * 1e3, 4),
     }
-    print("vcan round trip:", result)
-    out = os.environ.get("PCW_VM_OUT", str(REPO / "build" / "vm"))
-    try:
-        os.makedirs(out, exist_ok=True)
-        with open(os.path.join(out, "vcan-rtt.json"), "w", encoding="utf-8") as f:
-            json.dump(result, f, indent=1)
-    except OSError:
-        pass  # the guest's root is read-only outside the shared folder; the print above stays
+    for key in ("round_trip_median_ms", "round_trip_p95_ms", "round_trip_max_ms"):
+        measure(f"vcan_{key}", result[key])
     assert med < slow(0.5e-3), f"round trip {med * 1e3:.3f} ms: vcan set-up looks broken"

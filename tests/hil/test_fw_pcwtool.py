@@ -56,21 +56,25 @@ def pcwtool(*args: str, channel: str) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, timeout=slow(30.0))
 
 
-def test_pcwtool_status_and_enable(bus_factory, firmware, channel):
+def test_pcwtool_status_and_enable(bus_factory, firmware, channel, measure):
     firmware.cmd += ["--period-us", str(PERIOD_US)]
     bus = bus_factory()
     firmware.start()
     rig = Rig(bus, period_us=PERIOD_US)
     rig.heartbeat = False  # pcwtool is the host here
     with Ticker(rig):
+        t0 = time.monotonic()
         out = pcwtool("status", "--timeout", f"{slow(1.0):g}", "--info-timeout", f"{slow(2.0):g}",
                       channel=channel)
         assert out.returncode == 0, out.stdout + out.stderr
         assert "IDLE" in out.stdout, out.stdout
+        measure("pcwtool_status_wall_s", round(time.monotonic() - t0, 2))
         enable_from = rig.tick
+        t0 = time.monotonic()
         out = pcwtool("enable", "--scheme", "MTN", "--timeout", f"{slow(2.0):g}",
                       "--info-timeout", f"{slow(2.5):g}", channel=channel)
         assert out.returncode == 0, out.stdout + out.stderr
+        measure("pcwtool_enable_wall_s", round(time.monotonic() - t0, 2))
         # pcwtool enable without --hold ends its heartbeat: the watchdog then faults the robot,
         # standing still (documented in `pcwtool enable --help`).
         deadline = time.monotonic() + slow(3.0)

@@ -20,7 +20,7 @@ def first_tick(rig, state: str, since: int) -> int:
     raise AssertionError(f"no CtrlStatus with State {state} since tick {since}")
 
 
-def test_heartbeat_loss_enabled_faults_within_timeout(rig, firmware, record_property):
+def test_heartbeat_loss_enabled_faults_within_timeout(rig, firmware, measure):
     """ENABLED, heartbeat stops: FAULT HOST_TIMEOUT after the timeout, not before; zero torque."""
     rig.boot()
     rig.enable()
@@ -32,7 +32,7 @@ def test_heartbeat_loss_enabled_faults_within_timeout(rig, firmware, record_prop
     fault_tick = first_tick(rig, "FAULT", last_hb)
     seen_ms = (fault_tick - last_hb) * TICK_MS
     print(f"heartbeat loss -> FAULT seen after {seen_ms:.0f} ms of sim time")
-    record_property("heartbeat_loss_to_fault_ms", seen_ms)
+    measure("heartbeat_loss_to_fault_seen_ms_sim", seen_ms)
     # Every status before the timeout says ENABLED: no early trip.
     for s in rig.frames("CtrlStatus", last_hb):
         if (s.tick - last_hb) * TICK_MS < HOST_TIMEOUT_MS:
@@ -70,7 +70,7 @@ def test_invalid_heartbeats_do_not_feed_the_watchdog(rig):
     assert diag["RejBadCrc"] >= n_bad - 1  # the last may still be queued
 
 
-def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, record_property):
+def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, measure):
     """MOVING (the plant as drives), heartbeat stops: STOPPING (controlled stop), then FAULT
     HOST_TIMEOUT and zero torque, the robot at rest."""
     rig.use_plant(substeps=1)  # 500 Hz plant: enough for a stop, half the cost in the VM
@@ -89,7 +89,8 @@ def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, record_pro
     stop_ms = (stop_tick - last_hb) * TICK_MS
     print(f"moving at {v0:.3f} m/s: STOPPING seen {stop_ms:.0f} ms after the last heartbeat, "
           f"FAULT {(fault_tick - last_hb) * TICK_MS:.0f} ms")
-    record_property("heartbeat_loss_to_stopping_ms", stop_ms)
+    measure("heartbeat_loss_to_stopping_seen_ms_sim", stop_ms)
+    measure("heartbeat_loss_to_fault_moving_ms_sim", (fault_tick - last_hb) * TICK_MS)
     assert HOST_TIMEOUT_MS <= stop_ms <= HOST_TIMEOUT_MS + STATUS_PERIOD_MS + 2 * TICK_MS
     assert rig.latest["CtrlStatus"]["FaultCode"] == "HOST_TIMEOUT"
     assert rig.latest["CtrlStatus"]["GoalStatus"] == "ABORTED"

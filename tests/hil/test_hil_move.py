@@ -12,14 +12,14 @@ import json
 import os
 from pathlib import Path
 
-from conftest import REPO, SLOWDOWN
+from conftest import SLOWDOWN
 
 from fwharness import FW_PATH, require_fw
 
 GOAL = (0.2, 0.1, 0.0)
 
 
-def test_hil_move_reaches_goal_and_matches_sil(channel, tmp_path, record_property):
+def test_hil_move_reaches_goal_and_matches_sil(channel, tmp_path, measure):
     require_fw()
     from pcwsim import hil
 
@@ -36,7 +36,12 @@ def test_hil_move_reaches_goal_and_matches_sil(channel, tmp_path, record_propert
     print(f"HIL move {GOAL}: {rec.get('ticks')} ticks, plant process {rec.get('wall_s')} s, "
           f"whole run {rec['total_wall_s']} s wall; final truth error "
           f"{rec.get('final_truth_err_m')} m; vs SIL {diff}")
-    record_property("hil_move_wall_s", rec["total_wall_s"])
+    measure("hil_move_wall_s", rec["total_wall_s"])
+    measure("hil_move_plant_ticks", rec.get("ticks"))
+    measure("hil_move_final_truth_err_m", rec.get("final_truth_err_m"))
+    if diff:
+        measure("hil_vs_sil_max_truth_pos_diff_m", diff["max_truth_pos_diff_m"])
+        measure("hil_vs_sil_max_odom_pos_diff_m", diff["max_odom_pos_diff_m"])
     bad = hil.check(rec, sil)
     assert not bad, "\n".join(bad) + "\n" + rec.get("fw_log", "") + "\n" + rec.get("plant_log", "")
     # The comparison is not vacuous: the robot really moved the whole way in both runs.
