@@ -47,7 +47,7 @@ if [ -z "$out" ]; then
   default_out=1
   out=$repo/build/vm/run-$$
   # Keep the last few runs for inspection; build/vm/latest points at the newest.
-  ls -1dt "$repo"/build/vm/run-* 2>/dev/null | tail -n +6 | xargs -r rm -rf
+  { ls -1dt "$repo"/build/vm/run-* 2>/dev/null || true; } | tail -n +6 | xargs -r rm -rf
 fi
 rm -rf "$out"
 mkdir -p "$out"
