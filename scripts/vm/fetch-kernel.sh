@@ -47,8 +47,16 @@ for tool in apt-cache apt-get dpkg depmod; do
 done
 
 # linux-image-amd64 is the metapackage; its dependency names the current image package.
-pkg=$(apt-cache depends linux-image-amd64 2>/dev/null \
-        | sed -n 's/^ *Depends: \(linux-image-[0-9][^ ]*-amd64\)$/\1/p' | head -n1)
+current_pkg() {
+  apt-cache depends linux-image-amd64 2>/dev/null \
+    | sed -n 's/^ *Depends: \(linux-image-[0-9][^ ]*-amd64\)$/\1/p' | head -n1
+}
+pkg=$(current_pkg)
+if [ -z "$pkg" ] && [ "$(id -u)" = 0 ]; then
+  log "apt does not know linux-image-amd64 yet: apt-get update"
+  apt-get update -q >&2 || true
+  pkg=$(current_pkg)
+fi
 if [ -z "$pkg" ]; then
   echo "fetch-kernel.sh: apt does not know linux-image-amd64; run 'apt-get update' (Debian sources needed)" >&2
   exit 1
