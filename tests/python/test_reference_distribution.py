@@ -5,7 +5,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 from pcwsim.reference import distribution as dist, kinematics as kin
 from pcwsim.reference.params import Params
-from pcwsim.reference.testing import phis, small_wrenches, wrenches
+from pcwsim.reference.testing import phis, wrenches
 
 P = Params()
 SET = settings(max_examples=200, deadline=None)

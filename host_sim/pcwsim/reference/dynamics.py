@@ -64,7 +64,8 @@ def M_actuated(p: Params, phi) -> np.ndarray:
 
 @dataclass
 class Bodies:
-    """Every body's partial velocities and inertia, index k as BASE/FORK/WHEEL/PAYLOAD. Jv (13,2,3), Jw (13,3), mass (13,), izz (13,); the wheel spin
+    """Every body's partial velocities and inertia, index k as BASE/FORK/WHEEL/PAYLOAD.
+    Jv (13,2,3), Jw (13,3), mass (13,), izz (13,); the wheel spin
     has Js (4,3) = J_I rho rows and spin inertia i_spin. Velocity-dependent accelerations
     (only with xdot): av (13,2) = Jdot xdot + w x v, aw (13,), as_ (4,) spin."""
     Jv: np.ndarray

@@ -19,11 +19,5 @@ accels = st.tuples(st.floats(-5, 5, **_f), st.floats(-5, 5, **_f), st.floats(-20
 # takes 1..5 passes and some requests are infeasible (all branches of the algorithm).
 wrenches = st.tuples(st.floats(-900, 900, **_f), st.floats(-900, 900, **_f),
                      st.floats(-150, 150, **_f)).map(np.array)
-small_wrenches = st.tuples(st.floats(-60, 60, **_f), st.floats(-60, 60, **_f),
-                           st.floats(-8, 8, **_f)).map(np.array)
 payloads = st.tuples(st.floats(0.0, 200.0, **_f), st.floats(0.0, 30.0, **_f)).map(
     lambda t: Params(payload_mass=t[0], payload_izz=t[1]))
-
-
-def random_phis(rng: np.random.Generator, n: int) -> np.ndarray:
-    return rng.uniform(-np.pi, np.pi, size=(n, 4))
