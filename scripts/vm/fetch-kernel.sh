@@ -48,8 +48,9 @@ done
 
 # linux-image-amd64 is the metapackage; its dependency names the current image package.
 current_pkg() {
-  apt-cache depends linux-image-amd64 2>/dev/null \
-    | sed -n 's/^ *Depends: \(linux-image-[0-9][^ ]*-amd64\)$/\1/p' | head -n1
+  # apt-cache fails for an unknown package: not an error here (pipefail is on).
+  { apt-cache depends linux-image-amd64 2>/dev/null || true; } \
+    | sed -n 's/^ *Depends: \(linux-image-[0-9][^ ]*-amd64\)$/\1/p' | sed -n 1p
 }
 pkg=$(current_pkg)
 if [ -z "$pkg" ] && [ "$(id -u)" = 0 ]; then
@@ -88,7 +89,7 @@ if [ ! -d "$cache/lib/modules" ] && [ -d "$cache/usr/lib/modules" ]; then
 fi
 depmod -a -b "$cache" "$kver"
 for mod in can can-raw vcan; do
-  if ! find "$cache/lib/modules/$kver" -name "$mod.ko*" | grep -q .; then
+  if [ -z "$(find "$cache/lib/modules/$kver" -name "$mod.ko*" -print -quit)" ]; then
     echo "fetch-kernel.sh: $pkg has no $mod module" >&2
     exit 1
   fi
