@@ -136,7 +136,8 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
         return st;
     }
     /* 3. world-frame errors and the clamped integral */
-    const float ct = cosf(pose.v[2]), sn = sinf(pose.v[2]);
+    float ct, sn;
+    pcw_kin_sincos(pose.v[2], &sn, &ct);
     const float vw[3] = {ct * xh.v[0] - sn * xh.v[1], sn * xh.v[0] + ct * xh.v[1], xh.v[2]};
     pcw_vec3_t ep, integ = s->integral;
     ep.v[0] = ref->x.v[0] - pose.v[0];

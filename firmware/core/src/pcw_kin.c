@@ -20,6 +20,35 @@ float pcw_kin_wrap_angle(float a)
     return w - PCW_PI_F;
 }
 
+void pcw_kin_sincos(float x, float *s, float *c)
+{
+    const float ax = fabsf(x);
+    if (ax <= 0.78539816f) { /* pi/4: no reduction */
+        *s = sinf(x);
+        *c = cosf(x);
+        return;
+    }
+    if (!(ax <= 64.0f)) { /* large or not finite: libm's own reduction */
+        *s = sinf(x);
+        *c = cosf(x);
+        return;
+    }
+    /* pi/2 = P1 + P2 + P3 (P1 12 significant bits, P2 17, P3 11; P1 + P2 + P3 is pi/2 to double
+     * precision). |k| <= 41 here, so k P1 and k P2 are exact and x - k P1 is exact (Sterbenz). */
+    const float p1 = 0x1.922p+0f, p2 = -0x1.2aefp-18f, p3 = 0x1.68cp-39f;
+    const float q = x * 0x1.45f306p-1f; /* 2/pi */
+    const int32_t k = (int32_t)(q >= 0.0f ? q + 0.5f : q - 0.5f);
+    const float kf = (float)k;
+    const float r = ((x - kf * p1) - kf * p2) - kf * p3;
+    const float sr = sinf(r), cr = cosf(r);
+    switch ((uint32_t)k & 3u) {
+    case 0u: *s = sr; *c = cr; break;
+    case 1u: *s = cr; *c = -sr; break;
+    case 2u: *s = -sr; *c = -cr; break;
+    default: *s = -cr; *c = sr; break;
+    }
+}
+
 pcw_status_t pcw_kin_wheel_jacobian(const pcw_params_t *p, size_t wheel, float phi, pcw_mat3_t *j)
 {
     if (p == NULL || j == NULL || wheel >= PCW_NUM_WHEELS) {
@@ -71,15 +100,17 @@ pcw_status_t pcw_kin_update(pcw_kin_t *k, const pcw_params_t *p, const float phi
     float sx = 0.0f, sy = 0.0f, sr = 0.0f; /* sums of p_Cx, p_Cy, |p_C|^2 for A^T A */
     for (size_t i = 0; i < PCW_NUM_WHEELS; i++) {
         const float psi = p->beta[i] - phi[i];
-        const float cp = cosf(psi), sp = sinf(psi);
+        float cp, sp, cb, sb;
+        pcw_kin_sincos(psi, &sp, &cp);
+        pcw_kin_sincos(p->beta[i], &sb, &cb);
         k->phi[i] = phi[i];
         k->psi[i] = psi;
         k->u[i][0] = cp;
         k->u[i][1] = sp;
         k->n[i][0] = -sp;
         k->n[i][1] = cp;
-        k->ps[i][0] = p->h * cosf(p->beta[i]);
-        k->ps[i][1] = p->h * sinf(p->beta[i]);
+        k->ps[i][0] = p->h * cb;
+        k->ps[i][1] = p->h * sb;
         const float pcx = k->ps[i][0] + p->b * cp;
         const float pcy = k->ps[i][1] + p->b * sp;
         k->pc[i][0] = pcx;
@@ -220,7 +251,8 @@ pcw_status_t pcw_kin_odom_step(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float d
     const float dx = (s_over * xdot->v[0] - c_over * xdot->v[1]) * dt;
     const float dy = (c_over * xdot->v[0] + s_over * xdot->v[1]) * dt;
     const float th = pose->v[2];
-    const float ct = cosf(th), st = sinf(th);
+    float ct, st;
+    pcw_kin_sincos(th, &st, &ct);
     pose->v[0] += ct * dx - st * dy;
     pose->v[1] += st * dx + ct * dy;
     pose->v[2] = pcw_kin_wrap_angle(th + a);

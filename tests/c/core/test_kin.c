@@ -178,10 +178,45 @@ static void test_kin_rejects_invalid_inputs(void **state)
     assert_int_equal(pcw_kin_odom_step(&pose, &x, NAN), PCW_ERR_NONFINITE);
 }
 
+/* pcw_kin_sincos against double-precision sin/cos and against sinf/cosf, over every float32 of
+ * a dense sweep of [-70, 70] (both sides of the reduction's range) plus the quadrant edges. */
+static void test_kin_sincos_matches_libm(void **state)
+{
+    (void)state;
+    double worst_exact = 0.0, worst_libm = 0.0;
+    const int n = 400000;
+    for (int i = 0; i <= n + 16; i++) {
+        float x;
+        if (i <= n) {
+            x = -70.0f + 140.0f * (float)i / (float)n;
+        } else { /* k pi/4 and its neighbours, where the quadrant or the branch changes */
+            const float e = 0.785398163f * (float)(i - n - 8); /* k pi/4 */
+            x = (i % 2) ? nextafterf(e, 100.0f) : nextafterf(e, -100.0f);
+        }
+        float s, c;
+        pcw_kin_sincos(x, &s, &c);
+        worst_exact = fmax(worst_exact, fmax(fabs(s - sin((double)x)), fabs(c - cos((double)x))));
+        worst_libm = fmax(worst_libm, fmax(fabs(s - sinf(x)), fabs(c - cosf(x))));
+    }
+    print_message("kin sincos: worst abs error %.2e vs double sin/cos, %.2e vs sinf/cosf\n",
+                  worst_exact, worst_libm);
+    /* 1 ulp of 1.0 in float32 (1.2e-7): measured 5.5e-8 / 6.0e-8 with glibc */
+    assert_true(worst_exact <= 1.2e-7);
+    assert_true(worst_libm <= 1.2e-7);
+    float s, c;
+    pcw_kin_sincos(NAN, &s, &c);
+    assert_true(isnan(s) && isnan(c));
+    pcw_kin_sincos(INFINITY, &s, &c);
+    assert_true(isnan(s) && isnan(c));
+    pcw_kin_sincos(1000.0f, &s, &c); /* outside the reduction's range: libm's values */
+    assert_true(s == sinf(1000.0f) && c == cosf(1000.0f));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_kin_det_ji_is_br),
+        cmocka_unit_test(test_kin_sincos_matches_libm),
         cmocka_unit_test(test_kin_jf_ji_identity_and_bji_a),
         cmocka_unit_test(test_kin_residual_zero_for_rigid_motion_nonzero_for_slip),
         cmocka_unit_test(test_kin_finite_difference_of_caster_geometry),

@@ -62,6 +62,15 @@ pcw_status_t pcw_kin_odom_step(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float d
 /* Wraps an angle to (-pi, pi]. */
 float pcw_kin_wrap_angle(float a);
 
+/* *s = sin x, *c = cos x with one argument reduction for both (the control step's angles):
+ * x = k pi/2 + r, |r| <~ pi/4, pi/2 in three parts (Cody-Waite) so that k times the first two is
+ * exact for |k| < 2^7, then sinf/cosf of r, which need no reduction of their own. For
+ * |x| > 64 or a non-finite x it is sinf(x), cosf(x). Agrees with sinf/cosf to within 1 ulp
+ * (tests/c/core/test_kin.c measures it). On the Cortex-M4 it saves one of the two reductions:
+ * the control step's trigonometry went from about 1.6k to 1.4k instructions (the four betas
+ * sit on odd multiples of pi/4, where r lands a few ulp outside newlib's no-reduction range). */
+void pcw_kin_sincos(float x, float *s, float *c);
+
 #ifdef __cplusplus
 }
 #endif
