@@ -6,6 +6,7 @@ import statistics
 import time
 
 import can
+import pytest
 
 from conftest import CHANNELS, MODE, slow
 
@@ -28,7 +29,7 @@ def test_vcan_frame_round_trip(bus_factory):
 def test_vcan_channels_are_separate(bus_factory):
     """Frames on vcan1 do not leak onto vcan0 (tests that use both rely on it)."""
     if len(CHANNELS) < 2:
-        return
+        pytest.skip("only one vcan channel set up")
     a0 = bus_factory(CHANNELS[0])
     b1 = bus_factory(CHANNELS[1])
     a1 = bus_factory(CHANNELS[1])
