@@ -116,16 +116,18 @@ def limit_setup() -> dict:
 # a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned move the
 # redistribution only ever sees what the model does not know. Two changes, both the way a user
 # would meet them:
-# - tau_roll_max = 4.2 N m (SET over the parameter service; default 20, T_lim roll was the
-#   non-slip 10.25): with it the common Fig. 5 trajectory is still accepted by the planner for
-#   every scheme, and MIFDC's roll joints plan at about 80 % of T_lim, as MTN's steer joints
-#   already do at the default limits (MTN is what sets the common duration). Both schemes then
-#   start from the same distance to their limits.
+# - tau_roll_max = 4.5 N m (SET over the parameter service; default 20, T_lim roll was the
+#   non-slip 10.25): the lowest half N m at which the planner still accepts the common Fig. 5
+#   trajectory for MIFDC (it plans MIFDC at 4.16 s with 4.5 N m, 4.31 s with 4.4 N m, 4.57 s with
+#   4.2 N m, against the common 4.3 s), so MIFDC's roll joints plan close to the 80 % of T_lim
+#   that MTN's steer joints already reach at the default limits (MTN is what sets the common
+#   duration). Both schemes then run the same trajectory from about the same distance to their
+#   limits.
 # - an undeclared payload of 60 kg (a 0.6 m x 0.6 m box, centred) on the plant; the firmware keeps
 #   payload_mass = 0. The real robot is 47 % heavier than the model, the feedback asks for the
 #   difference, and joints the planner kept at 80 % of T_lim are pushed past it along the move.
 LIMITS = {
-    "fw_params": {"tau_roll_max": 4.2},
+    "fw_params": {"tau_roll_max": 4.5},
     "plant_payload_kg": 60.0,
     "plant_payload_izz_kgm2": 60.0 * (0.6 ** 2 + 0.6 ** 2) / 12.0,
     "why": "tau_roll_max lowered so that the common trajectory plans at ~80 % of T_lim on the "
@@ -406,7 +408,7 @@ def main(argv=None) -> int:
                     "in SIL: the firmware library against the plant, over CAN frames.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off), MTN-lim, MIF-lim, "
-               "MIF28-lim\n(redistribution on, tau_roll_max = 4.2 N m over CAN, 60 kg payload "
+               "MIF28-lim\n(redistribution on, tau_roll_max = 4.5 N m over CAN, 60 kg payload "
                "the firmware\ndoes not know), all on one planner-accepted trajectory; slip: "
                "mu = 0.2 floor.\nwrites OUT/results.json, OUT/slip.json and PNG figures; "
                "docs/RESULTS.md explains them.")
