@@ -205,30 +205,19 @@ test-target-host: $(TGT_HOST_BIN) firmware $(TGT_SELFTEST_ELF)
 
 test-target: test-target-host test-target-qemu
 
-# Golden vectors from the numpy reference (tests/target/gen_vectors.py).
-TGT_VECTORS_H := $(TGT_OUT)/gen/tgt_vectors.h
-$(TGT_VECTORS_H): $(TGT_DIR)/gen_vectors.py $(wildcard host_sim/pcwsim/reference/*.py) | $(VENV_STAMP)
-	@mkdir -p $(@D)
-	@$(PY) $(TGT_DIR)/gen_vectors.py $@
-$(TGT_OUT)/obj/test_vectors_m4.o: $(TGT_DIR)/test_vectors_m4.c $(TGT_VECTORS_H) $(STM_FLAGS_FILE)
-	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(TGT_OUT)/gen -MMD -MP -c $< -o $@
 $(TGT_OUT)/obj/test_core_m4.o: $(TGT_DIR)/test_core_m4.c $(TGT_DIR)/tgt_check.h $(TGT_DIR)/semihost.h \
                                $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DPCW_HAVE_VECTORS \
-	  $(if $(TGT_HAVE_REF_VECTORS),-DPCW_HAVE_REF_VECTORS) -MMD -MP -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -MMD -MP -c $< -o $@
 
 # The reference's shared golden vectors: $(GEN_VECTORS) (build/gen/pcw_vectors.h) from
 # mk/15-reference.mk, the file the host tests use.
-TGT_HAVE_REF_VECTORS := $(if $(GEN_VECTORS),$(wildcard host_sim/pcwsim/reference/vectors.py))
 $(TGT_OUT)/obj/test_ref_vectors_m4.o: $(TGT_DIR)/test_ref_vectors_m4.c $(GEN_VECTORS) $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -I$(dir $(GEN_VECTORS)) -MMD -MP -c $< -o $@
 
 TGT_CORE_TEST_OBJ := $(TGT_OUT)/obj/test_core_m4.o $(TGT_OUT)/obj/tgt_check.o \
-                     $(TGT_OUT)/obj/test_vectors_m4.o \
-                     $(if $(TGT_HAVE_REF_VECTORS),$(TGT_OUT)/obj/test_ref_vectors_m4.o)
+                     $(TGT_OUT)/obj/test_ref_vectors_m4.o
 $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 

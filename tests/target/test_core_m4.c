@@ -7,9 +7,8 @@
  * 2. Identities at pseudo-random configurations: det J_i = b r, J_F J_I = E_3, J_I^T Gamma = F for
  *    MTN and MIFDC without limits, J_I^T N = 0 for the consistent projector, |Gamma_j| <= T_lim_j
  *    with limits on.
- * 3. Golden vectors of the numpy reference: this test's own set (test_vectors_m4.c,
- *    PCW_HAVE_VECTORS) and the reference's shared pcw_vectors.h (test_ref_vectors_m4.c,
- *    PCW_HAVE_REF_VECTORS, built when pcwsim.reference.vectors exists).
+ * 3. The numpy reference's golden vectors, build/gen/pcw_vectors.h (test_ref_vectors_m4.c): every
+ *    scheme with and without limits, every branch of the redistribution, the Eq. 28 guard.
  * Prints every failure (up to a limit) and a summary; the exit code (semihosting SYS_EXIT) is the
  * number of failed checks, capped at 99.
  */
@@ -158,11 +157,6 @@ int main(void)
     tgt_check_status("pcw_params_validate", pcw_params_validate(&p, &why));
     test_math_md_check_values(&p);
     test_identities(&p);
-#ifdef PCW_HAVE_VECTORS
-    tgt_run_vectors(&p);
-#endif
-#ifdef PCW_HAVE_REF_VECTORS
     tgt_run_ref_vectors(&p);
-#endif
     return tgt_check_summary("core on Cortex-M4F (QEMU mps2-an386)");
 }

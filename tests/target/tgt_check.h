@@ -12,8 +12,6 @@ void tgt_check_true(const char *what, bool ok);
 void tgt_check_status(const char *what, pcw_status_t rc);
 /* Prints "<name>: N checks, M failed" and returns the exit code (failures, capped at 99). */
 int tgt_check_summary(const char *name);
-/* Golden vectors from the numpy reference (test_vectors_m4.c). */
-void tgt_run_vectors(const pcw_params_t *p);
 /* The reference's shared golden vectors, pcw_vectors.h (test_ref_vectors_m4.c). */
 void tgt_run_ref_vectors(const pcw_params_t *p);
 
