@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, Phase, assume, example, given, settings, strategies as st
 
 from pcwsim import native
 from pcwsim.reference import control as ctrl, distribution as dist, dynamics as dyn
@@ -253,6 +253,7 @@ def test_distribution_with_payload(phi, F, scheme, par):
 
 @MANY
 @given(phis, wrenches, st.sampled_from(SCHEMES))
+@example(np.array([0.0, 0.75, 0.0, 0.0]), np.array([851.0, 0.0, 0.0]), dist.Scheme.MTN)  # cond 6e3
 def test_particular_projector_and_redistribution_alone(phi, F, scheme):
     phi, F = f32(phi), f32(F)
     if scheme == dist.Scheme.MIFDC_EQ28:
@@ -269,8 +270,11 @@ def test_particular_projector_and_redistribution_alone(phi, F, scheme):
     r = dist.Result(g, lim, k, scaled, np.zeros(3), passes, info)
     assume(not near_branch(r))
     assert (a.limited_mask, a.scaled, a.passes) == (lim, scaled, passes)
-    close(a.gamma, g, TOL_PER_COND * max(1.0, info.get("cond", 1.0)), what="redistributed gamma")
-    assert a.delivered == pytest.approx(k, abs=1e-4)
+    tol_cond = TOL_PER_COND * max(1.0, info.get("cond", 1.0))
+    close(a.gamma, g, tol_cond, what="redistributed gamma")
+    # delivered = min T_lim / |G_j| of the pre-scale torques: as conditioned as gamma itself
+    # (a case with cond(N_S N_S^T) = 6e3 differed by 2.1e-4 relative, gamma by 1.5e-4).
+    assert a.delivered == pytest.approx(k, rel=tol_cond, abs=1e-4)
 
 
 # ---- controller -----------------------------------------------------------------------------
