@@ -22,6 +22,7 @@ Every encode/decode goes through pcwproto (cantools); the bus is python-can sock
 from __future__ import annotations
 
 import argparse
+import bisect
 import json
 import os
 import signal
@@ -477,16 +478,32 @@ def compare(hil: dict[str, Any], sil: dict[str, Any]) -> dict[str, Any]:
         dpos = max(dpos, ((xh - xs) ** 2 + (yh - ys) ** 2) ** 0.5)
         dth = max(dth, abs(th_h - th_s))
     offset = hi - si
-    sil_pose = {t: p for t, p in sil["telemetry"]["CtrlPose"]}
+    # CtrlPose goes out every 10th tick at a phase fixed at boot, so the two runs' samples need
+    # not fall on the same aligned tick: compare each HIL sample with the SIL series interpolated
+    # at that tick (on this smooth move the interpolation error is below 0.1 mm). A frame is
+    # attributed to the tick it arrives in, which in the VM lags by up to two ticks: the best of
+    # lags -2..+2 is taken per sample (a tick at the move's 0.3 m/s is 0.6 mm).
+    sil_series = sorted(sil["telemetry"]["CtrlPose"], key=lambda tp: tp[0])
+    st = [t for t, _ in sil_series]
+
+    def sil_odom_at(s_t: float) -> tuple[float, float] | None:
+        j = bisect.bisect_left(st, s_t)
+        if j == 0 or j >= len(st):
+            return None  # outside the SIL record
+        (ta, qa), (tb, qb) = sil_series[j - 1], sil_series[j]
+        w = 1.0 if tb == ta else (s_t - ta) / (tb - ta)
+        return qa["X"] + w * (qb["X"] - qa["X"]), qa["Y"] + w * (qb["Y"] - qa["Y"])
+
     matched, dodom = 0, 0.0
     for t, p in hil["telemetry"]["CtrlPose"]:
         if t < hi - 50:
             continue  # at rest before the move: nothing to compare
-        q = next((sil_pose[t - offset + d] for d in (0, -1, 1) if t - offset + d in sil_pose), None)
-        if q is None:
+        errs = [((p["X"] - q[0]) ** 2 + (p["Y"] - q[1]) ** 2) ** 0.5
+                for q in (sil_odom_at(t - offset + d) for d in (-2, -1, 0, 1, 2)) if q is not None]
+        if not errs:
             continue
         matched += 1
-        dodom = max(dodom, ((p["X"] - q["X"]) ** 2 + (p["Y"] - q["Y"]) ** 2) ** 0.5)
+        dodom = max(dodom, min(errs))
 
     def from_enabled(seq):
         """From ENABLED to the first DONE: the host's DISABLE after it is not part of the move
