@@ -605,7 +605,7 @@ def main(argv: list[str] | None = None) -> int:
         q.add_argument("--mu", type=float, default=0.6, help="friction coefficient")
         q.add_argument("--out", required=True, help="JSON record of the run")
 
-    r = sub.add_parser("run", help="pcw-fw + plant process + pcwtool move; checks the goal")
+    r = sub.add_parser("run", help="pcw-fw + plant process + the host (scenario runner or pcwtool move); checks the goal")
     add_move(r)
     r.add_argument("--channel", default="vcan0", help="SocketCAN interface (default vcan0)")
     r.add_argument("--fw", default=str(DEFAULT_FW), help="the pcw-fw binary")
