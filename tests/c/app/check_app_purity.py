@@ -19,14 +19,14 @@ import sys
 import tempfile
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "core"))
+from check_purity import check_includes  # noqa: E402  (one include check for both layers)
+
 ALLOWED_SYMBOL = re.compile(
     r"^(pcw_\w+|memcpy|memset|memmove|memcmp|"
     r"(sqrt|fabs|floor|ceil|sin|cos|tan|atan2|asin|acos|exp|log|fmod|hypot|tanh|round|lrint)f)$"
 )
-ALLOWED_SYSTEM = {"stdint.h", "stdbool.h", "stddef.h", "math.h", "float.h", "string.h",
-                  "stdatomic.h"}
-ALLOWED_LOCAL = {"pcw_e2e.h", "pcw_can.h", "pcw_app_internal.h"}
-INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
+ALLOWED_LOCAL = frozenset({"pcw_e2e.h", "pcw_can.h", "pcw_app_internal.h"})
 
 
 def check_objects(objects: list[str]) -> list[str]:
@@ -41,20 +41,8 @@ def check_objects(objects: list[str]) -> list[str]:
 
 
 def check_sources(files: list[str]) -> list[str]:
-    errors = []
-    for name in files:
-        for lineno, line in enumerate(Path(name).read_text().splitlines(), 1):
-            m = INCLUDE_RE.match(line)
-            if not m:
-                continue
-            kind, header = m.groups()
-            ok = (kind == "<" and header in ALLOWED_SYSTEM) or (
-                kind == '"' and header != "pcw/pcw_port.h"
-                and ((header.startswith("pcw/") and "/" not in header[4:]) or header in ALLOWED_LOCAL)
-            )
-            if not ok:
-                errors.append(f"{name}:{lineno}: include {kind}{header} not allowed in firmware/app")
-    return errors
+    return check_includes(files, "firmware/app", extra_system=frozenset({"stdatomic.h"}),
+                          extra_local=ALLOWED_LOCAL, forbidden=frozenset({"pcw/pcw_port.h"}))
 
 
 def selftest() -> list[str]:

@@ -20,7 +20,11 @@ NODE_RE = re.compile(r'node:\s*\{\s*title:\s*"([^"]+)"([^}]*)\}')
 EDGE_RE = re.compile(r'edge:\s*\{\s*sourcename:\s*"([^"]+)"\s*targetname:\s*"([^"]+)"')
 
 
-def check_includes(files: list[str]) -> list[str]:
+def check_includes(files: list[str], layer: str = "firmware/core", extra_system: frozenset = frozenset(),
+                   extra_local: frozenset = frozenset(), forbidden: frozenset = frozenset()) -> list[str]:
+    """Every #include is an allowed C header or one of the project's "pcw/..." headers; the
+    app's checker (tests/c/app/check_app_purity.py) uses it with its own additions."""
+    system = ALLOWED_SYSTEM | extra_system
     errors = []
     for name in files:
         for lineno, line in enumerate(Path(name).read_text().splitlines(), 1):
@@ -28,11 +32,12 @@ def check_includes(files: list[str]) -> list[str]:
             if not m:
                 continue
             kind, header = m.groups()
-            ok = (kind == "<" and header in ALLOWED_SYSTEM) or (
-                kind == '"' and header.startswith("pcw/") and "/" not in header[4:]
+            ok = (kind == "<" and header in system) or (
+                kind == '"' and header not in forbidden
+                and ((header.startswith("pcw/") and "/" not in header[4:]) or header in extra_local)
             )
             if not ok:
-                errors.append(f"{name}:{lineno}: include {kind}{header} is not allowed in firmware/core")
+                errors.append(f"{name}:{lineno}: include {kind}{header} is not allowed in {layer}")
     return errors
 
 
