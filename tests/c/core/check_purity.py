@@ -37,7 +37,8 @@ def check_includes(files: list[str], layer: str = "firmware/core", extra_system:
                 and ((header.startswith("pcw/") and "/" not in header[4:]) or header in extra_local)
             )
             if not ok:
-                errors.append(f"{name}:{lineno}: include {kind}{header} is not allowed in {layer}")
+                close = ">" if kind == "<" else '"'
+                errors.append(f"{name}:{lineno}: include {kind}{header}{close} is not allowed in {layer}")
     return errors
 
 
