@@ -265,8 +265,9 @@ class ScenarioHost:
 
 # ----- the orchestrated run -----------------------------------------------------------------
 
-class _Proc:
-    """A child process whose stderr is collected; `wait_line` waits for a line to appear."""
+class ChildProcess:
+    """A child process whose stderr lines are collected (`lines`); `wait_line` waits for one.
+    Also the HIL tests' handle on pcw-fw (tests/hil/fwharness.py)."""
 
     def __init__(self, cmd: list[str], name: str) -> None:
         self.name = name
@@ -274,7 +275,7 @@ class _Proc:
         self._cv = threading.Condition()
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE, text=True, bufsize=1)
-        threading.Thread(target=self._read, daemon=True).start()
+        threading.Thread(target=self._read, name=f"{name} stderr", daemon=True).start()
 
     def _read(self) -> None:
         for line in self.proc.stderr:
@@ -286,14 +287,16 @@ class _Proc:
         deadline = time.monotonic() + timeout
         with self._cv:
             while not any(text in ln for ln in self.lines):
-                if time.monotonic() > deadline or self.proc.poll() is not None:
+                left = deadline - time.monotonic()
+                if left <= 0 or self.proc.poll() is not None:
                     return any(text in ln for ln in self.lines)
-                self._cv.wait(0.1)
+                self._cv.wait(min(left, 0.1))
         return True
 
-    def stop(self, timeout: float) -> int:
+    def stop(self, timeout: float, sig: int = signal.SIGTERM) -> int:
+        """Signal the process (SIGKILL after `timeout` s) and wait; returns its exit status."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
@@ -301,9 +304,9 @@ class _Proc:
                 self.proc.wait()
         return self.proc.returncode
 
-    def log(self) -> str:
+    def log(self, prefix: bool = True) -> str:
         with self._cv:
-            return "\n".join(f"{self.name}: {ln}" for ln in self.lines)
+            return "\n".join(f"{self.name}: {ln}" if prefix else ln for ln in self.lines)
 
 
 def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MIFDC",
@@ -317,12 +320,12 @@ def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MI
     wall-clock timeout (20 in the VM).
     """
     t0 = time.monotonic()
-    fw_proc = _Proc([str(fw), "--can", channel, "--lockstep"], "pcw-fw")
+    fw_proc = ChildProcess([str(fw), "--can", channel, "--lockstep"], "pcw-fw")
     plant = None
     try:
         if not fw_proc.wait_line("pcw-fw: ready", 2.0 * slowdown):
             raise RuntimeError("pcw-fw did not start:\n" + fw_proc.log())
-        plant = _Proc([sys.executable, "-m", "pcwsim.hil", "plant", "--channel", channel,
+        plant = ChildProcess([sys.executable, "-m", "pcwsim.hil", "plant", "--channel", channel,
                        "--record", str(record), "--substeps", str(substeps), "--mu", str(mu),
                        "--tick-timeout", f"{0.5 * slowdown:g}"], "plant")
         # Python start-up of the plant (numpy, cantools) is the slow part in the VM.

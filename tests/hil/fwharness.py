@@ -21,7 +21,6 @@ import functools
 import os
 import signal
 import subprocess
-import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -30,6 +29,7 @@ from typing import Any
 import can
 
 import pcwproto
+from pcwsim.hil import ChildProcess
 
 from conftest import REPO, slow
 
@@ -79,57 +79,39 @@ def require_fw() -> None:
 
 
 class Firmware:
-    """`pcw-fw` as a subprocess; stderr lines are collected in `lines`."""
+    """`pcw-fw` as a subprocess (pcwsim.hil.ChildProcess); its stderr lines are in `lines`."""
 
     def __init__(self, channel: str, *, lockstep: bool = True, args: Iterable[str] = ()) -> None:
         self.cmd = [str(FW_PATH), "--can", channel, *(["--lockstep"] if lockstep else []), *args]
-        self.lines: list[str] = []
-        self._cv = threading.Condition()
-        self.proc: subprocess.Popen | None = None
+        self.child: ChildProcess | None = None
         self.returncode: int | None = None
 
+    @property
+    def proc(self) -> subprocess.Popen | None:
+        return self.child.proc if self.child is not None else None
+
+    @property
+    def lines(self) -> list[str]:
+        return self.child.lines if self.child is not None else []
+
     def start(self) -> "Firmware":
-        self.proc = subprocess.Popen(self.cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, text=True, bufsize=1)
-        threading.Thread(target=self._read, name="pcw-fw stderr", daemon=True).start()
+        self.child = ChildProcess(self.cmd, "pcw-fw")
         if not self.wait_line("pcw-fw: ready", slow(2.0)):
             self.stop()
             raise RuntimeError(f"pcw-fw did not get ready: {' '.join(self.cmd)}\n" + self.log())
         return self
 
-    def _read(self) -> None:
-        assert self.proc is not None and self.proc.stderr is not None
-        for line in self.proc.stderr:
-            with self._cv:
-                self.lines.append(line.rstrip("\n"))
-                self._cv.notify_all()
-
     def wait_line(self, text: str, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        with self._cv:
-            while not any(text in line for line in self.lines):
-                left = deadline - time.monotonic()
-                if left <= 0 or (self.proc is not None and self.proc.poll() is not None):
-                    return any(text in line for line in self.lines)
-                self._cv.wait(min(left, 0.1))
-        return True
+        return self.child is not None and self.child.wait_line(text, timeout)
 
     def log(self) -> str:
-        with self._cv:
-            return "\n".join(self.lines)
+        return self.child.log(prefix=False) if self.child is not None else ""
 
     def stop(self, sig: int = signal.SIGTERM) -> int:
         """Signal the process and wait; returns its exit status."""
-        if self.proc is None:
+        if self.child is None:
             return -1
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout=slow(2.0))
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self.returncode = self.proc.returncode
+        self.returncode = self.child.stop(slow(2.0), sig)
         return self.returncode
 
 
