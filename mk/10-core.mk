@@ -10,8 +10,8 @@
 #                              recursion (cycle check on the -fcallgraph-info graph), stack <= 1.5 KiB per function
 
 CORE_SRC      := $(sort $(wildcard firmware/core/src/*.c))
-CORE_HDR      := $(wildcard firmware/core/include/pcw/*.h)
-CORE_INC      := -Ifirmware/core/include
+CORE_HDR      := $(wildcard firmware/core/include/pcw/*.h) $(BASE_HDR)
+CORE_INC      := -Ifirmware/core/include $(BASE_INC)
 CORE_OBJDIR   := $(BUILD)/host/core
 CORE_OBJ      := $(patsubst firmware/core/src/%.c,$(CORE_OBJDIR)/%.o,$(CORE_SRC))
 CORE_LIB      := $(BUILD)/host/libpcw_core.a

@@ -1,6 +1,7 @@
 # CAN protocol: C code generated from protocol/pcw.dbc, the E2E helper, their tests.
 #
 # build/gen/pcw_can.[ch]      cantools generate_c_source (build output, never committed)
+# build/gen/pcw_wire.h        every other wire number of the DBC (protocol/gen_wire.py)
 # build/host/libpcw_can.so    generated code + pcw_e2e, for the ctypes round-trip tests
 # build/arm/protocol/*.o      the same sources cross-compiled for the Cortex-M4F (a build check)
 # test-protocol               cmocka test of pcw_e2e (plain and under ASan/UBSan), plus the
@@ -10,10 +11,11 @@ PROTO_DBC      := protocol/pcw.dbc
 PROTO_GEN_DIR  := $(BUILD)/gen
 PROTO_GEN_C    := $(PROTO_GEN_DIR)/pcw_can.c
 PROTO_GEN_H    := $(PROTO_GEN_DIR)/pcw_can.h
+PROTO_WIRE_H   := $(PROTO_GEN_DIR)/pcw_wire.h
 PROTO_E2E_SRC  := protocol/c/pcw_e2e.c
 PROTO_E2E_HDR  := protocol/c/pcw_e2e.h
-# pcw_types.h (pcw_status_t) comes from the core.
-PROTO_INC      := -Iprotocol/c -I$(PROTO_GEN_DIR) -Ifirmware/core/include
+# pcw_status_t comes from the base layer (firmware/base), not from the core.
+PROTO_INC      := -Iprotocol/c -I$(PROTO_GEN_DIR) $(BASE_INC)
 PROTO_HOST_DIR := $(BUILD)/host/protocol
 PROTO_ARM_DIR  := $(BUILD)/arm/protocol
 PROTO_SO       := $(BUILD)/host/libpcw_can.so
@@ -31,21 +33,26 @@ PROTO_CANTOOLS_FLAGS := --use-float --use-round --database-name pcw_can
 .PHONY: protocol protocol-gen protocol-arm test-protocol
 ALL_TARGETS += protocol
 TEST_STEPS  += test-protocol
-test-python: $(PROTO_SO)
+test-python: $(PROTO_SO) $(PROTO_WIRE_H)
 
-protocol: $(PROTO_SO) $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o
-protocol-gen: $(PROTO_GEN_C) $(PROTO_GEN_H)
+protocol: $(PROTO_SO) $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_WIRE_H)
+protocol-gen: $(PROTO_GEN_C) $(PROTO_GEN_H) $(PROTO_WIRE_H)
 
 $(PROTO_GEN_C) $(PROTO_GEN_H) &: $(PROTO_DBC) | $(VENV_STAMP)
 	@mkdir -p $(PROTO_GEN_DIR)
 	@$(VENV)/bin/cantools generate_c_source $(PROTO_CANTOOLS_FLAGS) -o $(PROTO_GEN_DIR) $(PROTO_DBC) >/dev/null
 	@touch $(PROTO_GEN_C) $(PROTO_GEN_H)
 
+# The generator rewrites the file only when its content changes.
+$(PROTO_WIRE_H): $(PROTO_DBC) protocol/gen_wire.py | $(VENV_STAMP)
+	@mkdir -p $(PROTO_GEN_DIR)
+	@$(PY) protocol/gen_wire.py $(PROTO_DBC) $@
+
 $(PROTO_HOST_DIR)/pcw_can.o: $(PROTO_GEN_C) $(PROTO_GEN_H)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -c $< -o $@
 
-$(PROTO_HOST_DIR)/pcw_e2e.o: $(PROTO_E2E_SRC) $(PROTO_E2E_HDR)
+$(PROTO_HOST_DIR)/pcw_e2e.o: $(PROTO_E2E_SRC) $(PROTO_E2E_HDR) $(BASE_HDR)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -c $< -o $@
 

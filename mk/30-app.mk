@@ -10,14 +10,19 @@
 
 APP_SRC      := $(sort $(wildcard firmware/app/src/*.c))
 APP_HDR      := $(wildcard firmware/app/include/pcw/*.h) firmware/app/src/pcw_app_internal.h
-APP_INC      := -Ifirmware/app/include -Ifirmware/core/include -Iprotocol/c -I$(BUILD)/gen
+APP_INC      := -Ifirmware/app/include -Ifirmware/core/include $(BASE_INC) -Iprotocol/c -I$(BUILD)/gen
 APP_OBJDIR   := $(BUILD)/host/app
 APP_OBJ      := $(patsubst firmware/app/src/%.c,$(APP_OBJDIR)/%.o,$(APP_SRC))
 APP_LIB      := $(BUILD)/host/libpcw_app.a
 APP_PROTO_OBJ := $(BUILD)/host/protocol/pcw_can.o $(BUILD)/host/protocol/pcw_e2e.o
 APP_CORE_LIB := $(BUILD)/host/libpcw_core.a
-APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h protocol/c/pcw_e2e.h \
-                $(wildcard firmware/core/include/pcw/*.h)
+APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h protocol/c/pcw_e2e.h \
+                $(wildcard firmware/core/include/pcw/*.h) $(BASE_HDR)
+
+# The one port runner (firmware/port/pcw_runner.c), linked by pcw-fw and the SIL library alike
+# (and by the board image, mk/50-stm32.mk); it calls the linking port's pcw_port.h functions.
+RUNNER_SRC   := firmware/port/pcw_runner.c
+RUNNER_OBJ   := $(BUILD)/host/port/pcw_runner.o
 
 LINUX_DIR    := firmware/ports/linux
 LINUX_SRC    := $(sort $(wildcard $(LINUX_DIR)/*.c))
@@ -77,23 +82,27 @@ $(APP_LIB): $(APP_OBJ)
 	ar rcs $@ $^
 
 # ---- Linux port ---------------------------------------------------------------------------
-$(BUILD)/host/linux/%.o: $(LINUX_DIR)/%.c $(wildcard $(LINUX_DIR)/*.h) firmware/port/pcw_port.h $(APP_DEPS_H)
+$(RUNNER_OBJ): $(RUNNER_SRC) $(wildcard firmware/port/*.h) $(APP_DEPS_H)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(HOST_CFLAGS) $(APP_INC) -Ifirmware/port -c $< -o $@
+
+$(BUILD)/host/linux/%.o: $(LINUX_DIR)/%.c $(wildcard $(LINUX_DIR)/*.h) $(wildcard firmware/port/*.h) $(APP_DEPS_H)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) -D_GNU_SOURCE $(LINUX_INC) -c $< -o $@
 
-$(PCW_FW): $(LINUX_OBJ) $(APP_LIB) $(APP_PROTO_OBJ) $(APP_CORE_LIB)
+$(PCW_FW): $(LINUX_OBJ) $(RUNNER_OBJ) $(APP_LIB) $(APP_PROTO_OBJ) $(APP_CORE_LIB)
 	@mkdir -p $(@D)
-	$(HOSTCC) -o $@ $(LINUX_OBJ) $(APP_LIB) $(APP_PROTO_OBJ) $(APP_CORE_LIB) -lm
+	$(HOSTCC) -o $@ $(LINUX_OBJ) $(RUNNER_OBJ) $(APP_LIB) $(APP_PROTO_OBJ) $(APP_CORE_LIB) -lm
 
 # ---- SIL shared library: only the pcw_sil_* symbols are exported --------------------------
-$(BUILD)/host/sil/%.o: $(SIL_DIR)/%.c $(wildcard $(SIL_DIR)/*.h) $(APP_DEPS_H)
+$(BUILD)/host/sil/%.o: $(SIL_DIR)/%.c $(wildcard $(SIL_DIR)/*.h) $(wildcard firmware/port/*.h) $(APP_DEPS_H)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOST_CFLAGS) $(APP_INC) -I$(SIL_DIR) -c $< -o $@
+	$(HOSTCC) $(HOST_CFLAGS) $(APP_INC) -Ifirmware/port -I$(SIL_DIR) -c $< -o $@
 
-$(SIL_SO): $(SIL_OBJ) $(APP_OBJ) $(APP_PROTO_OBJ) $(APP_CORE_LIB) $(SIL_DIR)/pcw_sil.map
+$(SIL_SO): $(SIL_OBJ) $(RUNNER_OBJ) $(APP_OBJ) $(APP_PROTO_OBJ) $(APP_CORE_LIB) $(SIL_DIR)/pcw_sil.map
 	@mkdir -p $(@D)
-	$(HOSTCC) -shared -Wl,--version-script=$(SIL_DIR)/pcw_sil.map -o $@ $(SIL_OBJ) $(APP_OBJ) \
-	  $(APP_PROTO_OBJ) $(APP_CORE_LIB) -lm
+	$(HOSTCC) -shared -Wl,--version-script=$(SIL_DIR)/pcw_sil.map -o $@ $(SIL_OBJ) $(RUNNER_OBJ) \
+	  $(APP_OBJ) $(APP_PROTO_OBJ) $(APP_CORE_LIB) -lm
 
 # ---- cross-compile check ------------------------------------------------------------------
 $(APP_ARM_DIR)/%.o: firmware/app/src/%.c $(APP_DEPS_H)
@@ -125,9 +134,9 @@ $(APP_SAN_DIR)/app/%.o: firmware/app/src/%.c $(APP_DEPS_H)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) $(APP_INC) -c $< -o $@
 
-$(APP_SAN_DIR)/core/%.o: firmware/core/src/%.c $(wildcard firmware/core/include/pcw/*.h)
+$(APP_SAN_DIR)/core/%.o: firmware/core/src/%.c $(wildcard firmware/core/include/pcw/*.h) $(BASE_HDR)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) -Ifirmware/core/include -c $< -o $@
+	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) -Ifirmware/core/include $(BASE_INC) -c $< -o $@
 
 $(APP_SAN_DIR)/protocol/pcw_can.o: $(BUILD)/gen/pcw_can.c $(BUILD)/gen/pcw_can.h
 	@mkdir -p $(@D)
@@ -151,7 +160,7 @@ $(APP_PUR_DIR)/%.o: firmware/app/src/%.c $(APP_DEPS_H)
 
 test-app-purity: $(APP_PUR_OBJ)
 	@python3 $(APP_TEST_DIR)/check_app_purity.py --objects $(APP_PUR_OBJ) \
-	  --sources $(APP_SRC) $(APP_HDR) --callgraph $(APP_PUR_OBJ:.o=.ci)
+	  --sources $(APP_SRC) $(APP_HDR) --layers $(APP_PUR_OBJ) --callgraph $(APP_PUR_OBJ:.o=.ci)
 
 # Keep the sanitizer and purity objects between runs (pattern-rule intermediates otherwise).
 .SECONDARY: $(APP_SAN_OBJ) $(APP_PUR_OBJ)

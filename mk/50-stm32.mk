@@ -27,7 +27,7 @@ STM_CFG    ?=
 # (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
 STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
               -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su $(STM_CFG)
-STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
+STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include $(BASE_INC) \
               -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 STM_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
                -Wl,--no-warn-rwx-segments -Wl,-T,$(STM_DIR)/stm32f405.ld
@@ -43,7 +43,8 @@ STM_PROTO_SRC := $(BUILD)/gen/pcw_can.c protocol/c/pcw_e2e.c
 # The main loop needs the application's API; until it exists only the objects are built.
 STM_HAVE_APP  := $(wildcard firmware/app/include/pcw/pcw_app.h)
 STM_PORT_SRC  := $(filter-out $(if $(STM_HAVE_APP),,$(STM_DIR)/main.c),$(wildcard $(STM_DIR)/*.c))
-STM_SRC       := $(STM_PORT_SRC) $(STM_CORE_SRC) $(STM_APP_SRC) $(STM_PROTO_SRC)
+STM_SRC       := $(STM_PORT_SRC) $(if $(STM_HAVE_APP),firmware/port/pcw_runner.c) $(STM_CORE_SRC) \
+                 $(STM_APP_SRC) $(STM_PROTO_SRC)
 STM_OBJ       := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(patsubst $(BUILD)/%,%,$(STM_SRC)))
 STM_ELF       := $(STM_OUT)/pcw_fw.elf
 STM_RX_IDS_H  := $(STM_OUT)/gen/pcw_rx_ids.h
@@ -65,7 +66,7 @@ stm-flags-check:
 	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' > $(STM_FLAGS_FILE)
 $(STM_FLAGS_FILE): stm-flags-check
 
-$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h
+$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
 
@@ -121,7 +122,7 @@ QEMU_RUN    := timeout --foreground -k 5 $(QEMU_TIMEOUT) $(QEMU_ARM) -M mps2-an3
                -monitor none -serial none -semihosting-config enable=on,target=native \
                -icount shift=0 -kernel
 TGT_CFLAGS  := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common $(STM_CFG)
-TGT_INC     := -I$(TGT_DIR) -Ifirmware/core/include -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
+TGT_INC     := -I$(TGT_DIR) -Ifirmware/core/include $(BASE_INC) -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 TGT_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
                -Wl,--no-warn-rwx-segments -Wl,-T,$(TGT_DIR)/mps2/mps2_an386.ld
 TGT_RT_OBJ  := $(TGT_OUT)/obj/startup_mps2.o $(TGT_OUT)/obj/semihost.o
@@ -176,7 +177,7 @@ TGT_HOST_BIN := $(BUILD)/host/tests/test_stm32_can_calc
 $(TGT_HOST_BIN): $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c \
                  $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include -o $@ \
+	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include $(BASE_INC) -o $@ \
 	  $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c -lcmocka
 
 # Self-test image of the checks: recursion and an indirect call (tests/target/selftest).
@@ -224,7 +225,7 @@ $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) 
 # The application with the core and the protocol code: the firmware's objects minus the board.
 STM_APP_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_APP_SRC)) $(STM_OUT)/obj/gen/pcw_can.o \
                $(STM_OUT)/obj/protocol/c/pcw_e2e.o
-$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h
+$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
 $(TGT_OUT)/test_app_m4.elf: $(TGT_OUT)/obj/test_app_m4.o $(TGT_OUT)/obj/tgt_check.o $(TGT_RT_OBJ) \
                             $(STM_APP_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)

@@ -6,6 +6,10 @@ PY      := $(VENV)/bin/python
 PYTEST  := $(VENV)/bin/pytest
 HOSTCC  ?= gcc
 
+# The base layer every C layer includes (pcw_status_t): firmware/base.
+BASE_INC := -Ifirmware/base/include
+BASE_HDR := $(wildcard firmware/base/include/pcw/*.h)
+
 # Flags every C file of the project builds with, host and target alike.
 CWARN   := -std=c11 -Wall -Wextra -Wconversion -Wdouble-promotion -Wshadow -Werror
 HOST_CFLAGS := $(CWARN) -O2 -g -fPIC

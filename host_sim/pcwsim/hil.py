@@ -33,9 +33,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+import pcwproto
+
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_FW = REPO / "build" / "host" / "pcw-fw"
-PERIOD_S = 0.002
+PERIOD_S = pcwproto.control_period_s()  # the DBC's control cycle, the firmware's default period
 SUBSTEPS = 2          # plant steps per control period: 1 kHz keeps the VM run short; the SIL
                       # reference of a comparison uses the same value
 RECORDED = ("CtrlStatus", "CtrlPose")

@@ -39,13 +39,15 @@ from pathlib import Path
 
 import numpy as np
 
+import pcwproto
+
 from .scenario import MoveRun, MoveSpec
 
 FIG5_GOAL = (2.0, 1.0, 0.0)
 SETTLE_S = 1.0
-# DriveCmd torques are quantised to 0.005 N m: a sample counts as over its limit only beyond
+# DriveCmd torques are quantised (0.005 N m, the DBC's scale): a sample counts as over its limit only beyond
 # half a step, so rounding of an exactly-at-limit torque is not counted as a violation.
-TORQUE_LSB = 0.005
+TORQUE_LSB = pcwproto.signal_scale("DriveCmd12", "TorqueRoll1")
 RUN_ORDER = ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim")
 SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
 
@@ -202,7 +204,8 @@ def run_all(specs: list[MoveSpec], jobs: int, desc: str) -> dict[str, tuple[Move
     """Run specs in `jobs` processes with one tqdm bar in sim-time cycles."""
     from tqdm import tqdm
     # bar in sim cycles; a planner-chosen duration is not known before the run: guess 3 s
-    est = sum(int(((s.duration or 3.0) + s.settle_s + 0.7) / 0.002) for s in specs)
+    est = sum(int(((s.duration or 3.0) + s.settle_s + 0.7) / pcwproto.control_period_s())
+              for s in specs)
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     q = ctx.Queue()
     out = {}
@@ -469,7 +472,7 @@ def main(argv=None) -> int:
         "specs": {s.name: s.as_dict() for s in specs},
         "fw_params": {name: runs[name][0].fw_params for name in RUN_ORDER},
         "t_lim": {name: runs[name][0].t_lim.tolist() for name in RUN_ORDER},
-        "control_period_s": 0.002,
+        "control_period_s": pcwproto.control_period_s(),
         "plant_substeps": 10,
         "plant_defaults": _plant_defaults(),
         "sil_library": str(lib),

@@ -199,8 +199,10 @@ def main(argv=None) -> int:
                     goal=tuple(float(v) for v in args.goal.split(",")),
                     duration=args.duration, settle_s=args.settle, fw_params=fw,
                     plant_params=plant)
+    import pcwproto
     from tqdm import tqdm
-    with tqdm(total=int((spec.duration or 3.0) / 0.002), unit="cyc", desc="SIL") as bar:
+    with tqdm(total=int((spec.duration or 3.0) / pcwproto.control_period_s()), unit="cyc",
+              desc="SIL") as bar:
         r = make_runner(spec)
         run = run_move(spec, progress=bar.update, runner=r)
     from .paper import metrics

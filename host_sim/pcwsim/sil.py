@@ -27,12 +27,14 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+import pcwproto
+
 REPO = Path(__file__).resolve().parents[2]
 LIB_ENV = "PCW_SIL_LIB"
 DEFAULT_LIB = REPO / "build" / "host" / "libpcw_sil.so"
 
-CTRL_PERIOD_S = 0.002
-HEARTBEAT_PERIOD_S = 0.050
+CTRL_PERIOD_S = pcwproto.control_period_s()          # the DBC's control cycle (default period)
+HEARTBEAT_PERIOD_S = pcwproto.cycle_s("HostHeartbeat")
 
 
 class SilLibraryError(RuntimeError):
@@ -74,6 +76,9 @@ class Codec:
 
     def frame_id(self, name: str) -> int:
         return self._p.message(name).frame_id
+
+    def min_gap_s(self, name: str) -> float:
+        return self._p.min_gap_s(name)
 
     def encode(self, name: str, values: dict | None = None) -> tuple[int, bytes]:
         """(id, payload) with the next alive counter of that ID and its CRC."""
@@ -216,7 +221,6 @@ class Host:
     event frames of one kind; the host keeps them, as pcwtool does.
     """
 
-    MIN_GAP_S = {"HostCommand": 0.050, "HostMoveGoal": 0.050, "HostParamRequest": 0.020}
 
     def __init__(self, codec: Codec, heartbeat: bool = True,
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_S):
@@ -248,7 +252,7 @@ class Host:
             if name is None:
                 out.append((val, raw))
                 continue
-            gap = self.MIN_GAP_S.get(name, 0.0)
+            gap = self.codec.min_gap_s(name)
             last = self._last.get(name)
             # one frame of a kind per cycle, and FIFO within a kind
             if name in blocked or (last is not None and t + eps < last + gap):

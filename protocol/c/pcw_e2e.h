@@ -26,15 +26,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "pcw/pcw_types.h"
+#include "pcw/pcw_status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-/* Protocol version carried in CtrlInfo.ProtocolVersion; equals the DBC's PcwProtocolVersion
- * attribute (a test checks it). Bump on any incompatible change of protocol/pcw.dbc. */
-#define PCW_PROTOCOL_VERSION 1u
 
 #define PCW_E2E_CRC_POLY 0x1Du
 #define PCW_E2E_CRC_INIT 0xFFu

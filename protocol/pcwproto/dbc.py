@@ -64,3 +64,48 @@ def is_control_cycle(msg: Message) -> bool:
 def min_interval_ms(msg: Message) -> int:
     """Spontaneous messages: the smallest gap between two of them (GenMsgDelayTime)."""
     return int(message_attribute(msg, "GenMsgDelayTime", 0) or 0)
+
+
+# ---- the wire numbers for Python: always read from the DBC, never typed again ------------
+
+def _msg(name_or_msg: str | Message) -> Message:
+    return load_database().get_message_by_name(name_or_msg) if isinstance(name_or_msg, str) \
+        else name_or_msg
+
+
+def cycle_s(name: str | Message) -> float:
+    """A cyclic message's period (GenMsgCycleTime) in seconds; 0 for event messages."""
+    msg = _msg(name)
+    if send_type(msg) == "Spontaneous":
+        return 0.0
+    return float(msg.cycle_time or 0) / 1000.0
+
+
+def min_gap_s(name: str | Message) -> float:
+    """An event message's smallest allowed gap (GenMsgDelayTime) in seconds; 0 for cyclic ones."""
+    msg = _msg(name)
+    return min_interval_ms(msg) / 1000.0 if send_type(msg) == "Spontaneous" else 0.0
+
+
+def control_period_s() -> float:
+    """The default control period: the cycle of the once-per-control-period messages."""
+    periods = {cycle_s(m) for m in load_database().messages if is_control_cycle(m)}
+    if len(periods) != 1:
+        raise ValueError(f"the control-cycle messages disagree on their period: {sorted(periods)}")
+    return periods.pop()
+
+
+def signal_scale(msg_name: str, sig_name: str) -> float:
+    """A signal's resolution (DBC factor)."""
+    return float(_msg(msg_name).get_signal_by_name(sig_name).scale)
+
+
+def signal_max(msg_name: str, sig_name: str) -> float:
+    """A signal's largest physical value (DBC maximum)."""
+    return float(_msg(msg_name).get_signal_by_name(sig_name).maximum)
+
+
+def mux_pages(msg_name: str, mux_name: str = "Page") -> dict[int, str]:
+    """The pages of a multiplexed message: value -> name."""
+    sig = _msg(msg_name).get_signal_by_name(mux_name)
+    return {int(k): str(v) for k, v in (sig.choices or {}).items()}

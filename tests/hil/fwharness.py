@@ -34,8 +34,8 @@ from pcwsim.hil import ChildProcess
 from conftest import REPO, slow
 
 FW_PATH = Path(os.environ.get("PCW_FW", str(REPO / "build" / "host" / "pcw-fw")))
-PERIOD_US = 2000
-HEARTBEAT_TICKS = 25  # 50 ms at 2 ms: the DBC's HostHeartbeat cycle
+PERIOD_US = int(round(pcwproto.control_period_s() * 1e6))  # the DBC's control cycle
+HEARTBEAT_TICKS = int(round(pcwproto.cycle_s("HostHeartbeat") * 1e6)) // PERIOD_US
 
 DRIVE_STATES = ("Drive1State", "Drive2State", "Drive3State", "Drive4State")
 TORQUES = ("TorqueRoll1", "TorqueSteer1", "TorqueRoll2", "TorqueSteer2",

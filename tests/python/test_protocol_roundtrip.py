@@ -29,7 +29,6 @@ from pcwproto.codec import raw_limits
 ROOT = Path(__file__).resolve().parents[2]
 LIB_PATH = ROOT / "build" / "host" / "libpcw_can.so"
 GEN_H = ROOT / "build" / "gen" / "pcw_can.h"
-E2E_H = ROOT / "protocol" / "c" / "pcw_e2e.h"
 DB = pcwproto.load_database()
 MESSAGES = sorted(DB.messages, key=lambda m: m.frame_id)
 
@@ -325,9 +324,3 @@ def test_counter_receiver_rules():
     assert rx.check_counter(10) is e2e.Check.INITIAL
     with pytest.raises(ValueError):
         pcwproto.CounterReceiver(max_delta=0)
-
-
-def test_protocol_version_c_equals_dbc():
-    m = re.search(r"#define PCW_PROTOCOL_VERSION (\d+)u", E2E_H.read_text())
-    assert m, "PCW_PROTOCOL_VERSION not found in pcw_e2e.h"
-    assert int(m.group(1)) == pcwproto.PROTOCOL_VERSION == pcwproto.protocol_version()

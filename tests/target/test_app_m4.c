@@ -100,10 +100,10 @@ static void send_goal(float x, float y, float theta, float dur)
 {
     uint8_t buf[8] = {0};
     struct pcw_can_host_move_goal_t m = {0};
-    m.x = raw_s(x, 0.001f);
-    m.y = raw_s(y, 0.001f);
-    m.theta = raw_s(theta, 0.001f);
-    m.duration = (uint16_t)lrintf(dur / 0.1f);
+    m.x = raw_s(x, PCW_WIRE_HOST_MOVE_GOAL_X_SCALE);
+    m.y = raw_s(y, PCW_WIRE_HOST_MOVE_GOAL_Y_SCALE);
+    m.theta = raw_s(theta, PCW_WIRE_HOST_MOVE_GOAL_THETA_SCALE);
+    m.duration = (uint16_t)lrintf(dur / PCW_WIRE_HOST_MOVE_GOAL_DURATION_SCALE);
     tgt_check_true("goal pack",
                    pcw_can_host_move_goal_pack(buf, &m, 8) == PCW_CAN_HOST_MOVE_GOAL_LENGTH);
     (void)pcw_e2e_tx_protect(&s_tx_goal, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf,
@@ -116,9 +116,10 @@ static void send_drive_states(void)
     for (size_t i = 0; i < 4u; ++i) {
         uint8_t buf[8] = {0};
         struct pcw_can_drive1_state_t m = {0};
-        m.steer_angle = raw_s(pcw_kin_wrap_angle(s_phi[i]), 0.0001f);
-        m.roll_vel = raw_s(s_qd[2u * i], 0.002f);
-        m.steer_vel = raw_s(s_qd[2u * i + 1u], 0.002f);
+        m.steer_angle =
+            raw_s(pcw_kin_wrap_angle(s_phi[i]), PCW_WIRE_DRIVE1_STATE_STEER_ANGLE_SCALE);
+        m.roll_vel = raw_s(s_qd[2u * i], PCW_WIRE_DRIVE1_STATE_ROLL_VEL_SCALE);
+        m.steer_vel = raw_s(s_qd[2u * i + 1u], PCW_WIRE_DRIVE1_STATE_STEER_VEL_SCALE);
         m.drive_status = 0u; /* OK (DriveStatus value table) */
         tgt_check_true("drive pack",
                        pcw_can_drive1_state_pack(buf, &m, 8) == PCW_CAN_DRIVE1_STATE_LENGTH);
@@ -133,7 +134,7 @@ static void send_drive_states(void)
 static void check_torques(const int16_t raw[4], int first_joint)
 {
     for (int j = 0; j < 4; ++j) {
-        const float tau = fabsf((float)raw[j] * 0.005f);
+        const float tau = fabsf((float)raw[j] * PCW_WIRE_DRIVE_CMD12_TORQUE_ROLL1_SCALE);
         s_tau_seen = tau > s_tau_seen ? tau : s_tau_seen;
         if (tau > s_tau_max[(first_joint + j) % 2] + 0.0025f) {
             ++s_torque_over;
@@ -205,19 +206,19 @@ static void plant(float dt)
 
 static void cycle(void)
 {
-    const uint32_t period = s_app.cfg.control_period_us;
+    const uint32_t period = s_app.sm.cfg.control_period_us;
     send_drive_states();
     if (s_now % 50000u < period) {
         send_heartbeat();
     }
-    const bool planning = s_app.planning;
+    const bool planning = s_app.sm.planning;
     const uint32_t t0 = SYST_CVR;
-    const pcw_status_t rc = pcw_app_step(&s_app, s_now);
+    const pcw_status_t rc = pcw_app_step(&s_app, s_now, NULL);
     const uint32_t t1 = SYST_CVR;
     tgt_check_status("pcw_app_step", rc);
     const uint32_t n = (uint32_t)((float)ticks_between(t0, t1) * s_ipt);
     s_step_max = n > s_step_max ? n : s_step_max;
-    if (planning || s_app.planning) {
+    if (planning || s_app.sm.planning) {
         s_step_plan_max = n > s_step_plan_max ? n : s_step_plan_max;
     } else {
         s_step_noplan_max = n > s_step_noplan_max ? n : s_step_noplan_max;
@@ -232,12 +233,12 @@ static void cycle(void)
 static bool run_until(pcw_app_state_t st, uint32_t max_cycles)
 {
     for (uint32_t i = 0; i < max_cycles; ++i) {
-        if (s_app.state == st) {
+        if (s_app.sm.state == st) {
             return true;
         }
         cycle();
     }
-    return s_app.state == st;
+    return s_app.sm.state == st;
 }
 
 int main(void)

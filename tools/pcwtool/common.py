@@ -28,7 +28,7 @@ from pcwtool.errors import CommandFailed, NoResponse, ToolError
 from pcwtool.args import (DEFAULT_BITRATE, DEFAULT_CHANNEL, DEFAULT_INTERFACE,  # noqa: F401
                           INFO_TIMEOUT_S, add_interface_args, add_session_args)
 
-HEARTBEAT_PERIOD_S = 0.05
+HEARTBEAT_PERIOD_S = pcwproto.cycle_s("HostHeartbeat")
 
 REJECT_SIGNALS = {
     "RejBadCrc": "BAD_CRC", "RejBadCounter": "BAD_COUNTER", "RejBadLength": "BAD_LENGTH",

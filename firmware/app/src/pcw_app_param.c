@@ -115,21 +115,26 @@ static void app_put(pcw_app_cfg_t *c, app_param_t i, float v)
     }
 }
 
-pcw_app_param_result_t pcw_app_param_get(const pcw_app_t *app, uint32_t index, float *value)
+pcw_app_param_result_t pcw_app_param_get_sm(const pcw_app_sm_t *sm, uint32_t index, float *value)
 {
-    if (app == NULL || value == NULL) {
+    if (sm == NULL || value == NULL) {
         return PCW_APP_PARAM_BAD_OP;
     }
     const size_t n_core = pcw_params_count();
     if (index < n_core) {
-        return pcw_params_get(&app->params, index, value) == PCW_OK ? PCW_APP_PARAM_OK
-                                                                    : PCW_APP_PARAM_BAD_INDEX;
+        return pcw_params_get(&sm->params, index, value) == PCW_OK ? PCW_APP_PARAM_OK
+                                                                   : PCW_APP_PARAM_BAD_INDEX;
     }
     if (index - n_core >= APP_P_COUNT) {
         return PCW_APP_PARAM_BAD_INDEX;
     }
-    *value = app_get(&app->cfg, (app_param_t)(index - n_core));
+    *value = app_get(&sm->cfg, (app_param_t)(index - n_core));
     return PCW_APP_PARAM_OK;
+}
+
+pcw_app_param_result_t pcw_app_param_get(const pcw_app_t *app, uint32_t index, float *value)
+{
+    return app == NULL ? PCW_APP_PARAM_BAD_OP : pcw_app_param_get_sm(&app->sm, index, value);
 }
 
 pcw_app_param_result_t pcw_app_param_describe(uint32_t index, pcw_app_param_field_t field,
@@ -195,23 +200,23 @@ const char *pcw_app_param_unit(uint32_t index)
     return index - n_core < APP_P_COUNT ? app_table[index - n_core].unit : NULL;
 }
 
-pcw_app_param_result_t pcw_app_param_set(pcw_app_t *app, uint32_t index, float value)
+pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, float value)
 {
-    if (app == NULL) {
+    if (sm == NULL) {
         return PCW_APP_PARAM_BAD_OP;
     }
     const size_t n_core = pcw_params_count();
     if (index >= pcw_app_param_count()) {
         return PCW_APP_PARAM_BAD_INDEX;
     }
-    if (app->state != PCW_APP_STATE_IDLE) {
+    if (sm->state != PCW_APP_STATE_IDLE) {
         return PCW_APP_PARAM_REJECTED_STATE;
     }
     if (!isfinite(value)) {
         return PCW_APP_PARAM_BAD_VALUE;
     }
-    pcw_params_t p = app->params;
-    pcw_app_cfg_t c = app->cfg;
+    pcw_params_t p = sm->params;
+    pcw_app_cfg_t c = sm->cfg;
     if (index < n_core) {
         if (pcw_params_set(&p, index, value) != PCW_OK) {
             return PCW_APP_PARAM_BAD_VALUE;
@@ -226,35 +231,48 @@ pcw_app_param_result_t pcw_app_param_set(pcw_app_t *app, uint32_t index, float v
     if (pcw_app_validate_all(&c, &p, NULL) != PCW_OK) {
         return PCW_APP_PARAM_INVALID_SET;
     }
-    const bool e2e_changed = c.counter_max_jump != app->cfg.counter_max_jump;
-    const bool period_changed = c.control_period_us != app->cfg.control_period_us;
-    app->params = p;
-    app->cfg = c;
-    if (e2e_changed) {
-        pcw_app_reconfigure_e2e(app);
+    if (c.control_period_us != sm->cfg.control_period_us) {
+        sm->period_changed = true;
     }
-    if (period_changed && !app->cfg.lockstep) {
-        app->next_tick_us = app->now_us + app->cfg.control_period_us;
-    }
+    sm->params = p;
+    sm->cfg = c;
     return PCW_APP_PARAM_OK;
 }
 
-void pcw_app_param_handle(pcw_app_t *app, uint8_t op, uint8_t field, uint8_t index, float value)
+pcw_app_param_result_t pcw_app_param_set(pcw_app_t *app, uint32_t index, float value)
+{
+    return app == NULL ? PCW_APP_PARAM_BAD_OP : pcw_app_param_set_sm(&app->sm, index, value);
+}
+
+/* Queue one answer for TX; a full outbox counts the request as unanswered. */
+static void answer(pcw_app_sm_t *sm, uint8_t op, uint8_t field, uint8_t index, float value,
+                   pcw_app_param_result_t res)
+{
+    if (sm->n_param_out >= PCW_APP_PARAM_OUTBOX) {
+        sm->param_unanswered++;
+        return;
+    }
+    pcw_app_param_resp_t *r = &sm->param_out[sm->n_param_out++];
+    r->op = op;
+    r->field = field;
+    r->index = index;
+    r->value = value;
+    r->result = (uint8_t)res;
+}
+
+pcw_app_reject_t pcw_app_param_request(pcw_app_sm_t *sm, uint8_t op, uint8_t field,
+                                       uint8_t index, float value)
 {
     pcw_app_param_result_t res = PCW_APP_PARAM_BAD_OP;
+    pcw_app_reject_t rej = PCW_APP_REJ_NONE;
     float out = 0.0f;
     switch ((pcw_app_param_op_t)op) {
     case PCW_APP_PARAM_OP_GET:
-        res = pcw_app_param_get(app, index, &out);
+        res = pcw_app_param_get_sm(sm, index, &out);
         break;
     case PCW_APP_PARAM_OP_SET:
-        if (!isfinite(value)) {
-            res = PCW_APP_PARAM_BAD_VALUE;
-            pcw_app_reject(app, PCW_APP_REJ_NONFINITE);
-        } else {
-            res = pcw_app_param_set(app, index, value);
-        }
-        (void)pcw_app_param_get(app, index, &out); /* echo the value now in force */
+        res = isfinite(value) ? pcw_app_param_set_sm(sm, index, value) : PCW_APP_PARAM_BAD_VALUE;
+        (void)pcw_app_param_get_sm(sm, index, &out); /* echo the value now in force */
         break;
     case PCW_APP_PARAM_OP_DESCRIBE:
         res = pcw_app_param_describe(index, (pcw_app_param_field_t)field, &out);
@@ -266,12 +284,15 @@ void pcw_app_param_handle(pcw_app_t *app, uint8_t op, uint8_t field, uint8_t ind
     default:
         break;
     }
-    /* A refused SET is a rejected frame too (the NONFINITE case was counted above). */
-    if (op == PCW_APP_PARAM_OP_SET && isfinite(value) && res != PCW_APP_PARAM_OK) {
-        pcw_app_reject(app, res == PCW_APP_PARAM_REJECTED_STATE ? PCW_APP_REJ_NOT_ALLOWED
-                                                                : PCW_APP_REJ_OUT_OF_RANGE);
+    /* A refused SET is a rejected frame too, and so is a bad index. */
+    if (op == PCW_APP_PARAM_OP_SET && !isfinite(value)) {
+        rej = PCW_APP_REJ_NONFINITE;
+    } else if (op == PCW_APP_PARAM_OP_SET && res != PCW_APP_PARAM_OK) {
+        rej = res == PCW_APP_PARAM_REJECTED_STATE ? PCW_APP_REJ_NOT_ALLOWED
+                                                   : PCW_APP_REJ_OUT_OF_RANGE;
     } else if (op != PCW_APP_PARAM_OP_SET && res == PCW_APP_PARAM_BAD_INDEX) {
-        pcw_app_reject(app, PCW_APP_REJ_OUT_OF_RANGE);
+        rej = PCW_APP_REJ_OUT_OF_RANGE;
     }
-    pcw_app_tx_param_response(app, op, field, index, out, (uint8_t)res);
+    answer(sm, op, field, index, out, res);
+    return rej;
 }

@@ -1,25 +1,24 @@
 /*
- * pcw_app_rx.c - validation and dispatch of received frames.
+ * pcw_app_rx.c - the RX gate: a received frame becomes an event, or a reject reason.
  *
- * Every frame passes the same gate, in this order, before it may change anything:
- *   1. standard data frame with a known ID (else UNKNOWN_ID; extended/remote/error frames too),
+ * Every frame passes the same checks, in this order, before it may become an event:
+ *   1. standard data frame with a known ID on the protocol bus (else UNKNOWN_ID; extended,
+ *      remote and error frames and frames of another bus too),
  *   2. exact DBC length (BAD_LENGTH),
  *   3. E2E: CRC (BAD_CRC), alive counter (BAD_COUNTER: repeated, wrong sequence) - a tolerated
- *      jump is accepted and counted, and the receiver resynchronises (pcw_e2e.h),
- *   4. every signal within its DBC range and finite (OUT_OF_RANGE, NONFINITE),
- *   5. allowed in the current state/mode (NOT_ALLOWED).
+ *      jump is accepted and flagged, and the receiver resynchronises (pcw_e2e.h),
+ *   4. every signal within its DBC range and finite (OUT_OF_RANGE).
+ * Whether the current state allows the event is the state machine's decision (NOT_ALLOWED).
  * Signals are unpacked to raw integers by the generated code and scaled here in single precision
- * (the generated _decode helpers are not used on the control path).
+ * with the DBC's scales (build/gen/pcw_wire.h); the generated _decode helpers are not used.
  *
- * A stream that was silent for longer than its timeout (host streams: the host timeout; drive
- * streams: drive_timeout_cycles control periods) forgets its counter reference, so a restarted
- * sender whose counter starts again at 0 is not taken for a repeated frame.
+ * The gate owns only reception state (the E2E receivers and when each stream was last heard);
+ * it reads the configuration and the clock from a const view.
  */
 #include <math.h>
 #include <stddef.h>
 
 #include "pcw_app_internal.h"
-#include "pcw_can.h"
 
 typedef struct {
     uint32_t id;
@@ -27,8 +26,8 @@ typedef struct {
     pcw_app_rx_stream_t stream;
 } rx_entry_t;
 
-/* The RX table: what the controller listens to (panda's RX check table, without its timing:
- * the timeouts are the watchdogs of pcw_app.c). */
+/* What the controller listens to (panda's RX check table; the timeouts are the state machine's
+ * watchdogs). */
 static const rx_entry_t rx_table[] = {
     {PCW_CAN_HOST_COMMAND_FRAME_ID, PCW_CAN_HOST_COMMAND_LENGTH, PCW_APP_RXS_COMMAND},
     {PCW_CAN_HOST_HEARTBEAT_FRAME_ID, PCW_CAN_HOST_HEARTBEAT_LENGTH, PCW_APP_RXS_HEARTBEAT},
@@ -44,25 +43,19 @@ static const rx_entry_t rx_table[] = {
      (pcw_app_rx_stream_t)(PCW_APP_RXS_DRIVE1 + 3)},
 };
 
-/* Largest DBC values of the enumerated signals. */
-#define CMD_MAX 5u
-#define SCHEME_MAX 2u
-#define DRIVE_STATUS_MAX 6u
-#define PARAM_OP_MAX 3u
-#define PARAM_FIELD_MAX 3u
-/* SteerAngle is wrapped to (-pi, pi] by the drive; allow one raw step of rounding. */
-#define STEER_ANGLE_SCALE 0.0001f
-#define STEER_RAW_MAX 31417
-#define ROLL_VEL_SCALE 0.002f
-#define STEER_VEL_SCALE 0.002f
-#define GOAL_XY_SCALE 0.001f
-#define GOAL_THETA_SCALE 0.001f
-#define GOAL_DURATION_SCALE 0.1f
+#define PI_F 3.14159265358979f
+/* SteerAngle is wrapped to (-pi, pi] by the drive: the raw range is pi / scale, plus one step of
+ * rounding (the DBC's range, +-3.2767 rad, is what the bits can carry). */
+#define STEER_RAW_MAX ((int32_t)(PI_F / PCW_WIRE_DRIVE1_STATE_STEER_ANGLE_SCALE) + 1)
 
-void pcw_app_reject(pcw_app_t *app, pcw_app_reject_t reason)
+void pcw_app_rx_init(pcw_app_rx_t *rx, uint8_t counter_max_jump)
 {
-    app->cnt.rejects[reason]++;
-    app->cnt.rx_rejects++;
+    for (size_t i = 0; i < PCW_APP_RX_STREAMS; i++) {
+        (void)pcw_e2e_rx_init(&rx->e2e[i], counter_max_jump, 0u);
+        rx->seen[i] = false;
+        rx->last_us[i] = 0u;
+    }
+    rx->max_jump = counter_max_jump;
 }
 
 static const rx_entry_t *find_entry(uint32_t id)
@@ -75,200 +68,138 @@ static const rx_entry_t *find_entry(uint32_t id)
     return NULL;
 }
 
-static uint64_t stream_timeout_us(const pcw_app_t *app, pcw_app_rx_stream_t s)
+static uint64_t stream_timeout_us(const pcw_app_rx_view_t *v, pcw_app_rx_stream_t s)
 {
-    if (s >= PCW_APP_RXS_DRIVE1) {
-        return (uint64_t)app->cfg.drive_timeout_cycles * app->cfg.control_period_us;
-    }
-    return app->cfg.host_timeout_us;
+    return s >= PCW_APP_RXS_DRIVE1 ? v->drive_timeout_us : v->host_timeout_us;
 }
 
-/* ---------------------------------------------------------------------- handlers -------- */
+/* ------------------------------------------------------------------------- decoders ------ */
 
-static void handle_command(pcw_app_t *app, const pcw_can_frame_t *f)
+static pcw_app_reject_t decode_command(const pcw_can_frame_t *f, pcw_app_event_t *ev)
 {
     struct pcw_can_host_command_t m;
     (void)pcw_can_host_command_unpack(&m, f->data, f->len);
-    if (m.command > CMD_MAX || m.scheme > SCHEME_MAX) {
-        pcw_app_reject(app, PCW_APP_REJ_OUT_OF_RANGE);
-        return;
+    if (m.command > PCW_WIRE_HOST_COMMAND_COMMAND_MAX ||
+        m.scheme > PCW_WIRE_HOST_COMMAND_SCHEME_MAX) {
+        return PCW_APP_REJ_OUT_OF_RANGE;
     }
-    const pcw_app_state_t s = app->state;
-    bool ok = false;
-    switch ((pcw_app_cmd_t)m.command) {
-    case PCW_APP_CMD_NOP:
-        ok = true;
-        break;
-    case PCW_APP_CMD_ENABLE:
-        /* ENABLE only with a fresh heartbeat, four fresh drives reporting OK, and a working bus. */
-        if (s == PCW_APP_STATE_IDLE && pcw_app_host_fresh(app) && pcw_app_drives_ready(app) &&
-            app->bus.state != PCW_CAN_STATE_BUS_OFF) {
-            app->mode.scheme = (pcw_dist_scheme_t)m.scheme;
-            app->mode.compensation = m.compensation != 0u;
-            app->mode.torque_limits = m.torque_limits != 0u;
-            pcw_app_enter_enabled(app);
-            ok = true;
-        }
-        break;
-    case PCW_APP_CMD_DISABLE:
-        if (s == PCW_APP_STATE_IDLE || s == PCW_APP_STATE_STOPPING) {
-            ok = true; /* already there or on the way */
-        } else if (s == PCW_APP_STATE_ENABLED) {
-            pcw_app_enter_idle(app);
-            pcw_app_tx_drive_cmds(app);
-            ok = true;
-        } else if (s == PCW_APP_STATE_MOVING) {
-            pcw_app_begin_stop(app, false, PCW_APP_FAULT_NONE);
-            ok = true;
-        }
-        break;
-    case PCW_APP_CMD_ESTOP:
-        pcw_app_enter_estop(app);
-        pcw_app_tx_drive_cmds(app); /* zero torque now, not at the next tick */
-        ok = true;
-        break;
-    case PCW_APP_CMD_CLEAR_FAULT:
-        if (s == PCW_APP_STATE_FAULT || s == PCW_APP_STATE_ESTOP) {
-            pcw_app_enter_idle(app);
-            ok = true;
-        }
-        break;
-    case PCW_APP_CMD_RESET_POSE:
-        if (s == PCW_APP_STATE_IDLE) {
-            (void)pcw_ctrl_reset_odometry(&app->ctrl);
-            ok = true;
-        }
-        break;
-    default:
-        break;
-    }
-    if (!ok) {
-        pcw_app_reject(app, PCW_APP_REJ_NOT_ALLOWED);
-    }
+    ev->kind = PCW_APP_EV_COMMAND;
+    ev->u.cmd.command = m.command;
+    ev->u.cmd.scheme = m.scheme;
+    ev->u.cmd.compensation = m.compensation != 0u;
+    ev->u.cmd.torque_limits = m.torque_limits != 0u;
+    return PCW_APP_REJ_NONE;
 }
 
-static void handle_goal(pcw_app_t *app, const pcw_can_frame_t *f)
+static pcw_app_reject_t decode_goal(const pcw_can_frame_t *f, pcw_app_event_t *ev)
 {
     struct pcw_can_host_move_goal_t m;
     (void)pcw_can_host_move_goal_unpack(&m, f->data, f->len);
     /* Every raw value of X, Y, Theta and Duration is inside the DBC range (full-width signals). */
-    if (app->state != PCW_APP_STATE_ENABLED || app->planning) {
-        app->goal_status = PCW_APP_GOAL_REJECTED_STATE;
-        app->goal_counter = m.counter;
-        pcw_app_reject(app, PCW_APP_REJ_NOT_ALLOWED);
-        return;
-    }
-    const pcw_vec3_t goal = {{(float)m.x * GOAL_XY_SCALE, (float)m.y * GOAL_XY_SCALE,
-                              (float)m.theta * GOAL_THETA_SCALE}};
-    pcw_app_start_goal(app, &goal, (float)m.duration * GOAL_DURATION_SCALE, m.counter);
+    ev->kind = PCW_APP_EV_GOAL;
+    ev->u.goal.goal = (pcw_vec3_t){{(float)m.x * PCW_WIRE_HOST_MOVE_GOAL_X_SCALE,
+                                    (float)m.y * PCW_WIRE_HOST_MOVE_GOAL_Y_SCALE,
+                                    (float)m.theta * PCW_WIRE_HOST_MOVE_GOAL_THETA_SCALE}};
+    ev->u.goal.duration = (float)m.duration * PCW_WIRE_HOST_MOVE_GOAL_DURATION_SCALE;
+    ev->u.goal.counter = m.counter;
+    return PCW_APP_REJ_NONE;
 }
 
-static void handle_param(pcw_app_t *app, const pcw_can_frame_t *f)
+static pcw_app_reject_t decode_param(const pcw_can_frame_t *f, pcw_app_event_t *ev)
 {
     struct pcw_can_host_param_request_t m;
     (void)pcw_can_host_param_request_unpack(&m, f->data, f->len);
-    if (m.op > PARAM_OP_MAX || m.field > PARAM_FIELD_MAX) {
-        pcw_app_reject(app, PCW_APP_REJ_OUT_OF_RANGE);
-        return;
+    if (m.op > PCW_WIRE_HOST_PARAM_REQUEST_OP_MAX ||
+        m.field > PCW_WIRE_HOST_PARAM_REQUEST_FIELD_MAX) {
+        return PCW_APP_REJ_OUT_OF_RANGE;
     }
-    pcw_app_param_handle(app, m.op, m.field, m.index, m.value);
+    ev->kind = PCW_APP_EV_PARAM;
+    ev->u.param.op = m.op;
+    ev->u.param.field = m.field;
+    ev->u.param.index = m.index;
+    ev->u.param.value = m.value; /* non-finite values are the parameter service's to refuse */
+    return PCW_APP_REJ_NONE;
 }
 
-static void handle_drive(pcw_app_t *app, size_t i, const pcw_can_frame_t *f)
+static pcw_app_reject_t decode_drive(size_t i, const pcw_can_frame_t *f, pcw_app_event_t *ev)
 {
-    /* The four DriveNState messages share one layout; unpack with drive 1's code. */
+    /* The four DriveNState messages share one layout (checked by protocol/gen_wire.py). */
     struct pcw_can_drive1_state_t m;
     (void)pcw_can_drive1_state_unpack(&m, f->data, f->len);
-    if (m.drive_status > DRIVE_STATUS_MAX || m.steer_angle > STEER_RAW_MAX ||
+    if (m.drive_status > PCW_WIRE_DRIVE1_STATE_DRIVE_STATUS_MAX || m.steer_angle > STEER_RAW_MAX ||
         m.steer_angle < -STEER_RAW_MAX) {
-        pcw_app_reject(app, PCW_APP_REJ_OUT_OF_RANGE);
-        return;
+        return PCW_APP_REJ_OUT_OF_RANGE;
     }
-    pcw_app_drive_t *d = &app->drive[i];
-    d->phi = (float)m.steer_angle * STEER_ANGLE_SCALE;
-    d->roll_vel = (float)m.roll_vel * ROLL_VEL_SCALE;
-    d->steer_vel = (float)m.steer_vel * STEER_VEL_SCALE;
-    d->status = m.drive_status;
-    d->seen = true;
-    d->fresh = true;
+    ev->kind = PCW_APP_EV_DRIVE;
+    ev->u.drive.drive = (uint8_t)i;
+    ev->u.drive.phi = (float)m.steer_angle * PCW_WIRE_DRIVE1_STATE_STEER_ANGLE_SCALE;
+    ev->u.drive.roll_vel = (float)m.roll_vel * PCW_WIRE_DRIVE1_STATE_ROLL_VEL_SCALE;
+    ev->u.drive.steer_vel = (float)m.steer_vel * PCW_WIRE_DRIVE1_STATE_STEER_VEL_SCALE;
+    ev->u.drive.status = m.drive_status;
+    return PCW_APP_REJ_NONE;
 }
 
-void pcw_app_rx_handle(pcw_app_t *app, const pcw_app_rx_slot_t *slot, bool *tick)
+/* -------------------------------------------------------------------------- the gate ----- */
+
+pcw_app_reject_t pcw_app_rx_frame(pcw_app_rx_t *rx, const pcw_app_rx_view_t *v,
+                                  const pcw_app_rx_slot_t *slot, pcw_app_event_t *ev)
 {
     const pcw_can_frame_t *f = &slot->frame;
-    *tick = false;
-    if ((f->flags & (PCW_CAN_FLAG_EXT | PCW_CAN_FLAG_RTR | PCW_CAN_FLAG_ERR)) != 0u) {
-        pcw_app_reject(app, PCW_APP_REJ_UNKNOWN_ID);
-        return;
+    ev->jump = false;
+    if (v->counter_max_jump != rx->max_jump) {
+        pcw_app_rx_init(rx, v->counter_max_jump); /* the parameter changed: new receivers */
+    }
+    if ((f->flags & (PCW_CAN_FLAG_EXT | PCW_CAN_FLAG_RTR | PCW_CAN_FLAG_ERR)) != 0u ||
+        f->bus != 0u) {
+        return PCW_APP_REJ_UNKNOWN_ID;
     }
     const rx_entry_t *e = find_entry(f->id);
     if (e == NULL) {
-        pcw_app_reject(app, PCW_APP_REJ_UNKNOWN_ID);
-        return;
+        return PCW_APP_REJ_UNKNOWN_ID;
     }
     if (f->len != e->len) {
-        pcw_app_reject(app, PCW_APP_REJ_BAD_LENGTH);
-        return;
+        return PCW_APP_REJ_BAD_LENGTH;
     }
     /* Reception time: the simulated time in lockstep, else the push time (never in the future). */
-    uint64_t t = app->now_us;
-    if (!app->cfg.lockstep && slot->rx_us < app->now_us) {
+    uint64_t t = v->now_us;
+    if (!v->lockstep && slot->rx_us < v->now_us) {
         t = slot->rx_us;
     }
     const pcw_app_rx_stream_t s = e->stream;
-    if (app->stream_seen[s] && t > app->stream_rx_us[s] &&
-        t - app->stream_rx_us[s] > stream_timeout_us(app, s)) {
-        (void)pcw_e2e_rx_reset(&app->e2e_rx[s]);
+    /* A stream silent for longer than its timeout forgets its counter reference, so a restarted
+     * sender starting again at 0 is not taken for a repeated frame. */
+    if (rx->seen[s] && t > rx->last_us[s] && t - rx->last_us[s] > stream_timeout_us(v, s)) {
+        (void)pcw_e2e_rx_reset(&rx->e2e[s]);
     }
     pcw_e2e_check_t chk = PCW_E2E_CHECK_BAD_CRC;
-    if (pcw_e2e_rx_frame(&app->e2e_rx[s], f->id, f->data, f->len, &chk) != PCW_OK) {
-        pcw_app_reject(app, PCW_APP_REJ_BAD_LENGTH);
-        return;
+    if (pcw_e2e_rx_frame(&rx->e2e[s], f->id, f->data, f->len, &chk) != PCW_OK) {
+        return PCW_APP_REJ_BAD_LENGTH;
     }
     if (chk == PCW_E2E_CHECK_BAD_CRC) {
-        pcw_app_reject(app, PCW_APP_REJ_BAD_CRC);
-        return;
+        return PCW_APP_REJ_BAD_CRC;
     }
+    /* The reference moved to this counter (also on a resync): note the time. */
+    rx->seen[s] = true;
+    rx->last_us[s] = t;
     if (!pcw_e2e_check_accepted(chk)) {
-        /* The reference still moved to this counter (resync): count the time as well. */
-        app->stream_seen[s] = true;
-        app->stream_rx_us[s] = t;
-        pcw_app_reject(app, PCW_APP_REJ_BAD_COUNTER);
-        return;
+        return PCW_APP_REJ_BAD_COUNTER;
     }
-    if (chk == PCW_E2E_CHECK_JUMP) {
-        app->cnt.counter_jumps++;
-    }
-    app->stream_seen[s] = true;
-    app->stream_rx_us[s] = t;
-
-    const uint32_t rejects_before = app->cnt.rx_rejects;
+    ev->t_us = t;
+    ev->jump = chk == PCW_E2E_CHECK_JUMP;
     switch (s) {
     case PCW_APP_RXS_COMMAND:
-        handle_command(app, f);
-        break;
+        return decode_command(f, ev);
     case PCW_APP_RXS_HEARTBEAT:
-        app->host_seen = true;
-        app->host_last_us = t;
-        break;
+        ev->kind = PCW_APP_EV_HEARTBEAT;
+        return PCW_APP_REJ_NONE;
     case PCW_APP_RXS_GOAL:
-        handle_goal(app, f);
-        break;
+        return decode_goal(f, ev);
     case PCW_APP_RXS_PARAM:
-        handle_param(app, f);
-        break;
+        return decode_param(f, ev);
     case PCW_APP_RXS_SIMTICK:
-        if (!app->cfg.lockstep) {
-            pcw_app_reject(app, PCW_APP_REJ_NOT_ALLOWED);
-        } else {
-            *tick = true;
-        }
-        break;
+        ev->kind = PCW_APP_EV_SIMTICK;
+        return PCW_APP_REJ_NONE;
     default:
-        handle_drive(app, (size_t)(s - PCW_APP_RXS_DRIVE1), f);
-        break;
-    }
-    if (app->cnt.rx_rejects == rejects_before) {
-        app->cnt.rx_accepted++;
+        return decode_drive((size_t)(s - PCW_APP_RXS_DRIVE1), f, ev);
     }
 }

@@ -9,9 +9,10 @@
  *   - a timerfd on CLOCK_MONOTONIC: the control tick in real time (free-running mode), or a slow
  *     housekeeping tick in lockstep mode, where SimTick frames drive the control cycle,
  *   - a signalfd for SIGINT/SIGTERM: clean shutdown, zero-torque DriveCmd frames sent before exit.
- * Frames are pushed into the application's RX ring as they are read, pcw_app_step() runs after
- * each batch, and the TX queue is written out until the socket would block (the frame that did
- * not fit is kept and retried when poll() reports POLLOUT).
+ * Frames are pushed into the application's RX ring as they are read; after each batch the one
+ * port runner (firmware/port/pcw_runner.h) passes the bus status, steps the application, reports
+ * the cycle time, writes the TX queue out until the socket would block (the frame that did not
+ * fit is kept and retried when poll() reports POLLOUT) and feeds the (counting) watchdog.
  *
  * Assumptions and limitations:
  * - Real-time behaviour is best effort (no SCHED_FIFO, no mlockall); a late tick is counted in
@@ -35,6 +36,7 @@
 #include "pcw_linux_canerr.h"
 #include "pcw_linux_port.h"
 #include "pcw_port.h"
+#include "pcw_runner.h"
 
 #define HOUSEKEEPING_US 10000u /* lockstep: timer only for bus status and TX retries */
 #define SHUTDOWN_FLUSH_US 100000u
@@ -142,32 +144,9 @@ static int parse_args(int argc, char **argv, options_t *o)
     return 0;
 }
 
-typedef struct {
-    pcw_can_frame_t pending; /* popped but refused by the socket */
-    bool has_pending;
-} tx_state_t;
-
-/* Write the TX queue out until the socket would block. */
-static void flush_tx(pcw_app_t *app, tx_state_t *tx)
-{
-    for (;;) {
-        if (!tx->has_pending) {
-            if (pcw_app_tx_pop(app, &tx->pending) != PCW_OK) {
-                return;
-            }
-            tx->has_pending = true;
-        }
-        const pcw_status_t st = pcw_port_can_send(&tx->pending);
-        if (st == PCW_ERR_BUSY) {
-            return;
-        }
-        /* Sent, or unsendable (bus-off, I/O error): either way the frame is done. */
-        tx->has_pending = false;
-    }
-}
-
-static void log_changes(const char *ifname, const pcw_app_t *app, pcw_app_state_t *last_state,
-                        pcw_app_fault_t *last_fault, pcw_can_state_t *last_bus)
+static void log_changes(const char *ifname, pcw_port_t *port, const pcw_app_t *app,
+                        pcw_app_state_t *last_state, pcw_app_fault_t *last_fault,
+                        pcw_can_state_t *last_bus)
 {
     pcw_app_info_t info;
     (void)pcw_app_get_info(app, &info);
@@ -178,7 +157,7 @@ static void log_changes(const char *ifname, const pcw_app_t *app, pcw_app_state_
         *last_fault = info.fault;
     }
     pcw_can_status_t bus;
-    (void)pcw_port_can_status(&bus);
+    (void)pcw_port_can_status(port, 0u, &bus);
     if (bus.state != *last_bus) {
         fprintf(stderr, "pcw-fw: CAN %s %s -> %s (TEC %u, REC %u, bus-off %u times)\n", ifname,
                 pcw_linux_canerr_state_name(*last_bus), pcw_linux_canerr_state_name(bus.state),
@@ -221,7 +200,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "pcw-fw: application init failed\n");
         return 1;
     }
-    if (pcw_linux_port_open(opt.ifname) != PCW_OK) {
+    static pcw_port_t port;
+    if (pcw_linux_port_open(&port, opt.ifname) != PCW_OK) {
         fprintf(stderr, "pcw-fw: cannot open CAN interface %s: %s\n", opt.ifname,
                 strerror(errno));
         return 2;
@@ -247,21 +227,22 @@ int main(int argc, char **argv)
             opt.ifname, opt.period_us, opt.host_timeout_ms,
             opt.lockstep ? "lockstep (SimTick)" : "real time");
 
-    tx_state_t tx = {.has_pending = false};
+    pcw_runner_t runner;
+    pcw_runner_init(&runner, opt.lockstep ? HOUSEKEEPING_US : opt.period_us);
     pcw_app_state_t last_state = PCW_APP_STATE_BOOT;
     pcw_app_fault_t last_fault = PCW_APP_FAULT_NONE;
     pcw_can_state_t last_bus = PCW_CAN_STATE_ERROR_ACTIVE;
     uint32_t last_rejects = 0u;
-    uint64_t last_report_us = pcw_port_time_us();
+    uint64_t last_report_us = pcw_port_time_us(&port);
     int exit_code = 0;
 
-    (void)pcw_app_step(&app, pcw_port_time_us()); /* BOOT -> IDLE, first telemetry */
-    flush_tx(&app, &tx);
+    (void)pcw_runner_cycle(&runner, &port, &app, NULL); /* BOOT -> IDLE, first telemetry */
     fprintf(stderr, "pcw-fw: ready\n");
 
     for (;;) {
         struct pollfd pfd[3] = {
-            {.fd = pcw_linux_port_fd(), .events = (short)(POLLIN | (tx.has_pending ? POLLOUT : 0))},
+            {.fd = pcw_linux_port_fd(&port),
+             .events = (short)(POLLIN | (pcw_runner_tx_pending(&runner) ? POLLOUT : 0))},
             {.fd = tfd, .events = POLLIN},
             {.fd = sfd, .events = POLLIN},
         };
@@ -289,46 +270,25 @@ int main(int argc, char **argv)
             exit_code = 2;
             break;
         }
-        /* Read everything available; step whenever the ring is half full so a burst of frames
-         * is never dropped for want of draining. */
+        /* Read everything available; run the loop whenever the ring is half full so a burst of
+         * frames is never dropped for want of draining. */
         pcw_can_frame_t f;
         for (;;) {
-            const pcw_status_t st = pcw_linux_port_read(&f);
+            const pcw_status_t st = pcw_linux_port_read(&port, &f);
             if (st == PCW_ERR_NOT_READY) {
                 break;
             }
             if (st == PCW_OK) {
-                (void)pcw_app_rx_push(&app, &f, pcw_port_time_us());
+                (void)pcw_app_rx_push(&app, &f, pcw_port_time_us(&port));
             }
             if (pcw_app_rx_pending(&app) >= PCW_CFG_APP_RX_RING_LEN / 2u) {
-                (void)pcw_app_step(&app, pcw_port_time_us());
-                flush_tx(&app, &tx);
+                (void)pcw_runner_cycle(&runner, &port, &app, NULL);
             }
         }
-        pcw_can_status_t bus;
-        (void)pcw_port_can_status(&bus);
-        (void)pcw_app_set_bus_status(&app, &bus);
+        (void)pcw_runner_cycle(&runner, &port, &app, NULL);
 
-        /* Step until the ring is empty (lockstep: one SimTick per step) and once more for the
-         * clock (free-running: runs the tick when it is due). */
-        uint32_t guard = PCW_CFG_APP_RX_RING_LEN + 1u;
-        do {
-            pcw_app_counters_t before;
-            (void)pcw_app_get_counters(&app, &before);
-            const uint64_t t0 = pcw_port_time_us();
-            (void)pcw_app_step(&app, t0);
-            pcw_app_counters_t after;
-            (void)pcw_app_get_counters(&app, &after);
-            if (after.ticks != before.ticks) {
-                const uint64_t dt = pcw_port_time_us() - t0;
-                (void)pcw_app_report_cycle_time(&app, dt > UINT32_MAX ? UINT32_MAX : (uint32_t)dt);
-                pcw_port_watchdog_kick();
-            }
-            flush_tx(&app, &tx);
-        } while (pcw_app_rx_pending(&app) > 0u && --guard > 0u);
-
-        log_changes(opt.ifname, &app, &last_state, &last_fault, &last_bus);
-        const uint64_t now = pcw_port_time_us();
+        log_changes(opt.ifname, &port, &app, &last_state, &last_fault, &last_bus);
+        const uint64_t now = pcw_port_time_us(&port);
         if (opt.verbose && now - last_report_us >= 1000000u) {
             pcw_app_counters_t c;
             (void)pcw_app_get_counters(&app, &c);
@@ -348,22 +308,19 @@ int main(int argc, char **argv)
     }
 
     /* Zero torque to the drives, then leave: retry a busy socket for a short while. */
-    (void)pcw_app_shutdown(&app);
-    const uint64_t deadline = pcw_port_time_us() + SHUTDOWN_FLUSH_US;
-    do {
-        flush_tx(&app, &tx);
-        if (!tx.has_pending) {
-            break;
-        }
-        struct pollfd p = {.fd = pcw_linux_port_fd(), .events = POLLOUT};
+    const uint64_t deadline = pcw_port_time_us(&port) + SHUTDOWN_FLUSH_US;
+    pcw_status_t down = pcw_runner_shutdown(&runner, &port, &app);
+    while (down != PCW_OK && pcw_port_time_us(&port) < deadline) {
+        struct pollfd p = {.fd = pcw_linux_port_fd(&port), .events = POLLOUT};
         (void)poll(&p, 1, 5);
-    } while (pcw_port_time_us() < deadline);
-    if (tx.has_pending) {
+        down = pcw_runner_shutdown(&runner, &port, &app); /* queues the zero torque again */
+    }
+    if (down != PCW_OK) {
         fprintf(stderr, "pcw-fw: could not send the zero-torque frames before exit\n");
     } else {
         fprintf(stderr, "pcw-fw: zero torque sent, exit\n");
     }
-    pcw_linux_port_close();
+    pcw_linux_port_close(&port);
     close(tfd);
     close(sfd);
     return exit_code;

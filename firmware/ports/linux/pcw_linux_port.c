@@ -13,8 +13,7 @@
  * - vcan has no error counters and generates no error frames: the status stays error-active.
  * - The watchdog kick only counts (there is no hardware watchdog; systemd's WatchdogSec= could be
  *   wired here).
- * State is one file-local struct: the port contract has no context argument by design (a board
- * has one CAN controller); the application and the core keep no such state.
+ * State is the caller's pcw_port_t (pcw-fw keeps one); the application and the core keep none.
  */
 #include "pcw_linux_port.h"
 
@@ -32,19 +31,9 @@
 #include "pcw_linux_canerr.h"
 #include "pcw_port.h"
 
-typedef struct {
-    int fd;
-    int critical_depth;
-    uint64_t watchdog_kicks;
-    pcw_can_status_t status;
-    pcw_linux_port_stats_t stats;
-} linux_port_t;
-
-static linux_port_t s_port = {.fd = -1};
-
-pcw_status_t pcw_linux_port_open(const char *ifname)
+pcw_status_t pcw_linux_port_open(pcw_port_t *port, const char *ifname)
 {
-    if (ifname == NULL || strlen(ifname) >= IFNAMSIZ) {
+    if (port == NULL || ifname == NULL || strlen(ifname) >= IFNAMSIZ) {
         return PCW_ERR_ARG;
     }
     const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
@@ -77,41 +66,45 @@ pcw_status_t pcw_linux_port_open(const char *ifname)
         errno = e;
         return PCW_ERR_NOT_READY;
     }
-    s_port.fd = fd;
-    (void)pcw_linux_canerr_reset(&s_port.status);
+    memset(port, 0, sizeof *port);
+    port->fd = fd;
+    (void)pcw_linux_canerr_reset(&port->status);
     return PCW_OK;
 }
 
-void pcw_linux_port_close(void)
+void pcw_linux_port_close(pcw_port_t *port)
 {
-    if (s_port.fd >= 0) {
-        close(s_port.fd);
+    if (port == NULL) {
+        return;
     }
-    s_port.fd = -1;
-    s_port.status.state = PCW_CAN_STATE_STOPPED;
+    if (port->fd >= 0) {
+        close(port->fd);
+    }
+    port->fd = -1;
+    port->status.state = PCW_CAN_STATE_STOPPED;
 }
 
-int pcw_linux_port_fd(void)
+int pcw_linux_port_fd(const pcw_port_t *port)
 {
-    return s_port.fd;
+    return port == NULL ? -1 : port->fd;
 }
 
-pcw_status_t pcw_linux_port_read(pcw_can_frame_t *frame)
+pcw_status_t pcw_linux_port_read(pcw_port_t *port, pcw_can_frame_t *frame)
 {
-    if (frame == NULL) {
+    if (port == NULL || frame == NULL) {
         return PCW_ERR_ARG;
     }
     struct can_frame cf;
-    const ssize_t n = read(s_port.fd, &cf, sizeof cf);
+    const ssize_t n = read(port->fd, &cf, sizeof cf);
     if (n != (ssize_t)sizeof cf) {
         return PCW_ERR_NOT_READY;
     }
     if ((cf.can_id & CAN_ERR_FLAG) != 0u) {
-        s_port.stats.err_frames++;
-        (void)pcw_linux_canerr_apply(&s_port.status, cf.can_id, cf.data);
+        port->stats.err_frames++;
+        (void)pcw_linux_canerr_apply(&port->status, cf.can_id, cf.data);
         return PCW_ERR_BUSY;
     }
-    s_port.stats.rx_frames++;
+    port->stats.rx_frames++;
     memset(frame, 0, sizeof *frame);
     if ((cf.can_id & CAN_EFF_FLAG) != 0u) {
         frame->id = cf.can_id & CAN_EFF_MASK;
@@ -127,28 +120,29 @@ pcw_status_t pcw_linux_port_read(pcw_can_frame_t *frame)
     return PCW_OK;
 }
 
-void pcw_linux_port_stats(pcw_linux_port_stats_t *out)
+void pcw_linux_port_stats(const pcw_port_t *port, pcw_linux_port_stats_t *out)
 {
-    if (out != NULL) {
-        *out = s_port.stats;
+    if (port != NULL && out != NULL) {
+        *out = port->stats;
     }
 }
 
 /* ---------------------------------------------------------------- pcw_port.h ------------- */
 
-uint64_t pcw_port_time_us(void)
+uint64_t pcw_port_time_us(pcw_port_t *port)
 {
+    (void)port; /* CLOCK_MONOTONIC is the process's, not the socket's */
     struct timespec ts;
     (void)clock_gettime(CLOCK_MONOTONIC, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
 }
 
-pcw_status_t pcw_port_can_send(const pcw_can_frame_t *frame)
+pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 {
-    if (frame == NULL || frame->len > CAN_MAX_DLEN) {
+    if (port == NULL || frame == NULL || frame->len > CAN_MAX_DLEN || frame->bus != 0u) {
         return PCW_ERR_ARG;
     }
-    if (s_port.fd < 0 || s_port.status.state == PCW_CAN_STATE_BUS_OFF) {
+    if (port->fd < 0 || port->status.state == PCW_CAN_STATE_BUS_OFF) {
         return PCW_ERR_NOT_READY;
     }
     struct can_frame cf;
@@ -159,41 +153,45 @@ pcw_status_t pcw_port_can_send(const pcw_can_frame_t *frame)
     }
     cf.len = frame->len;
     memcpy(cf.data, frame->data, frame->len);
-    const ssize_t n = write(s_port.fd, &cf, sizeof cf);
+    const ssize_t n = write(port->fd, &cf, sizeof cf);
     if (n == (ssize_t)sizeof cf) {
-        s_port.stats.tx_frames++;
+        port->stats.tx_frames++;
         return PCW_OK;
     }
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
-        s_port.stats.tx_busy++;
+        port->stats.tx_busy++;
         return PCW_ERR_BUSY;
     }
-    s_port.status.tx_overruns++;
+    port->status.tx_overruns++;
     return PCW_ERR_NOT_READY;
 }
 
-pcw_status_t pcw_port_can_status(pcw_can_status_t *status)
+pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
 {
-    if (status == NULL) {
+    if (port == NULL || status == NULL || bus != 0u) {
         return PCW_ERR_ARG;
     }
-    *status = s_port.status;
+    *status = port->status;
     return PCW_OK;
 }
 
-void pcw_port_critical_enter(void)
+void pcw_port_critical_enter(pcw_port_t *port)
 {
-    s_port.critical_depth++;
-}
-
-void pcw_port_critical_exit(void)
-{
-    if (s_port.critical_depth > 0) {
-        s_port.critical_depth--;
+    if (port != NULL) {
+        port->critical_depth++;
     }
 }
 
-void pcw_port_watchdog_kick(void)
+void pcw_port_critical_exit(pcw_port_t *port)
 {
-    s_port.watchdog_kicks++;
+    if (port != NULL && port->critical_depth > 0) {
+        port->critical_depth--;
+    }
+}
+
+void pcw_port_watchdog_kick(pcw_port_t *port)
+{
+    if (port != NULL) {
+        port->watchdog_kicks++;
+    }
 }

@@ -1,5 +1,5 @@
 /*
- * pcw_linux_port.h - the Linux port's own set-up calls (the contract itself is pcw_port.h).
+ * pcw_linux_port.h - the Linux port: its context and set-up calls (the contract is pcw_port.h).
  */
 #ifndef PCW_LINUX_PORT_H
 #define PCW_LINUX_PORT_H
@@ -7,20 +7,8 @@
 #include <stdint.h>
 
 #include "pcw/pcw_can_types.h"
-#include "pcw/pcw_types.h"
-
-/* Open a non-blocking CAN_RAW socket on ifname with every error class enabled
- * (CAN_RAW_ERR_FILTER = CAN_ERR_MASK). PCW_ERR_NOT_READY (errno kept) if the interface or PF_CAN
- * is missing; PCW_ERR_ARG for a NULL or too long name. */
-pcw_status_t pcw_linux_port_open(const char *ifname);
-void pcw_linux_port_close(void);
-/* The socket, for poll(). -1 when closed. */
-int pcw_linux_port_fd(void);
-
-/* Read one frame without blocking. PCW_OK: *frame holds a data frame; PCW_ERR_BUSY: an error
- * frame was read and folded into the port's CAN status (*frame untouched);
- * PCW_ERR_NOT_READY: nothing to read (EAGAIN) or a read error (errno kept). */
-pcw_status_t pcw_linux_port_read(pcw_can_frame_t *frame);
+#include "pcw/pcw_status.h"
+#include "pcw_port.h"
 
 /* Frames written, refused with EAGAIN/ENOBUFS, and error frames seen. */
 typedef struct {
@@ -29,6 +17,29 @@ typedef struct {
     uint64_t rx_frames;
     uint64_t err_frames;
 } pcw_linux_port_stats_t;
-void pcw_linux_port_stats(pcw_linux_port_stats_t *out);
+
+/* The port's context (one per process: pcw-fw has one CAN socket). */
+struct pcw_port {
+    int fd;
+    int critical_depth;
+    uint64_t watchdog_kicks;
+    pcw_can_status_t status;
+    pcw_linux_port_stats_t stats;
+};
+
+/* Open a non-blocking CAN_RAW socket on ifname with every error class enabled
+ * (CAN_RAW_ERR_FILTER = CAN_ERR_MASK). PCW_ERR_NOT_READY (errno kept) if the interface or PF_CAN
+ * is missing; PCW_ERR_ARG for a NULL port or name, or a too long name. */
+pcw_status_t pcw_linux_port_open(pcw_port_t *port, const char *ifname);
+void pcw_linux_port_close(pcw_port_t *port);
+/* The socket, for poll(). -1 when closed. */
+int pcw_linux_port_fd(const pcw_port_t *port);
+
+/* Read one frame without blocking. PCW_OK: *frame holds a data frame (bus 0); PCW_ERR_BUSY: an
+ * error frame was read and folded into the port's CAN status (*frame untouched);
+ * PCW_ERR_NOT_READY: nothing to read (EAGAIN) or a read error (errno kept). */
+pcw_status_t pcw_linux_port_read(pcw_port_t *port, pcw_can_frame_t *frame);
+
+void pcw_linux_port_stats(const pcw_port_t *port, pcw_linux_port_stats_t *out);
 
 #endif /* PCW_LINUX_PORT_H */

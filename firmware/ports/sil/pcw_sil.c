@@ -1,10 +1,11 @@
 /*
  * pcw_sil.c - the SIL port: the application driven in lockstep from a caller-owned buffer.
  *
- * The board's port implements the context-free pcw_port.h for its one CAN controller; the SIL
- * needs many independent instances in one process, so it does not: it is the port's main loop
- * itself (push, step, pop) over an instance the caller allocates. The application and core code
- * are the very objects the firmware links (same flags), only the driver differs.
+ * Like the board and pcw-fw, the SIL implements pcw_port.h and runs the application through the
+ * one port runner (firmware/port/pcw_runner.c); its pcw_port_t lives inside each instance, so
+ * instances stay independent. Its "CAN controller" is a frame FIFO that pcw_sil_tx_pop() empties;
+ * its clock is the application's lockstep time. The application and core code are the very
+ * objects the firmware links (same flags), only the driver differs.
  */
 #include "pcw_sil.h"
 
@@ -14,14 +15,75 @@
 #include "pcw/pcw_app.h"
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_port.h"
+#include "pcw_runner.h"
 
 #define SIL_MAGIC 0x5053494Cu /* "PSIL" */
+#define SIL_OUT_LEN 64u        /* frames the "controller" holds until pcw_sil_tx_pop() */
+
+/* The SIL's port: a transmit FIFO in place of a CAN controller. */
+struct pcw_port {
+    pcw_can_frame_t out[SIL_OUT_LEN];
+    uint32_t head;
+    uint32_t tail;
+    uint64_t now_us;
+    uint32_t kicks;
+    pcw_can_status_t status;
+};
 
 typedef struct {
     uint32_t magic;
     pcw_e2e_tx_t tick_tx;
+    pcw_port_t port;
+    pcw_runner_t runner;
     pcw_app_t app;
 } sil_t;
+
+/* ---------------------------------------------------------------- pcw_port.h ------------- */
+
+uint64_t pcw_port_time_us(pcw_port_t *port)
+{
+    return port->now_us; /* lockstep: the application ignores it */
+}
+
+pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
+{
+    if (frame == NULL || frame->len > PCW_CAN_MAX_DLEN || frame->bus != 0u) {
+        return PCW_ERR_ARG;
+    }
+    if (port->head - port->tail >= SIL_OUT_LEN) {
+        return PCW_ERR_BUSY;
+    }
+    port->out[port->head % SIL_OUT_LEN] = *frame;
+    port->head++;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
+{
+    if (status == NULL || bus != 0u) {
+        return PCW_ERR_ARG;
+    }
+    *status = port->status;
+    return PCW_OK;
+}
+
+void pcw_port_critical_enter(pcw_port_t *port)
+{
+    (void)port; /* one thread per instance */
+}
+
+void pcw_port_critical_exit(pcw_port_t *port)
+{
+    (void)port;
+}
+
+void pcw_port_watchdog_kick(pcw_port_t *port)
+{
+    port->kicks++;
+}
+
+/* ------------------------------------------------------------------------ SIL API -------- */
 
 _Static_assert(alignof(sil_t) <= 16, "instances must fit malloc/ctypes alignment");
 _Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u),
@@ -75,6 +137,8 @@ int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t ho
         return (int)st;
     }
     (void)pcw_e2e_tx_init(&s->tick_tx);
+    s->port.status.state = PCW_CAN_STATE_ERROR_ACTIVE;
+    pcw_runner_init(&s->runner, 0u);
     s->magic = SIL_MAGIC;
     return PCW_OK;
 }
@@ -93,7 +157,7 @@ int pcw_sil_rx(void *mem, uint32_t id, const uint8_t *data, uint32_t len)
     if (len > 0u) {
         memcpy(f.data, data, len);
     }
-    return (int)pcw_app_rx_push(&s->app, &f, s->app.now_us);
+    return (int)pcw_app_rx_push(&s->app, &f, s->port.now_us);
 }
 
 int pcw_sil_step(void *mem, uint64_t now_us)
@@ -102,7 +166,8 @@ int pcw_sil_step(void *mem, uint64_t now_us)
     if (s == NULL) {
         return PCW_ERR_ARG;
     }
-    return (int)pcw_app_step(&s->app, now_us);
+    (void)now_us; /* lockstep */
+    return (int)pcw_runner_cycle(&s->runner, &s->port, &s->app, NULL);
 }
 
 int pcw_sil_tick(void *mem)
@@ -111,9 +176,13 @@ int pcw_sil_tick(void *mem)
     if (s == NULL) {
         return PCW_ERR_ARG;
     }
+    pcw_app_info_t info;
+    pcw_app_cfg_t cfg;
+    (void)pcw_app_get_info(&s->app, &info);
+    (void)pcw_app_get_cfg(&s->app, &cfg);
     uint8_t buf[8];
     struct pcw_can_sim_tick_t m = {0};
-    m.sim_time = (uint32_t)(s->app.now_us + s->app.cfg.control_period_us);
+    m.sim_time = (uint32_t)(info.now_us + cfg.control_period_us);
     if (pcw_can_sim_tick_pack(buf, &m, sizeof buf) != (int)PCW_CAN_SIM_TICK_LENGTH ||
         pcw_e2e_tx_protect(&s->tick_tx, PCW_CAN_SIM_TICK_FRAME_ID, buf,
                            PCW_CAN_SIM_TICK_LENGTH) != PCW_OK) {
@@ -123,19 +192,15 @@ int pcw_sil_tick(void *mem)
     if (st != PCW_OK) {
         return st;
     }
-    pcw_app_counters_t c;
-    (void)pcw_app_get_counters(&s->app, &c);
-    const uint32_t ticks0 = c.ticks;
-    /* Each step runs at most one cycle; stop when ours ran or the ring is empty (the SimTick
-     * itself may be rejected, e.g. if the caller sent one with the same counter). */
-    for (uint32_t n = 0; n <= PCW_CFG_APP_RX_RING_LEN; n++) {
-        (void)pcw_app_step(&s->app, 0u);
-        (void)pcw_app_get_counters(&s->app, &c);
-        if (pcw_app_rx_pending(&s->app) == 0u) {
-            break;
-        }
+    /* The runner steps until the ring is empty: frames queued before the SimTick first, then
+     * its cycle (the SimTick itself may be rejected, e.g. if the caller sent one with the same
+     * counter). */
+    pcw_runner_report_t rep;
+    const pcw_status_t rc = pcw_runner_cycle(&s->runner, &s->port, &s->app, &rep);
+    if (rc != PCW_OK) {
+        return (int)rc;
     }
-    return c.ticks != ticks0 ? PCW_OK : PCW_ERR_NOT_READY;
+    return rep.ticks > 0u ? PCW_OK : PCW_ERR_NOT_READY;
 }
 
 int pcw_sil_tx_pop(void *mem, uint32_t *id, uint8_t *data, uint32_t *len)
@@ -144,11 +209,15 @@ int pcw_sil_tx_pop(void *mem, uint32_t *id, uint8_t *data, uint32_t *len)
     if (s == NULL || id == NULL || data == NULL || len == NULL) {
         return PCW_ERR_ARG;
     }
-    pcw_can_frame_t f;
-    const pcw_status_t st = pcw_app_tx_pop(&s->app, &f);
-    if (st != PCW_OK) {
-        return (int)st;
+    pcw_port_t *p = &s->port;
+    if (p->head == p->tail) {
+        pcw_runner_flush(&s->runner, p, &s->app); /* what did not fit before */
+        if (p->head == p->tail) {
+            return PCW_ERR_NOT_READY;
+        }
     }
+    const pcw_can_frame_t f = p->out[p->tail % SIL_OUT_LEN];
+    p->tail++;
     *id = f.id;
     *len = f.len;
     memcpy(data, f.data, PCW_CAN_MAX_DLEN);

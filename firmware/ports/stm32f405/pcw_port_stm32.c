@@ -1,39 +1,66 @@
 /*
  * pcw_port_stm32.c - firmware/port/pcw_port.h for the STM32F405 board.
  *
- * Status mapping of pcw_port_can_send (the contract's names -> the core's pcw_status_t):
+ * The board has one clock, one watchdog and one CAN controller in use (CAN1 = bus 0), so its
+ * pcw_port_t carries nothing: the drivers keep their own state (pcw_stm32_*.c). CAN2 would be
+ * bus 1 on the same contract (issue 15).
+ *
+ * Status mapping of pcw_port_can_send (the contract's names -> pcw_status_t):
  * queued -> PCW_OK, TX queue full -> PCW_ERR_BUSY, stopped or bus-off -> PCW_ERR_NOT_READY,
- * bad frame -> PCW_ERR_ARG.
+ * bad frame or bus -> PCW_ERR_ARG.
  */
 #include "pcw_port.h"
 #include "pcw_stm32.h"
 
-uint64_t pcw_port_time_us(void)
+struct pcw_port {
+    uint32_t kicks;
+};
+
+static pcw_port_t s_port;
+
+pcw_port_t *pcw_stm32_port(void)
 {
+    return &s_port;
+}
+
+uint64_t pcw_port_time_us(pcw_port_t *port)
+{
+    (void)port;
     return pcw_stm32_time_us();
 }
 
-pcw_status_t pcw_port_can_send(const pcw_can_frame_t *frame)
+pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 {
+    (void)port;
+    if (frame == NULL || frame->bus != 0u) {
+        return PCW_ERR_ARG;
+    }
     return pcw_stm32_can_send(frame);
 }
 
-pcw_status_t pcw_port_can_status(pcw_can_status_t *status)
+pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
 {
+    (void)port;
+    if (bus != 0u) {
+        return PCW_ERR_ARG;
+    }
     return pcw_stm32_can_status(status);
 }
 
-void pcw_port_critical_enter(void)
+void pcw_port_critical_enter(pcw_port_t *port)
 {
+    (void)port;
     pcw_stm32_critical_enter();
 }
 
-void pcw_port_critical_exit(void)
+void pcw_port_critical_exit(pcw_port_t *port)
 {
+    (void)port;
     pcw_stm32_critical_exit();
 }
 
-void pcw_port_watchdog_kick(void)
+void pcw_port_watchdog_kick(pcw_port_t *port)
 {
+    port->kicks++;
     pcw_stm32_iwdg_kick();
 }

@@ -12,6 +12,7 @@
 
 #include "pcw/pcw_can_types.h"
 #include "pcw/pcw_types.h"
+#include "pcw_port.h"
 
 /* ---- Board configuration (PCW_CFG_* knobs; override with -D) ------------------------------- */
 
@@ -151,6 +152,9 @@ pcw_status_t pcw_stm32_can_send(const pcw_can_frame_t *frame);
 pcw_status_t pcw_stm32_can_status(pcw_can_status_t *status);
 /* Bus-off recovery with back-off; call from the main loop. */
 void pcw_stm32_can_poll(uint64_t now_us);
+
+/* The board's pcw_port_t (pcw_port_stm32.c). */
+pcw_port_t *pcw_stm32_port(void);
 
 /* Provided by the main loop: called from the CAN RX interrupts (one priority level) for every
  * received frame. */

@@ -78,10 +78,10 @@ uint8_t tu_build_command(tu_fx_t *fx, uint8_t *buf, uint8_t cmd, uint8_t scheme,
 uint8_t tu_build_goal(tu_fx_t *fx, uint8_t *buf, float x, float y, float theta, float dur)
 {
     struct pcw_can_host_move_goal_t m = {0};
-    m.x = raw_s(x, 0.001f);
-    m.y = raw_s(y, 0.001f);
-    m.theta = raw_s(theta, 0.001f);
-    m.duration = (uint16_t)lrintf(dur / 0.1f);
+    m.x = raw_s(x, PCW_WIRE_HOST_MOVE_GOAL_X_SCALE);
+    m.y = raw_s(y, PCW_WIRE_HOST_MOVE_GOAL_Y_SCALE);
+    m.theta = raw_s(theta, PCW_WIRE_HOST_MOVE_GOAL_THETA_SCALE);
+    m.duration = (uint16_t)lrintf(dur / PCW_WIRE_HOST_MOVE_GOAL_DURATION_SCALE);
     assert_int_equal(pcw_can_host_move_goal_pack(buf, &m, 8), PCW_CAN_HOST_MOVE_GOAL_LENGTH);
     pcw_e2e_tx_protect(&fx->tx_goal, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf,
                        PCW_CAN_HOST_MOVE_GOAL_LENGTH);
@@ -106,9 +106,10 @@ uint8_t tu_build_param(tu_fx_t *fx, uint8_t *buf, uint8_t op, uint8_t field, uin
 uint8_t tu_build_drive(tu_fx_t *fx, size_t i, uint8_t *buf)
 {
     struct pcw_can_drive1_state_t m = {0};
-    m.steer_angle = raw_s(pcw_kin_wrap_angle(fx->phi[i]), 0.0001f);
-    m.roll_vel = raw_s(fx->qd[2 * i], 0.002f);
-    m.steer_vel = raw_s(fx->qd[2 * i + 1], 0.002f);
+    m.steer_angle =
+        raw_s(pcw_kin_wrap_angle(fx->phi[i]), PCW_WIRE_DRIVE1_STATE_STEER_ANGLE_SCALE);
+    m.roll_vel = raw_s(fx->qd[2 * i], PCW_WIRE_DRIVE1_STATE_ROLL_VEL_SCALE);
+    m.steer_vel = raw_s(fx->qd[2 * i + 1], PCW_WIRE_DRIVE1_STATE_STEER_VEL_SCALE);
     m.drive_status = fx->drive_status[i];
     assert_int_equal(pcw_can_drive1_state_pack(buf, &m, 8), PCW_CAN_DRIVE1_STATE_LENGTH);
     const uint32_t id = PCW_CAN_DRIVE1_STATE_FRAME_ID + (uint32_t)i;
@@ -191,7 +192,7 @@ static void decode(tu_fx_t *fx, const pcw_can_frame_t *f)
         const size_t o = f->id == PCW_CAN_DRIVE_CMD12_FRAME_ID ? 0u : 4u;
         const int16_t raw[4] = {m.torque_roll1, m.torque_steer1, m.torque_roll2, m.torque_steer2};
         for (size_t j = 0; j < 4; j++) {
-            const float t = (float)raw[j] * 0.005f;
+            const float t = (float)raw[j] * PCW_WIRE_DRIVE_CMD12_TORQUE_ROLL1_SCALE;
             fx->last_torque[o + j] = t;
             if (fabsf(t) > fx->max_abs_torque[o + j]) {
                 fx->max_abs_torque[o + j] = fabsf(t);
@@ -228,7 +229,7 @@ static void decode(tu_fx_t *fx, const pcw_can_frame_t *f)
 
 void tu_step(tu_fx_t *fx)
 {
-    assert_int_equal(pcw_app_step(&fx->app, fx->now_us), PCW_OK);
+    assert_int_equal(pcw_app_step(&fx->app, fx->now_us, NULL), PCW_OK);
     pcw_can_frame_t f;
     while (pcw_app_tx_pop(&fx->app, &f) == PCW_OK) {
         decode(fx, &f);
@@ -263,14 +264,14 @@ static void plant_integrate(tu_fx_t *fx, float dt)
 
 void tu_cycle(tu_fx_t *fx)
 {
-    const uint32_t period = fx->app.cfg.control_period_us;
+    const uint32_t period = fx->app.sm.cfg.control_period_us;
     if (fx->plant_on) {
         tu_drive_states(fx);
     }
     if (fx->hb_on && fx->now_us - fx->hb_last_us >= fx->hb_period_us) {
         tu_heartbeat(fx);
     }
-    if (fx->app.cfg.lockstep) {
+    if (fx->app.sm.cfg.lockstep) {
         tu_simtick(fx);
         fx->now_us += period;
         tu_step(fx);

@@ -445,7 +445,7 @@ static void test_app_rx_tx_overflow_counted(void **state)
     /* Nobody pops: drive commands and telemetry pile up until the queue is full. */
     for (int i = 0; i < 40; i++) {
         tu_drive_states(fx);
-        assert_int_equal(pcw_app_step(&fx->app, fx->now_us), PCW_OK);
+        assert_int_equal(pcw_app_step(&fx->app, fx->now_us, NULL), PCW_OK);
         fx->now_us += fx->cfg.control_period_us;
     }
     assert_true(tu_counters(fx).tx_overflows > 0);

@@ -122,7 +122,7 @@ static void test_app_states_enable_refused_when_bus_off(void **state)
     tu_cycles(fx, 3);
     pcw_can_status_t bus = {0};
     bus.state = PCW_CAN_STATE_BUS_OFF;
-    pcw_app_set_bus_status(&fx->app, &bus);
+    pcw_app_set_bus_status(&fx->app, 0u, &bus);
     tu_command(fx, PCW_APP_CMD_ENABLE, 1, 1, 1);
     tu_cycle(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
@@ -557,7 +557,7 @@ static void test_app_states_bus_off_faults(void **state)
     bus.state = PCW_CAN_STATE_BUS_OFF;
     bus.tx_err_cnt = 255;
     bus.bus_off_count = 1;
-    pcw_app_set_bus_status(&fx->app, &bus);
+    pcw_app_set_bus_status(&fx->app, 0u, &bus);
     tu_cycle(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);
     assert_int_equal(tu_fault(fx), PCW_APP_FAULT_BUS_OFF);

@@ -13,6 +13,7 @@
 
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_wire.h"
 #include "pcw_sil.h"
 
 typedef struct {

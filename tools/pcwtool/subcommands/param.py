@@ -14,7 +14,6 @@ import time
 
 from pcwtool.args import add_session_args
 
-REQUEST_GAP_S = 0.02  # HostParamRequest's GenMsgDelayTime
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +59,8 @@ def _core_descriptors() -> list[Descriptor] | None:
 
 
 class ParamClient:
-    """Request/response over a Session, one request in flight, paced at REQUEST_GAP_S."""
+    """Request/response over a Session, one request in flight, paced at HostParamRequest's
+    minimum gap (the DBC's GenMsgDelayTime)."""
 
     def __init__(self, session, timeout: float) -> None:
         self.session = session
@@ -71,7 +71,9 @@ class ParamClient:
         from pcwtool.common import choice_name
         from pcwtool.errors import CommandFailed, NoResponse
 
-        gap = self._last + REQUEST_GAP_S - time.monotonic()
+        import pcwproto
+
+        gap = self._last + pcwproto.min_gap_s("HostParamRequest") - time.monotonic()
         if gap > 0:
             time.sleep(gap)
         s = self.session

@@ -2,17 +2,24 @@
  * pcw_app.h - the controller board's CAN application: a pure CAN node.
  *
  * No I/O, no clock, no heap, no globals: every byte of state is in the caller-owned pcw_app_t and
- * time is passed in. A port drives it (see firmware/port/pcw_port.h):
+ * time is passed in. Data flows one way through three layers (firmware/app/README.md):
+ *
+ *     frame --RX gate (pcw_app_rx.c)--> event --state machine (pcw_app_sm.c)--> snapshot
+ *           --TX (pcw_app_tx.c)--> frames
+ *
+ * The RX gate only decodes and checks (it never changes the state machine or sends); the state
+ * machine applies events and the control tick; TX packs frames from a const snapshot and never
+ * reads anything else. A port drives it through the one port runner (firmware/port/pcw_runner.h):
  *
  *     pcw_app_init(&app, &cfg);
  *     rx path (ISR-safe):  pcw_app_rx_push(&app, &frame, now_us);
- *     main loop:           pcw_app_set_bus_status(&app, &bus);
- *                          pcw_app_step(&app, now_us);
- *                          while (pcw_app_tx_pop(&app, &frame) == PCW_OK) send(frame);
+ *     main loop:           pcw_runner_cycle(&runner, port, &app);
  *
  * The state machine, fault codes, reject reasons, timing and the parameter service are documented
- * in firmware/app/README.md; protocol/pcw.dbc defines every frame. The numeric values of the
- * state, fault, goal-status and parameter-result enums are the DBC's value tables.
+ * in firmware/app/README.md; protocol/pcw.dbc defines every frame, and every wire number used
+ * here comes from it (build/gen/pcw_can.h from cantools, build/gen/pcw_wire.h from
+ * protocol/gen_wire.py). The numeric values of the state, fault, goal-status, command and
+ * parameter enums are the DBC's value tables (the cantools _CHOICE macros).
  */
 #ifndef PCW_APP_H
 #define PCW_APP_H
@@ -26,14 +33,16 @@
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_traj.h"
 #include "pcw/pcw_types.h"
+#include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_wire.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 #define PCW_APP_FW_MAJOR 0u
-#define PCW_APP_FW_MINOR 1u
+#define PCW_APP_FW_MINOR 2u
 #define PCW_APP_FW_PATCH 0u
 
 /* Frames taken from the RX ring per pcw_app_step() call (bounded work). */
@@ -44,31 +53,34 @@ extern "C" {
 /* TX slots kept free for the two DriveCmd frames: telemetry never starves the drives. */
 #define PCW_APP_TX_RESERVE 2u
 
+/* Parameter responses one step can produce (more requests in one step are counted unanswered). */
+#define PCW_APP_PARAM_OUTBOX 4u
+
 /* CtrlStatus.State */
 typedef enum {
-    PCW_APP_STATE_BOOT = 0,
-    PCW_APP_STATE_IDLE = 1,
-    PCW_APP_STATE_ENABLED = 2,
-    PCW_APP_STATE_MOVING = 3,
-    PCW_APP_STATE_STOPPING = 4,
-    PCW_APP_STATE_FAULT = 5,
-    PCW_APP_STATE_ESTOP = 6
+    PCW_APP_STATE_BOOT = PCW_CAN_CTRL_STATUS_STATE_BOOT_CHOICE,
+    PCW_APP_STATE_IDLE = PCW_CAN_CTRL_STATUS_STATE_IDLE_CHOICE,
+    PCW_APP_STATE_ENABLED = PCW_CAN_CTRL_STATUS_STATE_ENABLED_CHOICE,
+    PCW_APP_STATE_MOVING = PCW_CAN_CTRL_STATUS_STATE_MOVING_CHOICE,
+    PCW_APP_STATE_STOPPING = PCW_CAN_CTRL_STATUS_STATE_STOPPING_CHOICE,
+    PCW_APP_STATE_FAULT = PCW_CAN_CTRL_STATUS_STATE_FAULT_CHOICE,
+    PCW_APP_STATE_ESTOP = PCW_CAN_CTRL_STATUS_STATE_ESTOP_CHOICE
 } pcw_app_state_t;
 
 /* CtrlStatus.FaultCode (one table: firmware/app/README.md) */
 typedef enum {
-    PCW_APP_FAULT_NONE = 0,
-    PCW_APP_FAULT_HOST_TIMEOUT = 1,
-    PCW_APP_FAULT_DRIVE_TIMEOUT = 2,
-    PCW_APP_FAULT_DRIVE_FAULT = 3,
-    PCW_APP_FAULT_DRIVE_DISABLED = 4,
-    PCW_APP_FAULT_ESTOP = 5,
-    PCW_APP_FAULT_NUMERIC = 6,
-    PCW_APP_FAULT_TRACKING = 7,
-    PCW_APP_FAULT_OVERRUN = 8,
-    PCW_APP_FAULT_BUS_OFF = 9,
-    PCW_APP_FAULT_PARAMS_INVALID = 10,
-    PCW_APP_FAULT_INTERNAL = 11
+    PCW_APP_FAULT_NONE = PCW_CAN_CTRL_STATUS_FAULT_CODE_NONE_CHOICE,
+    PCW_APP_FAULT_HOST_TIMEOUT = PCW_CAN_CTRL_STATUS_FAULT_CODE_HOST_TIMEOUT_CHOICE,
+    PCW_APP_FAULT_DRIVE_TIMEOUT = PCW_CAN_CTRL_STATUS_FAULT_CODE_DRIVE_TIMEOUT_CHOICE,
+    PCW_APP_FAULT_DRIVE_FAULT = PCW_CAN_CTRL_STATUS_FAULT_CODE_DRIVE_FAULT_CHOICE,
+    PCW_APP_FAULT_DRIVE_DISABLED = PCW_CAN_CTRL_STATUS_FAULT_CODE_DRIVE_DISABLED_CHOICE,
+    PCW_APP_FAULT_ESTOP = PCW_CAN_CTRL_STATUS_FAULT_CODE_ESTOP_CHOICE,
+    PCW_APP_FAULT_NUMERIC = PCW_CAN_CTRL_STATUS_FAULT_CODE_NUMERIC_CHOICE,
+    PCW_APP_FAULT_TRACKING = PCW_CAN_CTRL_STATUS_FAULT_CODE_TRACKING_CHOICE,
+    PCW_APP_FAULT_OVERRUN = PCW_CAN_CTRL_STATUS_FAULT_CODE_OVERRUN_CHOICE,
+    PCW_APP_FAULT_BUS_OFF = PCW_CAN_CTRL_STATUS_FAULT_CODE_BUS_OFF_CHOICE,
+    PCW_APP_FAULT_PARAMS_INVALID = PCW_CAN_CTRL_STATUS_FAULT_CODE_PARAMS_INVALID_CHOICE,
+    PCW_APP_FAULT_INTERNAL = PCW_CAN_CTRL_STATUS_FAULT_CODE_INTERNAL_CHOICE
 } pcw_app_fault_t;
 
 /* Why a received frame was rejected. The CtrlDiag pages carry NONFINITE inside RejOutOfRange. */
@@ -80,53 +92,57 @@ typedef enum {
     PCW_APP_REJ_OUT_OF_RANGE = 4,
     PCW_APP_REJ_NONFINITE = 5,
     PCW_APP_REJ_NOT_ALLOWED = 6, /* valid frame, but not allowed in the current state/mode */
-    PCW_APP_REJ_COUNT = 7
+    PCW_APP_REJ_COUNT = 7,
+    PCW_APP_REJ_NONE = PCW_APP_REJ_COUNT /* not a reason: the frame was accepted */
 } pcw_app_reject_t;
 
 /* CtrlStatus.GoalStatus */
 typedef enum {
-    PCW_APP_GOAL_NONE = 0,
-    PCW_APP_GOAL_ACCEPTED = 1,        /* planning, or planned with the requested/shortest T */
-    PCW_APP_GOAL_STRETCHED = 2,       /* requested T unsafe: stretched to the shortest safe T */
-    PCW_APP_GOAL_DONE = 3,
-    PCW_APP_GOAL_REJECTED_UNSAFE = 4, /* planner: infeasible, or unsafe T with stretching off */
-    PCW_APP_GOAL_REJECTED_STATE = 5,  /* not ENABLED, or a goal is already being planned/run */
-    PCW_APP_GOAL_ABORTED = 6          /* DISABLE, ESTOP, fault or host loss before the end */
+    PCW_APP_GOAL_NONE = PCW_CAN_CTRL_STATUS_GOAL_STATUS_NONE_CHOICE,
+    PCW_APP_GOAL_ACCEPTED = PCW_CAN_CTRL_STATUS_GOAL_STATUS_ACCEPTED_CHOICE,
+    PCW_APP_GOAL_STRETCHED = PCW_CAN_CTRL_STATUS_GOAL_STATUS_STRETCHED_CHOICE,
+    PCW_APP_GOAL_DONE = PCW_CAN_CTRL_STATUS_GOAL_STATUS_DONE_CHOICE,
+    PCW_APP_GOAL_REJECTED_UNSAFE = PCW_CAN_CTRL_STATUS_GOAL_STATUS_REJECTED_UNSAFE_CHOICE,
+    PCW_APP_GOAL_REJECTED_STATE = PCW_CAN_CTRL_STATUS_GOAL_STATUS_REJECTED_STATE_CHOICE,
+    PCW_APP_GOAL_ABORTED = PCW_CAN_CTRL_STATUS_GOAL_STATUS_ABORTED_CHOICE
 } pcw_app_goal_status_t;
 
 /* HostCommand.Command */
 typedef enum {
-    PCW_APP_CMD_NOP = 0,
-    PCW_APP_CMD_ENABLE = 1,
-    PCW_APP_CMD_DISABLE = 2,
-    PCW_APP_CMD_ESTOP = 3,
-    PCW_APP_CMD_CLEAR_FAULT = 4,
-    PCW_APP_CMD_RESET_POSE = 5
+    PCW_APP_CMD_NOP = PCW_CAN_HOST_COMMAND_COMMAND_NOP_CHOICE,
+    PCW_APP_CMD_ENABLE = PCW_CAN_HOST_COMMAND_COMMAND_ENABLE_CHOICE,
+    PCW_APP_CMD_DISABLE = PCW_CAN_HOST_COMMAND_COMMAND_DISABLE_CHOICE,
+    PCW_APP_CMD_ESTOP = PCW_CAN_HOST_COMMAND_COMMAND_ESTOP_CHOICE,
+    PCW_APP_CMD_CLEAR_FAULT = PCW_CAN_HOST_COMMAND_COMMAND_CLEAR_FAULT_CHOICE,
+    PCW_APP_CMD_RESET_POSE = PCW_CAN_HOST_COMMAND_COMMAND_RESET_POSE_CHOICE
 } pcw_app_cmd_t;
 
-/* HostParamRequest.Op and CtrlParamResponse.Result */
+/* HostParamRequest.Op, .Field and CtrlParamResponse.Result */
 typedef enum {
-    PCW_APP_PARAM_OP_GET = 0,
-    PCW_APP_PARAM_OP_SET = 1,
-    PCW_APP_PARAM_OP_DESCRIBE = 2,
-    PCW_APP_PARAM_OP_COUNT = 3
+    PCW_APP_PARAM_OP_GET = PCW_CAN_HOST_PARAM_REQUEST_OP_GET_CHOICE,
+    PCW_APP_PARAM_OP_SET = PCW_CAN_HOST_PARAM_REQUEST_OP_SET_CHOICE,
+    PCW_APP_PARAM_OP_DESCRIBE = PCW_CAN_HOST_PARAM_REQUEST_OP_DESCRIBE_CHOICE,
+    PCW_APP_PARAM_OP_COUNT = PCW_CAN_HOST_PARAM_REQUEST_OP_COUNT_CHOICE
 } pcw_app_param_op_t;
 
 typedef enum {
-    PCW_APP_PARAM_FIELD_VALUE = 0,
-    PCW_APP_PARAM_FIELD_MIN = 1,
-    PCW_APP_PARAM_FIELD_MAX = 2,
-    PCW_APP_PARAM_FIELD_DEFAULT = 3
+    PCW_APP_PARAM_FIELD_VALUE = PCW_CAN_HOST_PARAM_REQUEST_FIELD_VALUE_CHOICE,
+    PCW_APP_PARAM_FIELD_MIN = PCW_CAN_HOST_PARAM_REQUEST_FIELD_MIN_CHOICE,
+    PCW_APP_PARAM_FIELD_MAX = PCW_CAN_HOST_PARAM_REQUEST_FIELD_MAX_CHOICE,
+    PCW_APP_PARAM_FIELD_DEFAULT = PCW_CAN_HOST_PARAM_REQUEST_FIELD_DEFAULT_CHOICE
 } pcw_app_param_field_t;
 
 typedef enum {
-    PCW_APP_PARAM_OK = 0,
-    PCW_APP_PARAM_BAD_INDEX = 1,
-    PCW_APP_PARAM_BAD_VALUE = 2,      /* non-finite, outside the descriptor range, not integral */
-    PCW_APP_PARAM_REJECTED_STATE = 3, /* SET outside IDLE */
-    PCW_APP_PARAM_INVALID_SET = 4,    /* the value is fine alone, the whole set is not */
-    PCW_APP_PARAM_BAD_OP = 5,
-    PCW_APP_PARAM_BUSY = 6
+    PCW_APP_PARAM_OK = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_OK_CHOICE,
+    PCW_APP_PARAM_BAD_INDEX = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BAD_INDEX_CHOICE,
+    /* non-finite, outside the descriptor range, not integral */
+    PCW_APP_PARAM_BAD_VALUE = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BAD_VALUE_CHOICE,
+    /* SET outside IDLE */
+    PCW_APP_PARAM_REJECTED_STATE = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_REJECTED_STATE_CHOICE,
+    /* the value is fine alone, the whole set is not */
+    PCW_APP_PARAM_INVALID_SET = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_INVALID_SET_CHOICE,
+    PCW_APP_PARAM_BAD_OP = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BAD_OP_CHOICE,
+    PCW_APP_PARAM_BUSY = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BUSY_CHOICE
 } pcw_app_param_result_t;
 
 /*
@@ -216,26 +232,33 @@ typedef struct {
     uint32_t torque_clamps;  /* joint torques clamped to the actuator limit before sending */
 } pcw_app_counters_t;
 
-/* All state of the application. Treat as opaque; read it through the accessors below. */
+/* ---- the three layers' state (treat as opaque; firmware/app/src/pcw_app_internal.h) ---- */
+
+/* RX gate: per-stream reception state only (it knows nothing of the state machine). */
+typedef struct {
+    pcw_e2e_rx_t e2e[PCW_APP_RX_STREAMS];
+    uint64_t last_us[PCW_APP_RX_STREAMS]; /* last frame of each stream that moved its counter */
+    bool seen[PCW_APP_RX_STREAMS];
+    uint8_t max_jump;                     /* the counter_max_jump the receivers are set up with */
+} pcw_app_rx_t;
+
+/* One parameter-service answer, queued by the state machine for TX. */
+typedef struct {
+    uint8_t op;
+    uint8_t field;
+    uint8_t index;
+    uint8_t result;
+    float value;
+} pcw_app_param_resp_t;
+
+/* State machine, control and parameter service. */
 typedef struct {
     pcw_app_cfg_t cfg;
     pcw_params_t params;
     pcw_app_state_t state;
     pcw_app_fault_t fault;
-    bool initialised;
 
-    pcw_app_rx_ring_t rx;
-    pcw_app_tx_queue_t tx;
-
-    uint64_t now_us;       /* application time: last step's now_us, or SimTick time */
-    uint64_t next_tick_us; /* free-running mode: when the next tick is due */
-    uint64_t tlm_due_us[PCW_APP_TLM_COUNT];
-    uint8_t diag_page;
-
-    /* inputs */
-    pcw_e2e_rx_t e2e_rx[PCW_APP_RX_STREAMS];
-    uint64_t stream_rx_us[PCW_APP_RX_STREAMS]; /* last accepted frame of each stream */
-    bool stream_seen[PCW_APP_RX_STREAMS];
+    /* inputs, as the applied events left them */
     bool host_seen;
     uint64_t host_last_us; /* last valid HostHeartbeat */
     pcw_app_drive_t drive[4];
@@ -249,7 +272,7 @@ typedef struct {
     bool out_valid;      /* out holds the last successful step */
     pcw_ctrl_ref_t ref;
     pcw_vec3_t hold;     /* reference pose while ENABLED */
-    float torque[8];     /* last torques queued to the drives, qa order */
+    float torque[8];     /* torques for the drives, qa order */
 
     /* moves */
     pcw_traj_planner_t planner;
@@ -263,10 +286,48 @@ typedef struct {
     uint8_t move_counter;  /* the goal being planned or run */
     pcw_app_stop_t stop;
 
-    /* outputs */
-    pcw_e2e_tx_t e2e_tx[PCW_APP_TX_STREAMS];
-    pcw_app_counters_t cnt;
+    uint32_t torque_clamps;
+    uint32_t param_unanswered; /* requests whose answer did not fit the outbox */
+
+    /* what this step asks TX to send besides the cyclic frames (cleared by each step) */
+    pcw_app_param_resp_t param_out[PCW_APP_PARAM_OUTBOX];
+    uint8_t n_param_out;
+    bool drive_now;        /* DriveCmd12/34 now, not only at the next tick (ESTOP, DISABLE) */
+    bool period_changed;   /* the control period was set through the parameter service */
+} pcw_app_sm_t;
+
+/* TX: E2E senders and the telemetry schedule. */
+typedef struct {
+    pcw_e2e_tx_t e2e[PCW_APP_TX_STREAMS];
+    uint64_t tlm_due_us[PCW_APP_TLM_COUNT];
+    uint8_t diag_page;
+    uint32_t dropped; /* frames not queued (TX queue full) */
+} pcw_app_tx_t;
+
+/* All state of the application. Treat as opaque; read it through the accessors below. */
+typedef struct {
+    bool initialised;
+    bool booted;
+    uint64_t now_us;       /* application time: last step's now_us, or SimTick time */
+    uint64_t next_tick_us; /* free-running mode: when the next tick is due */
+
+    pcw_app_rx_ring_t rx_ring;
+    pcw_app_tx_queue_t tx_queue;
+
+    pcw_app_rx_t rx;
+    pcw_app_sm_t sm;
+    pcw_app_tx_t tx;
+
+    pcw_app_counters_t cnt; /* the glue's counters (rejects, accepted, timing) */
 } pcw_app_t;
+
+/* What one pcw_app_step() did, for the port runner (no need to diff counters). */
+typedef struct {
+    bool tick_ran;         /* a control cycle ran in this step */
+    uint32_t period_us;    /* the control period now in force */
+    uint64_t next_tick_us; /* free-running: when the next control cycle is due (0 in lockstep) */
+    uint32_t rx_pending;   /* frames left in the RX ring (lockstep: after a SimTick) */
+} pcw_app_step_result_t;
 
 /* Read-only snapshot of the state for tools and tests. */
 typedef struct {
@@ -313,17 +374,19 @@ pcw_status_t pcw_app_rx_push(pcw_app_t *app, const pcw_can_frame_t *frame, uint6
 /* Frames waiting in the RX ring. */
 uint32_t pcw_app_rx_pending(const pcw_app_t *app);
 
-/* Drain up to PCW_CFG_APP_RX_BUDGET frames, run the control tick when due (free-running: when
- * now_us reaches the next tick; lockstep: on a SimTick, at most one per call, the remaining frames
- * stay queued), queue the drive commands and the telemetry that is due. now_us must not go
- * backwards (a smaller value is treated as the previous one). */
-pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us);
+/* Drain up to PCW_CFG_APP_RX_BUDGET frames through the RX gate into the state machine, run the
+ * control tick when due (free-running: when now_us reaches the next tick; lockstep: on a SimTick,
+ * at most one per call, the remaining frames stay queued), then let TX queue the drive commands,
+ * the answers and the telemetry that is due. now_us must not go backwards (a smaller value is
+ * treated as the previous one). *result (may be NULL) says whether a tick ran. */
+pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us, pcw_app_step_result_t *result);
 
 /* Take the next frame to send. PCW_ERR_NOT_READY when the queue is empty. */
 pcw_status_t pcw_app_tx_pop(pcw_app_t *app, pcw_can_frame_t *frame);
 
-/* The port's view of the CAN controller (reported in CtrlDiag; bus-off while driving faults). */
-pcw_status_t pcw_app_set_bus_status(pcw_app_t *app, const pcw_can_status_t *status);
+/* The port's view of CAN controller `bus` (0: the protocol bus; reported in CtrlDiag; bus-off
+ * while driving faults). PCW_ERR_ARG for NULL or a bus the application does not have. */
+pcw_status_t pcw_app_set_bus_status(pcw_app_t *app, uint8_t bus, const pcw_can_status_t *status);
 
 /* The port's measurement of one step's execution time (CtrlDiag timing page). */
 pcw_status_t pcw_app_report_cycle_time(pcw_app_t *app, uint32_t cycle_us);

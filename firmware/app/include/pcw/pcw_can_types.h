@@ -27,10 +27,15 @@ extern "C" {
 /* Largest 11-bit identifier. */
 #define PCW_CAN_STD_ID_MAX 0x7FFu
 
+/* CAN controllers the application uses: 0 is the protocol bus (host, drives, simulator). A
+ * second bus (e.g. for CANopen drives, issue 15) gets the next index; frames carry theirs. */
+#define PCW_CAN_BUSES 1u
+
 typedef struct {
     uint32_t id;                     /* 11-bit (or 29-bit with PCW_CAN_FLAG_EXT) identifier */
     uint8_t len;                     /* payload length, 0..8 */
     uint8_t flags;                   /* PCW_CAN_FLAG_* */
+    uint8_t bus;                     /* which controller it came in on / goes out on, 0.. */
     uint8_t data[PCW_CAN_MAX_DLEN];  /* payload; bytes at and past len are don't-care */
 } pcw_can_frame_t;
 

@@ -1,5 +1,5 @@
 /*
- * pcw_types.h - status codes and fixed-size vector/matrix types of the control core.
+ * pcw_types.h - fixed-size vector/matrix types of the control core (and pcw_status.h).
  *
  * All matrices are row-major C arrays inside structs so they can be copied by assignment and
  * passed by pointer without decay surprises. Dimensions are in the type name:
@@ -13,25 +13,13 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "pcw/pcw_status.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* Result of every fallible core function. PCW_OK is 0; every error is distinct and stable
- * (the values go into CAN fault codes and logs: append, never renumber). */
-typedef enum {
-    PCW_OK = 0,
-    PCW_ERR_ARG = 1,        /* NULL pointer, unknown enum value, bad index */
-    PCW_ERR_NONFINITE = 2,  /* NaN or infinity in an input */
-    PCW_ERR_RANGE = 3,      /* a finite value outside its documented range */
-    PCW_ERR_SINGULAR = 4,   /* a matrix is singular to the documented tolerance */
-    PCW_ERR_INFEASIBLE = 5, /* no solution meets the constraints (e.g. planner limits) */
-    PCW_ERR_BUSY = 6,       /* an iterative job is running; finish or abort it first */
-    PCW_ERR_NOT_READY = 7,  /* a result was asked for before it exists */
-    PCW_ERR_INVALID_PARAMS = 8 /* the parameter set fails pcw_params_validate() */
-} pcw_status_t;
-
-#define PCW_STATUS_COUNT 9
+/* pcw_status_t and PCW_STATUS_COUNT: firmware/base (shared with the protocol layer). */
 
 /* Short constant name of a status ("PCW_OK", "PCW_ERR_RANGE", ...); "PCW_ERR_?" if unknown. */
 const char *pcw_status_str(pcw_status_t status);
