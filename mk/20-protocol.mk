@@ -14,6 +14,8 @@ PROTO_GEN_H    := $(PROTO_GEN_DIR)/pcw_can.h
 PROTO_WIRE_H   := $(PROTO_GEN_DIR)/pcw_wire.h
 PROTO_E2E_SRC  := protocol/c/pcw_e2e.c
 PROTO_E2E_HDR  := protocol/c/pcw_e2e.h
+PROTO_FRESH_SRC := protocol/c/pcw_fresh.c
+PROTO_FRESH_HDR := protocol/c/pcw_fresh.h
 # pcw_status_t comes from the base layer (firmware/base), not from the core.
 PROTO_INC      := -Iprotocol/c -I$(PROTO_GEN_DIR) $(BASE_INC)
 PROTO_HOST_DIR := $(BUILD)/host/protocol
@@ -35,7 +37,8 @@ ALL_TARGETS += protocol
 TEST_STEPS  += test-protocol
 test-python: $(PROTO_SO) $(PROTO_WIRE_H)
 
-protocol: $(PROTO_SO) $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_WIRE_H)
+protocol: $(PROTO_SO) $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o \
+          $(PROTO_HOST_DIR)/pcw_fresh.o $(PROTO_WIRE_H)
 protocol-gen: $(PROTO_GEN_C) $(PROTO_GEN_H) $(PROTO_WIRE_H)
 
 $(PROTO_GEN_C) $(PROTO_GEN_H) &: $(PROTO_DBC) | $(VENV_STAMP)
@@ -56,7 +59,11 @@ $(PROTO_HOST_DIR)/pcw_e2e.o: $(PROTO_E2E_SRC) $(PROTO_E2E_HDR) $(BASE_HDR)
 	@mkdir -p $(@D)
 	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -c $< -o $@
 
-$(PROTO_SO): $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o
+$(PROTO_HOST_DIR)/pcw_fresh.o: $(PROTO_FRESH_SRC) $(PROTO_FRESH_HDR) $(PROTO_E2E_HDR) $(BASE_HDR)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -c $< -o $@
+
+$(PROTO_SO): $(PROTO_HOST_DIR)/pcw_can.o $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_HOST_DIR)/pcw_fresh.o
 	@mkdir -p $(@D)
 	$(HOSTCC) -shared -o $@ $^ -lm
 
@@ -68,7 +75,11 @@ $(PROTO_ARM_DIR)/pcw_e2e.o: $(PROTO_E2E_SRC) $(PROTO_E2E_HDR)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(PROTO_ARM_FLAGS) $(PROTO_INC) -c $< -o $@
 
-protocol-arm: $(PROTO_ARM_DIR)/pcw_can.o $(PROTO_ARM_DIR)/pcw_e2e.o
+$(PROTO_ARM_DIR)/pcw_fresh.o: $(PROTO_FRESH_SRC) $(PROTO_FRESH_HDR) $(PROTO_E2E_HDR)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(PROTO_ARM_FLAGS) $(PROTO_INC) -c $< -o $@
+
+protocol-arm: $(PROTO_ARM_DIR)/pcw_can.o $(PROTO_ARM_DIR)/pcw_e2e.o $(PROTO_ARM_DIR)/pcw_fresh.o
 
 $(PROTO_TEST_BIN): tests/c/protocol/test_e2e.c $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_E2E_HDR)
 	@mkdir -p $(@D)

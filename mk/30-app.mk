@@ -14,9 +14,11 @@ APP_INC      := -Ifirmware/app/include -Ifirmware/core/include $(BASE_INC) -Ipro
 APP_OBJDIR   := $(BUILD)/host/app
 APP_OBJ      := $(patsubst firmware/app/src/%.c,$(APP_OBJDIR)/%.o,$(APP_SRC))
 APP_LIB      := $(BUILD)/host/libpcw_app.a
-APP_PROTO_OBJ := $(BUILD)/host/protocol/pcw_can.o $(BUILD)/host/protocol/pcw_e2e.o
+APP_PROTO_OBJ := $(BUILD)/host/protocol/pcw_can.o $(BUILD)/host/protocol/pcw_e2e.o \
+                 $(BUILD)/host/protocol/pcw_fresh.o
 APP_CORE_LIB := $(BUILD)/host/libpcw_core.a
 APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h protocol/c/pcw_e2e.h \
+                protocol/c/pcw_fresh.h \
                 $(wildcard firmware/core/include/pcw/*.h) $(BASE_HDR)
 
 # The one port runner (firmware/port/pcw_runner.c), linked by pcw-fw and the SIL library alike
@@ -56,7 +58,8 @@ APP_SAN_DIR  := $(BUILD)/host-san/app
 APP_SAN_CORE_SRC := $(sort $(wildcard firmware/core/src/*.c))
 APP_SAN_OBJ  := $(patsubst firmware/app/src/%.c,$(APP_SAN_DIR)/app/%.o,$(APP_SRC)) \
                 $(patsubst firmware/core/src/%.c,$(APP_SAN_DIR)/core/%.o,$(APP_SAN_CORE_SRC)) \
-                $(APP_SAN_DIR)/protocol/pcw_can.o $(APP_SAN_DIR)/protocol/pcw_e2e.o
+                $(APP_SAN_DIR)/protocol/pcw_can.o $(APP_SAN_DIR)/protocol/pcw_e2e.o \
+                $(APP_SAN_DIR)/protocol/pcw_fresh.o
 APP_SAN_BIN  := $(patsubst $(APP_TEST_DIR)/%.c,$(APP_SAN_DIR)/tests/%,$(APP_TEST_SRC))
 
 APP_PUR_DIR  := $(BUILD)/host/app-purity
@@ -139,6 +142,10 @@ $(APP_SAN_DIR)/core/%.o: firmware/core/src/%.c $(wildcard firmware/core/include/
 	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) -Ifirmware/core/include $(BASE_INC) -c $< -o $@
 
 $(APP_SAN_DIR)/protocol/pcw_can.o: $(BUILD)/gen/pcw_can.c $(BUILD)/gen/pcw_can.h
+	@mkdir -p $(@D)
+	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) $(APP_INC) -c $< -o $@
+
+$(APP_SAN_DIR)/protocol/pcw_fresh.o: protocol/c/pcw_fresh.c protocol/c/pcw_fresh.h protocol/c/pcw_e2e.h
 	@mkdir -p $(@D)
 	$(HOSTCC) $(CWARN) -O1 -g $(APP_SAN_FLAGS) $(APP_INC) -c $< -o $@
 

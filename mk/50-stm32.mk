@@ -39,7 +39,7 @@ STM_HEAP_RE := malloc|free|calloc|realloc|_sbrk|_sbrk_r|_malloc_r|_free_r|_callo
 
 STM_CORE_SRC  := $(wildcard firmware/core/src/*.c)
 STM_APP_SRC   := $(wildcard firmware/app/src/*.c)
-STM_PROTO_SRC := $(BUILD)/gen/pcw_can.c protocol/c/pcw_e2e.c
+STM_PROTO_SRC := $(BUILD)/gen/pcw_can.c protocol/c/pcw_e2e.c protocol/c/pcw_fresh.c
 # The main loop needs the application's API; until it exists only the objects are built.
 STM_HAVE_APP  := $(wildcard firmware/app/include/pcw/pcw_app.h)
 STM_PORT_SRC  := $(filter-out $(if $(STM_HAVE_APP),,$(STM_DIR)/main.c),$(wildcard $(STM_DIR)/*.c))
@@ -224,6 +224,7 @@ $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) 
 
 # The application with the core and the protocol code: the firmware's objects minus the board.
 STM_APP_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_APP_SRC)) $(STM_OUT)/obj/gen/pcw_can.o \
+               $(STM_OUT)/obj/protocol/c/pcw_fresh.o \
                $(STM_OUT)/obj/protocol/c/pcw_e2e.o
 $(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
 $(TGT_OUT)/test_app_m4.elf: $(TGT_OUT)/obj/test_app_m4.o $(TGT_OUT)/obj/tgt_check.o $(TGT_RT_OBJ) \

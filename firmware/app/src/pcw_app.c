@@ -24,7 +24,7 @@ pcw_status_t pcw_app_init_with_params(pcw_app_t *app, const pcw_app_cfg_t *cfg,
     if (app == NULL || cfg == NULL || params == NULL) {
         return PCW_ERR_ARG;
     }
-    pcw_status_t st = pcw_app_validate_all(cfg, params, NULL);
+    pcw_status_t st = pcw_app_validate_all(cfg, params, NULL, NULL);
     if (st != PCW_OK) {
         return st;
     }
@@ -111,6 +111,11 @@ static pcw_app_rx_view_t rx_view(const pcw_app_t *app)
     v.host_timeout_us = c->host_timeout_us;
     v.drive_timeout_us = (uint64_t)c->drive_timeout_cycles * c->control_period_us;
     v.counter_max_jump = (uint8_t)c->counter_max_jump;
+    v.boot_nonce = c->boot_nonce;
+    v.session_open = app->sm.session.open;
+    v.key.boot_nonce = c->boot_nonce;
+    v.key.seq = app->sm.session.seq;
+    v.key.host_nonce = app->sm.session.host_nonce;
     return v;
 }
 
@@ -170,6 +175,14 @@ static void snapshot(const pcw_app_t *app, bool tick, pcw_app_snapshot_t *s)
     s->lockstep = sm->cfg.lockstep;
     memcpy(s->param_out, sm->param_out, sizeof s->param_out);
     s->n_param_out = sm->n_param_out;
+    s->session_now = sm->session_now;
+    s->boot_nonce = sm->cfg.boot_nonce;
+    s->session = sm->session;
+    memcpy(s->sup_state, sm->sup_state, sizeof s->sup_state);
+    s->finding_stream = sm->have_finding ? (uint8_t)(sm->finding_stream + 1u) : 0u;
+    s->finding_check = sm->finding_check;
+    s->refusal = sm->refusal;
+    s->refusal_index = sm->refusal_index;
 }
 
 static void emit(pcw_app_t *app, bool tick)
@@ -182,7 +195,10 @@ static void emit(pcw_app_t *app, bool tick)
 static void run_tick(pcw_app_t *app)
 {
     app->cnt.ticks++;
-    pcw_app_sm_tick(&app->sm, app->now_us);
+    const pcw_app_rx_view_t v = rx_view(app);
+    pcw_app_sup_report_t sup;
+    pcw_app_rx_tick(&app->rx, &v, &sup);
+    pcw_app_sm_tick(&app->sm, app->now_us, &sup);
 }
 
 pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us, pcw_app_step_result_t *result)
@@ -288,6 +304,14 @@ pcw_status_t pcw_app_get_info(const pcw_app_t *app, pcw_app_info_t *info)
         const uint64_t age = app->now_us >= sm->host_last_us ? app->now_us - sm->host_last_us : 0u;
         info->host_age_us = age > UINT32_MAX ? UINT32_MAX : (uint32_t)age;
     }
+    info->boot_nonce = sm->cfg.boot_nonce;
+    info->session = sm->session;
+    memcpy(info->sup_state, sm->sup_state, sizeof info->sup_state);
+    info->finding_stream = sm->have_finding ? (uint8_t)(sm->finding_stream + 1u) : 0u;
+    info->finding_check = sm->finding_check;
+    info->refusal = sm->refusal;
+    info->refusal_index = sm->refusal_index;
+    info->refusal_text = sm->refusal_text;
     return PCW_OK;
 }
 
@@ -301,6 +325,12 @@ pcw_status_t pcw_app_get_counters(const pcw_app_t *app, pcw_app_counters_t *cnt)
         (uint32_t)atomic_load_explicit(&app->rx_ring.overflows, memory_order_relaxed);
     cnt->tx_overflows = app->tx.dropped;
     cnt->torque_clamps = app->sm.torque_clamps;
+    cnt->torque_rate_limited = app->sm.torque_rate_limited;
+    cnt->masquerades = app->sm.masquerades;
+    cnt->implausible = app->sm.implausible;
+    cnt->param_busy = app->sm.param_busy;
+    /* answers that did not fit the outbox, and those TX could not queue */
+    cnt->param_unanswered = app->sm.param_unanswered + app->tx.param_dropped;
     return PCW_OK;
 }
 
@@ -333,17 +363,18 @@ const char *pcw_app_state_str(pcw_app_state_t state)
 const char *pcw_app_fault_str(pcw_app_fault_t fault)
 {
     static const char *const names[] = {
-        "NONE",  "HOST_TIMEOUT", "DRIVE_TIMEOUT", "DRIVE_FAULT", "DRIVE_DISABLED", "ESTOP",
-        "NUMERIC", "TRACKING",   "OVERRUN",       "BUS_OFF",     "PARAMS_INVALID", "INTERNAL"};
+        "NONE",     "HOST_TIMEOUT", "DRIVE_TIMEOUT", "DRIVE_FAULT",    "DRIVE_DISABLED",
+        "ESTOP",    "NUMERIC",      "TRACKING",      "OVERRUN",        "BUS_OFF",
+        "PARAMS_INVALID", "INTERNAL", "MASQUERADE",  "IMPLAUSIBLE"};
     const size_t i = (size_t)fault;
     return i < sizeof names / sizeof names[0] ? names[i] : "?";
 }
 
 const char *pcw_app_reject_str(pcw_app_reject_t reason)
 {
-    static const char *const names[] = {"BAD_CRC",      "BAD_COUNTER", "BAD_LENGTH",
+    static const char *const names[] = {"BAD_CRC",      "BAD_COUNTER",  "BAD_LENGTH",
                                         "UNKNOWN_ID",   "OUT_OF_RANGE", "NONFINITE",
-                                        "NOT_ALLOWED"};
+                                        "NOT_ALLOWED",  "NO_SESSION",   "TOO_FAST"};
     const size_t i = (size_t)reason;
     return i < sizeof names / sizeof names[0] ? names[i] : "?";
 }

@@ -4,6 +4,7 @@
  *
  *   pcw_app_rx.c     frame -> event, or a reject reason. Reads only its own reception state and
  *                    a const view; never touches the state machine, never sends.
+ *   pcw_app_sup.c    E2E supervision windows of the cyclic streams, part of the RX layer.
  *   pcw_app_sm.c     applies events (or refuses them with a reason) and runs the control tick;
  *   pcw_app_param.c  the parameter service, part of the state machine.
  *   pcw_app_tx.c     packs frames from a const snapshot; never reads anything else.
@@ -22,7 +23,8 @@ typedef enum {
     PCW_APP_EV_GOAL,
     PCW_APP_EV_PARAM,
     PCW_APP_EV_SIMTICK,
-    PCW_APP_EV_DRIVE
+    PCW_APP_EV_DRIVE,
+    PCW_APP_EV_SESSION_OPEN
 } pcw_app_event_kind_t;
 
 /* A checked frame, in physical units (single precision), ready for the state machine. */
@@ -30,6 +32,7 @@ typedef struct {
     pcw_app_event_kind_t kind;
     uint64_t t_us;     /* reception time (application clock) */
     bool jump;         /* accepted after a tolerated counter jump (frames were lost) */
+    bool sessionless;  /* a plain-CRC ESTOP from a host without a session */
     union {
         struct {
             uint8_t command; /* pcw_app_cmd_t */
@@ -47,7 +50,11 @@ typedef struct {
             uint8_t field;
             uint8_t index;
             float value;
+            bool too_soon; /* sooner than the minimum gap after the last one served: BUSY */
         } param;
+        struct {
+            uint16_t host_nonce;
+        } session;
         struct {
             uint8_t drive; /* 0..3 */
             float phi;
@@ -67,12 +74,30 @@ typedef struct {
     uint32_t host_timeout_us;
     uint64_t drive_timeout_us;
     uint8_t counter_max_jump;
+    uint32_t boot_nonce;
+    bool session_open;
+    pcw_fresh_key_t key; /* of the open session */
 } pcw_app_rx_view_t;
+
+/* What closing the supervision cycles found (pcw_app_rx_tick). */
+typedef struct {
+    pcw_app_sup_state_t state[PCW_APP_SUP_STREAMS];
+    pcw_app_check_t cause[PCW_APP_SUP_STREAMS];
+    bool went_invalid[PCW_APP_SUP_STREAMS];
+} pcw_app_sup_report_t;
 
 void pcw_app_rx_init(pcw_app_rx_t *rx, uint8_t counter_max_jump);
 /* PCW_APP_REJ_NONE and *ev filled when the frame passes the gate, else the reject reason. */
 pcw_app_reject_t pcw_app_rx_frame(pcw_app_rx_t *rx, const pcw_app_rx_view_t *view,
                                   const pcw_app_rx_slot_t *slot, pcw_app_event_t *ev);
+/* At each control tick: close the supervision cycles that ended. */
+void pcw_app_rx_tick(pcw_app_rx_t *rx, const pcw_app_rx_view_t *view, pcw_app_sup_report_t *rep);
+
+/* pcw_app_sup.c */
+void pcw_app_sup_init(pcw_app_sup_t *s);
+void pcw_app_sup_frame(pcw_app_sup_t *s, pcw_e2e_check_t chk);
+/* Close a cycle; true when the stream just turned INVALID (rate_check: judge frames per cycle). */
+bool pcw_app_sup_cycle(pcw_app_sup_t *s, bool rate_check);
 
 /* ----------------------------------------------------------------------- state machine --- */
 
@@ -84,19 +109,20 @@ void pcw_app_sm_begin_step(pcw_app_sm_t *sm);
 /* Applies one event at time now_us; PCW_APP_REJ_NONE, or the reason it was refused (nothing
  * changed then, except the answer a refused parameter request gets). */
 pcw_app_reject_t pcw_app_sm_apply(pcw_app_sm_t *sm, const pcw_app_event_t *ev, uint64_t now_us);
-/* One control cycle at time now_us. */
-void pcw_app_sm_tick(pcw_app_sm_t *sm, uint64_t now_us);
+/* One control cycle at time now_us, after the supervision cycles closed (sup). */
+void pcw_app_sm_tick(pcw_app_sm_t *sm, uint64_t now_us, const pcw_app_sup_report_t *sup);
 /* Leave any driving state, zero the torques, ask for DriveCmd now. */
 void pcw_app_sm_shutdown(pcw_app_sm_t *sm);
 bool pcw_app_sm_host_fresh(const pcw_app_sm_t *sm, uint64_t now_us);
 
-/* Application config and core parameters checked together (cross rules included). */
+/* Application config and core parameters checked together (cross rules included); *code and
+ * *reason (each may be NULL) say which rule failed. */
 pcw_status_t pcw_app_validate_all(const pcw_app_cfg_t *cfg, const pcw_params_t *p,
-                                  const char **reason);
+                                  pcw_app_refusal_t *code, const char **reason);
 
 /* pcw_app_param.c: one request; the answer goes into sm->param_out (or is counted unanswered). */
 pcw_app_reject_t pcw_app_param_request(pcw_app_sm_t *sm, uint8_t op, uint8_t field,
-                                       uint8_t index, float value);
+                                       uint8_t index, float value, bool too_soon);
 pcw_app_param_result_t pcw_app_param_get_sm(const pcw_app_sm_t *sm, uint32_t index, float *value);
 pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, float value);
 
@@ -131,6 +157,14 @@ typedef struct {
     bool lockstep;
     pcw_app_param_resp_t param_out[PCW_APP_PARAM_OUTBOX];
     uint8_t n_param_out;
+    bool session_now;
+    uint32_t boot_nonce;
+    pcw_app_session_t session;
+    pcw_app_sup_state_t sup_state[PCW_APP_SUP_STREAMS];
+    uint8_t finding_stream; /* on the wire: 0 none, 1 heartbeat, 2..5 drives */
+    pcw_app_check_t finding_check;
+    pcw_app_refusal_t refusal;
+    uint8_t refusal_index;
 } pcw_app_snapshot_t;
 
 /* ------------------------------------------------------------------------------ TX ------- */

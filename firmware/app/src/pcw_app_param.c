@@ -22,6 +22,11 @@ typedef enum {
     APP_P_STOP_SETTLE,
     APP_P_TRACK_ERR_MAX,
     APP_P_GOAL_STRETCH,
+    APP_P_ROLL_RATE_MAX,
+    APP_P_STEER_RATE_MAX,
+    APP_P_STEER_ANGLE_TOL,
+    APP_P_ACCEL_MARGIN,
+    APP_P_TORQUE_RATE_MAX,
     APP_P_COUNT
 } app_param_t;
 
@@ -37,7 +42,7 @@ typedef struct {
 /* Ranges are those of pcw_app_cfg_validate(); defaults those of pcw_app_cfg_default(). */
 static const app_desc_t app_table[APP_P_COUNT] = {
     [APP_P_CONTROL_PERIOD] = {"app_control_period", "us", 500.0f, 50000.0f, 2000.0f, true},
-    [APP_P_HOST_TIMEOUT] = {"app_host_timeout", "ms", 10.0f, 10000.0f, 250.0f, true},
+    [APP_P_HOST_TIMEOUT] = {"app_host_timeout", "ms", 100.0f, 1000.0f, 250.0f, true},
     [APP_P_DRIVE_TIMEOUT] = {"app_drive_timeout", "cycles", 1.0f, 100.0f, 3.0f, true},
     [APP_P_COUNTER_MAX_JUMP] = {"app_counter_max_jump", "-", 1.0f, 15.0f, 3.0f, true},
     [APP_P_STOP_DECEL] = {"app_stop_decel", "m/s^2", 0.05f, 5.0f, 1.0f, false},
@@ -45,6 +50,13 @@ static const app_desc_t app_table[APP_P_COUNT] = {
     [APP_P_STOP_SETTLE] = {"app_stop_settle", "ms", 0.0f, 2000.0f, 200.0f, true},
     [APP_P_TRACK_ERR_MAX] = {"app_track_err_max", "m", 0.01f, 10.0f, 0.3f, false},
     [APP_P_GOAL_STRETCH] = {"app_goal_stretch", "-", 0.0f, 1.0f, 1.0f, true},
+    [APP_P_ROLL_RATE_MAX] = {"app_roll_rate_max", "rad/s", 1.0f, PCW_WIRE_DRIVE1_STATE_ROLL_VEL_MAX,
+                             50.0f, false},
+    [APP_P_STEER_RATE_MAX] = {"app_steer_rate_max", "rad/s", 1.0f,
+                              PCW_WIRE_DRIVE1_STATE_STEER_VEL_MAX, 50.0f, false},
+    [APP_P_STEER_ANGLE_TOL] = {"app_steer_angle_tol", "rad", 0.001f, 1.0f, 0.02f, false},
+    [APP_P_ACCEL_MARGIN] = {"app_accel_margin", "-", 1.0f, 100.0f, 2.0f, false},
+    [APP_P_TORQUE_RATE_MAX] = {"app_torque_rate_max", "N m/s", 1.0f, 100000.0f, 2000.0f, false},
 };
 
 uint32_t pcw_app_param_count(void)
@@ -73,6 +85,16 @@ static float app_get(const pcw_app_cfg_t *c, app_param_t i)
         return c->track_err_max;
     case APP_P_GOAL_STRETCH:
         return c->goal_stretch ? 1.0f : 0.0f;
+    case APP_P_ROLL_RATE_MAX:
+        return c->roll_rate_max;
+    case APP_P_STEER_RATE_MAX:
+        return c->steer_rate_max;
+    case APP_P_STEER_ANGLE_TOL:
+        return c->steer_angle_tol;
+    case APP_P_ACCEL_MARGIN:
+        return c->accel_margin;
+    case APP_P_TORQUE_RATE_MAX:
+        return c->torque_rate_max;
     default:
         return 0.0f;
     }
@@ -109,6 +131,21 @@ static void app_put(pcw_app_cfg_t *c, app_param_t i, float v)
         break;
     case APP_P_GOAL_STRETCH:
         c->goal_stretch = u != 0u;
+        break;
+    case APP_P_ROLL_RATE_MAX:
+        c->roll_rate_max = v;
+        break;
+    case APP_P_STEER_RATE_MAX:
+        c->steer_rate_max = v;
+        break;
+    case APP_P_STEER_ANGLE_TOL:
+        c->steer_angle_tol = v;
+        break;
+    case APP_P_ACCEL_MARGIN:
+        c->accel_margin = v;
+        break;
+    case APP_P_TORQUE_RATE_MAX:
+        c->torque_rate_max = v;
         break;
     default:
         break;
@@ -200,6 +237,16 @@ const char *pcw_app_param_unit(uint32_t index)
     return index - n_core < APP_P_COUNT ? app_table[index - n_core].unit : NULL;
 }
 
+/* The refusal of a SET: its result, why, and the rule in words. */
+static pcw_app_param_result_t refuse(pcw_app_sm_t *sm, uint32_t index, pcw_app_param_result_t res,
+                                     pcw_app_refusal_t why, const char *text)
+{
+    sm->refusal = why;
+    sm->refusal_index = (uint8_t)(index & 0xFFu);
+    sm->refusal_text = text;
+    return res;
+}
+
 pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, float value)
 {
     if (sm == NULL) {
@@ -207,29 +254,39 @@ pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, fl
     }
     const size_t n_core = pcw_params_count();
     if (index >= pcw_app_param_count()) {
-        return PCW_APP_PARAM_BAD_INDEX;
+        return refuse(sm, index, PCW_APP_PARAM_BAD_INDEX, PCW_APP_REFUSE_RANGE, "no such index");
     }
     if (sm->state != PCW_APP_STATE_IDLE) {
-        return PCW_APP_PARAM_REJECTED_STATE;
+        return refuse(sm, index, PCW_APP_PARAM_REJECTED_STATE, PCW_APP_REFUSE_STATE,
+                      "SET only in IDLE");
     }
     if (!isfinite(value)) {
-        return PCW_APP_PARAM_BAD_VALUE;
+        return refuse(sm, index, PCW_APP_PARAM_BAD_VALUE, PCW_APP_REFUSE_NONFINITE,
+                      "not a finite number");
     }
     pcw_params_t p = sm->params;
     pcw_app_cfg_t c = sm->cfg;
     if (index < n_core) {
         if (pcw_params_set(&p, index, value) != PCW_OK) {
-            return PCW_APP_PARAM_BAD_VALUE;
+            return refuse(sm, index, PCW_APP_PARAM_BAD_VALUE, PCW_APP_REFUSE_RANGE,
+                          "outside the parameter's range (DESCRIBE MIN/MAX)");
         }
     } else {
         const app_desc_t *d = &app_table[index - n_core];
-        if (value < d->min || value > d->max || (d->integral && floorf(value) != value)) {
-            return PCW_APP_PARAM_BAD_VALUE;
+        if (value < d->min || value > d->max) {
+            return refuse(sm, index, PCW_APP_PARAM_BAD_VALUE, PCW_APP_REFUSE_RANGE,
+                          "outside the parameter's range (DESCRIBE MIN/MAX)");
+        }
+        if (d->integral && floorf(value) != value) {
+            return refuse(sm, index, PCW_APP_PARAM_BAD_VALUE, PCW_APP_REFUSE_NOT_INTEGRAL,
+                          "an integer parameter");
         }
         app_put(&c, (app_param_t)(index - n_core), value);
     }
-    if (pcw_app_validate_all(&c, &p, NULL) != PCW_OK) {
-        return PCW_APP_PARAM_INVALID_SET;
+    pcw_app_refusal_t code = PCW_APP_REFUSE_NONE;
+    const char *why = NULL;
+    if (pcw_app_validate_all(&c, &p, &code, &why) != PCW_OK) {
+        return refuse(sm, index, PCW_APP_PARAM_INVALID_SET, code, why);
     }
     if (c.control_period_us != sm->cfg.control_period_us) {
         sm->period_changed = true;
@@ -261,11 +318,19 @@ static void answer(pcw_app_sm_t *sm, uint8_t op, uint8_t field, uint8_t index, f
 }
 
 pcw_app_reject_t pcw_app_param_request(pcw_app_sm_t *sm, uint8_t op, uint8_t field,
-                                       uint8_t index, float value)
+                                       uint8_t index, float value, bool too_soon)
 {
     pcw_app_param_result_t res = PCW_APP_PARAM_BAD_OP;
     pcw_app_reject_t rej = PCW_APP_REJ_NONE;
     float out = 0.0f;
+    if (too_soon) {
+        /* Sooner than the minimum gap after the last request served: not executed, answered
+         * BUSY with the value in force (for a GET or SET of a valid index). */
+        sm->param_busy++;
+        (void)pcw_app_param_get_sm(sm, index, &out);
+        answer(sm, op, field, index, out, PCW_APP_PARAM_BUSY);
+        return PCW_APP_REJ_NONE;
+    }
     switch ((pcw_app_param_op_t)op) {
     case PCW_APP_PARAM_OP_GET:
         res = pcw_app_param_get_sm(sm, index, &out);

@@ -31,6 +31,12 @@ void pcw_app_cfg_default(pcw_app_cfg_t *cfg)
     cfg->stop_settle_us = 200000u;
     cfg->track_err_max = 0.3f;
     cfg->goal_stretch = true;
+    cfg->roll_rate_max = 50.0f;
+    cfg->steer_rate_max = 50.0f;
+    cfg->steer_angle_tol = 0.02f;
+    cfg->accel_margin = 2.0f;
+    cfg->torque_rate_max = 2000.0f;
+    cfg->boot_nonce = 0u;
     cfg->lockstep = false;
 }
 
@@ -39,62 +45,132 @@ static bool in_range_f(float v, float lo, float hi)
     return isfinite(v) && v >= lo && v <= hi;
 }
 
+/* The heartbeat's period, from the DBC: a host timeout must span at least two of them. */
+#define HEARTBEAT_PERIOD_US PCW_WIRE_HOST_HEARTBEAT_PERIOD_US
+/* A drive silent for longer than this is never driven on, whatever the cycle count says. */
+#define DRIVE_SILENCE_MAX_US 200000u
+
+typedef struct {
+    pcw_app_refusal_t code;
+    const char *why;
+} verdict_t;
+
+static verdict_t cfg_verdict(const pcw_app_cfg_t *cfg)
+{
+    verdict_t v = {PCW_APP_REFUSE_NONE, NULL};
+    if (cfg->control_period_us < 500u || cfg->control_period_us > 50000u) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "control_period_us: 500..50000"};
+    } else if (cfg->host_timeout_us < 100000u || cfg->host_timeout_us > 1000000u) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "host_timeout: 100..1000 ms"};
+    } else if (cfg->host_timeout_us < 2u * HEARTBEAT_PERIOD_US) {
+        v = (verdict_t){PCW_APP_REFUSE_HOST_TIMEOUT, "host_timeout: at least two heartbeat periods"};
+    } else if (cfg->host_timeout_us < 2u * cfg->control_period_us) {
+        v = (verdict_t){PCW_APP_REFUSE_HOST_TIMEOUT, "host_timeout: at least two control periods"};
+    } else if (cfg->drive_timeout_cycles < 1u || cfg->drive_timeout_cycles > 100u) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "drive_timeout_cycles: 1..100"};
+    } else if ((uint64_t)cfg->drive_timeout_cycles * cfg->control_period_us > DRIVE_SILENCE_MAX_US) {
+        v = (verdict_t){PCW_APP_REFUSE_DRIVE_TIMEOUT,
+                        "drive_timeout: at most 200 ms of control periods"};
+    } else if (cfg->counter_max_jump < 1u || cfg->counter_max_jump > 15u) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "counter_max_jump: 1..15"};
+    } else if (!in_range_f(cfg->stop_decel, 0.05f, 5.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "stop_decel: 0.05..5 m/s^2"};
+    } else if (!in_range_f(cfg->stop_alpha, 0.05f, 20.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "stop_alpha: 0.05..20 rad/s^2"};
+    } else if (cfg->stop_settle_us > 2000000u) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "stop_settle: 0..2000 ms"};
+    } else if (!in_range_f(cfg->track_err_max, 0.01f, 10.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "track_err_max: 0.01..10 m"};
+    } else if (!in_range_f(cfg->roll_rate_max, 1.0f, PCW_WIRE_DRIVE1_STATE_ROLL_VEL_MAX)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "roll_rate_max: 1 rad/s .. what RollVel carries"};
+    } else if (!in_range_f(cfg->steer_rate_max, 1.0f, PCW_WIRE_DRIVE1_STATE_STEER_VEL_MAX)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_rate_max: 1 rad/s .. what SteerVel carries"};
+    } else if (!in_range_f(cfg->steer_angle_tol, 0.001f, 1.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_angle_tol: 0.001..1 rad"};
+    } else if (!in_range_f(cfg->accel_margin, 1.0f, 100.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "accel_margin: 1..100"};
+    } else if (!in_range_f(cfg->torque_rate_max, 1.0f, 100000.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "torque_rate_max: 1..100000 N m/s"};
+    } else if (cfg->boot_nonce > PCW_FRESH_BOOT_NONCE_MAX) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "boot_nonce: 24 bits"};
+    }
+    return v;
+}
+
 pcw_status_t pcw_app_cfg_validate(const pcw_app_cfg_t *cfg, const char **reason)
 {
-    const char *why = NULL;
     if (cfg == NULL) {
         return PCW_ERR_ARG;
     }
-    if (cfg->control_period_us < 500u || cfg->control_period_us > 50000u) {
-        why = "control_period_us: 500..50000";
-    } else if (cfg->host_timeout_us < 10000u || cfg->host_timeout_us > 10000000u) {
-        why = "host_timeout: 10..10000 ms";
-    } else if (cfg->host_timeout_us < 2u * cfg->control_period_us) {
-        why = "host_timeout: at least two control periods";
-    } else if (cfg->drive_timeout_cycles < 1u || cfg->drive_timeout_cycles > 100u) {
-        why = "drive_timeout_cycles: 1..100";
-    } else if (cfg->counter_max_jump < 1u || cfg->counter_max_jump > 15u) {
-        why = "counter_max_jump: 1..15";
-    } else if (!in_range_f(cfg->stop_decel, 0.05f, 5.0f)) {
-        why = "stop_decel: 0.05..5 m/s^2";
-    } else if (!in_range_f(cfg->stop_alpha, 0.05f, 20.0f)) {
-        why = "stop_alpha: 0.05..20 rad/s^2";
-    } else if (cfg->stop_settle_us > 2000000u) {
-        why = "stop_settle: 0..2000 ms";
-    } else if (!in_range_f(cfg->track_err_max, 0.01f, 10.0f)) {
-        why = "track_err_max: 0.01..10 m";
-    }
+    const verdict_t v = cfg_verdict(cfg);
     if (reason != NULL) {
-        *reason = why;
+        *reason = v.why;
     }
-    return why == NULL ? PCW_OK : PCW_ERR_INVALID_PARAMS;
+    return v.why == NULL ? PCW_OK : PCW_ERR_INVALID_PARAMS;
+}
+
+/* The sampled operational-space loop of one axis, e'' = -(kp e + kv e' + ki int e) held over each
+ * control period dt (zero-order hold on a double integrator, the integral updated before use as
+ * pcw_ctrl.c does), is stable iff its characteristic polynomial passes Jury's test. With
+ * x = kv dt, y = kp dt^2 / 2, w = ki dt^3 / 2 the conditions reduce to (firmware/app/README.md):
+ *   ki > 0:  x < 2;  0 < x - y < 2;  and  (x-y)(2-x-y) + w(2-x+y) < 0  or  2y(x-y) > w(2-x+y)
+ *   ki = 0:  kp > 0;  x < 2;  0 < x - y < 2
+ * (x < 2 is det(I + A) > 0: kv dt = 2 puts a pole on z = -1.) Products only, no cancellation of
+ * large terms, so single precision decides correctly down to the margins that matter. */
+static bool loop_stable(float kp, float kv, float ki, float dt)
+{
+    const float x = kv * dt;
+    const float y = 0.5f * kp * dt * dt;
+    const float w = 0.5f * ki * dt * dt * dt;
+    if (!(x < 2.0f) || !(x - y > 0.0f) || !(x - y < 2.0f)) {
+        return false;
+    }
+    if (!(ki > 0.0f)) {
+        return kp > 0.0f;
+    }
+    const float rhs = (x - y) * (2.0f - x - y) + w * (2.0f - x + y);
+    return rhs < 0.0f || 2.0f * y * (x - y) > w * (2.0f - x + y);
 }
 
 pcw_status_t pcw_app_validate_all(const pcw_app_cfg_t *cfg, const pcw_params_t *p,
-                                  const char **reason)
+                                  pcw_app_refusal_t *code, const char **reason)
 {
-    pcw_status_t st = pcw_app_cfg_validate(cfg, reason);
-    if (st != PCW_OK) {
-        return st;
-    }
-    st = pcw_params_validate(p, reason);
-    if (st != PCW_OK) {
-        return st;
-    }
-    /* The controlled stop must itself respect the friction limit the planner uses. */
-    if (cfg->stop_decel > p->plan_margin * p->mu * p->g) {
-        if (reason != NULL) {
-            *reason = "stop_decel: at most plan_margin * mu * g";
+    verdict_t v = cfg_verdict(cfg);
+    const char *core_why = NULL;
+    const float dt = (float)cfg->control_period_us / US_PER_S;
+    if (v.why != NULL) {
+        /* the application's own ranges and rules come first */
+    } else if (pcw_params_validate(p, &core_why) != PCW_OK) {
+        v = (verdict_t){PCW_APP_REFUSE_CORE_RULE, core_why};
+    } else if (cfg->stop_decel > p->plan_margin * p->mu * p->g) {
+        /* The controlled stop must itself respect the friction limit the planner uses. */
+        v = (verdict_t){PCW_APP_REFUSE_STOP_DECEL, "stop_decel: at most plan_margin * mu * g"};
+    } else if (dt > PCW_CTRL_DT_MAX) {
+        v = (verdict_t){PCW_APP_REFUSE_PERIOD, "control_period_us: above PCW_CTRL_DT_MAX"};
+    } else if (p->tau_roll_max > PCW_WIRE_DRIVE_CMD12_TORQUE_ROLL1_MAX ||
+               p->tau_steer_max > PCW_WIRE_DRIVE_CMD12_TORQUE_STEER1_MAX) {
+        v = (verdict_t){PCW_APP_REFUSE_TORQUE_ABOVE_FRAME,
+                        "tau_roll_max/tau_steer_max: above what DriveCmd carries"};
+    } else {
+        for (size_t a = 0; a < 3u && v.why == NULL; a++) {
+            if (!(p->kp[a] > 0.0f) || !(p->kv[a] > 0.0f)) {
+                v = (verdict_t){PCW_APP_REFUSE_GAIN_ZERO,
+                                "kp, kv: every axis needs a position and a velocity gain"};
+            } else if (!loop_stable(p->kp[a], p->kv[a], p->ki[a], dt)) {
+                v = (verdict_t){PCW_APP_REFUSE_GAINS_UNSTABLE,
+                                p->kv[a] * dt >= 2.0f
+                                    ? "kv * control period >= 2: the sampled loop is unstable"
+                                    : "kp, kv, ki: the sampled loop is unstable at this period"};
+            }
         }
-        return PCW_ERR_INVALID_PARAMS;
     }
-    if ((float)cfg->control_period_us / US_PER_S > PCW_CTRL_DT_MAX) {
-        if (reason != NULL) {
-            *reason = "control_period_us: above PCW_CTRL_DT_MAX";
-        }
-        return PCW_ERR_INVALID_PARAMS;
+    if (code != NULL) {
+        *code = v.why == NULL ? PCW_APP_REFUSE_NONE : v.code;
     }
-    return PCW_OK;
+    if (reason != NULL) {
+        *reason = v.why;
+    }
+    return v.why == NULL ? PCW_OK : PCW_ERR_INVALID_PARAMS;
 }
 
 /* --------------------------------------------------------------------------- init -------- */
@@ -111,6 +187,12 @@ void pcw_app_sm_init(pcw_app_sm_t *sm, const pcw_app_cfg_t *cfg, const pcw_param
     sm->mode.compensation = true;
     sm->mode.torque_limits = true;
     sm->bus.state = PCW_CAN_STATE_ERROR_ACTIVE;
+    for (size_t i = 0; i < PCW_APP_SUP_STREAMS; i++) {
+        sm->sup_state[i] = PCW_APP_SUP_NODATA;
+    }
+    for (size_t i = 0; i < 4u; i++) {
+        sm->drive[i].implausible_age = UINT32_MAX;
+    }
 }
 
 void pcw_app_sm_begin_step(pcw_app_sm_t *sm)
@@ -118,6 +200,7 @@ void pcw_app_sm_begin_step(pcw_app_sm_t *sm)
     sm->n_param_out = 0u;
     sm->drive_now = false;
     sm->period_changed = false;
+    sm->session_now = false;
 }
 
 /* ------------------------------------------------------------------ conditions ---------- */
@@ -141,13 +224,16 @@ static bool drives_alive(const pcw_app_sm_t *sm)
     return true;
 }
 
+/* Alive, reporting OK, their streams VALID and no implausible state in the last window. */
 static bool drives_ready(const pcw_app_sm_t *sm)
 {
     if (!drives_alive(sm)) {
         return false;
     }
     for (size_t i = 0; i < 4u; i++) {
-        if (sm->drive[i].status != PCW_CAN_DRIVE1_STATE_DRIVE_STATUS_OK_CHOICE) {
+        if (sm->drive[i].status != PCW_CAN_DRIVE1_STATE_DRIVE_STATUS_OK_CHOICE ||
+            sm->sup_state[PCW_APP_SUP_DRIVE1 + i] != PCW_APP_SUP_VALID ||
+            sm->drive[i].implausible_age <= PCW_APP_SUP_WINDOW) {
             return false;
         }
     }
@@ -255,8 +341,7 @@ static void stop_reference(const pcw_app_stop_t *s, float t, pcw_ctrl_ref_t *ref
 
 void pcw_app_sm_boot(pcw_app_sm_t *sm)
 {
-    const char *why = NULL;
-    if (pcw_app_validate_all(&sm->cfg, &sm->params, &why) != PCW_OK) {
+    if (pcw_app_validate_all(&sm->cfg, &sm->params, NULL, NULL) != PCW_OK) {
         enter_fault(sm, PCW_APP_FAULT_PARAMS_INVALID);
     } else {
         sm->state = PCW_APP_STATE_IDLE;
@@ -350,19 +435,55 @@ static void plan_iterate(pcw_app_sm_t *sm)
 
 /* ----------------------------------------------------------------------- events ---------- */
 
+/* ------------------------------------------------------------------ host session -------- */
+
+static void close_session(pcw_app_sm_t *sm)
+{
+    if (sm->session.open) {
+        sm->session.open = false;
+        sm->session.host_nonce = 0u;
+        sm->host_seen = false;
+        sm->heartbeat_in_session = false;
+        sm->session_now = true;
+    }
+}
+
+/* A host asks for a session. Refused while driving under another session (the robot keeps its
+ * host), and once the per-boot sequence is used up (it never wraps: a new key per session). */
+static pcw_app_reject_t open_session(pcw_app_sm_t *sm, const pcw_app_event_t *ev)
+{
+    if ((sm->session.open && is_driving(sm->state)) || sm->session.seq == PCW_FRESH_SEQ_MAX) {
+        return PCW_APP_REJ_NOT_ALLOWED;
+    }
+    sm->session.seq++;
+    sm->session.host_nonce = ev->u.session.host_nonce;
+    sm->session.open = true;
+    /* The request is the new host's first sign of life: its heartbeat has host_timeout to come. */
+    sm->host_seen = true;
+    sm->host_last_us = ev->t_us;
+    sm->heartbeat_in_session = false;
+    sm->session_now = true;
+    return PCW_APP_REJ_NONE;
+}
+
 static pcw_app_reject_t apply_command(pcw_app_sm_t *sm, const pcw_app_event_t *ev,
                                       uint64_t now_us)
 {
     const pcw_app_state_t s = sm->state;
+    if (ev->sessionless && ev->u.cmd.command != PCW_APP_CMD_ESTOP) {
+        return PCW_APP_REJ_NO_SESSION; /* the RX gate lets only an ESTOP through without one */
+    }
     bool ok = false;
     switch ((pcw_app_cmd_t)ev->u.cmd.command) {
     case PCW_APP_CMD_NOP:
         ok = true;
         break;
     case PCW_APP_CMD_ENABLE:
-        /* ENABLE only with a fresh heartbeat, four fresh drives reporting OK, and a working bus. */
-        if (s == PCW_APP_STATE_IDLE && pcw_app_sm_host_fresh(sm, now_us) && drives_ready(sm) &&
-            sm->bus.state != PCW_CAN_STATE_BUS_OFF) {
+        /* ENABLE only with a fresh heartbeat of this session and a heartbeat stream that is not
+         * INVALID, four drives ready, and a working bus. */
+        if (s == PCW_APP_STATE_IDLE && pcw_app_sm_host_fresh(sm, now_us) &&
+            sm->heartbeat_in_session && sm->sup_state[PCW_APP_SUP_HEARTBEAT] != PCW_APP_SUP_INVALID &&
+            drives_ready(sm) && sm->bus.state != PCW_CAN_STATE_BUS_OFF) {
             sm->mode.scheme = (pcw_dist_scheme_t)ev->u.cmd.scheme;
             sm->mode.compensation = ev->u.cmd.compensation;
             sm->mode.torque_limits = ev->u.cmd.torque_limits;
@@ -396,6 +517,14 @@ static pcw_app_reject_t apply_command(pcw_app_sm_t *sm, const pcw_app_event_t *e
     case PCW_APP_CMD_RESET_POSE:
         if (s == PCW_APP_STATE_IDLE) {
             (void)pcw_ctrl_reset_odometry(&sm->ctrl);
+            ok = true;
+        }
+        break;
+    case PCW_APP_CMD_CLOSE_SESSION:
+        /* The host leaves. Not while driving: the session that drives keeps the robot until it
+         * disables or times out. */
+        if (!is_driving(s)) {
+            close_session(sm);
             ok = true;
         }
         break;
@@ -433,6 +562,7 @@ pcw_app_reject_t pcw_app_sm_apply(pcw_app_sm_t *sm, const pcw_app_event_t *ev, u
     case PCW_APP_EV_HEARTBEAT:
         sm->host_seen = true;
         sm->host_last_us = ev->t_us;
+        sm->heartbeat_in_session = true;
         return PCW_APP_REJ_NONE;
     case PCW_APP_EV_COMMAND:
         return apply_command(sm, ev, now_us);
@@ -440,27 +570,124 @@ pcw_app_reject_t pcw_app_sm_apply(pcw_app_sm_t *sm, const pcw_app_event_t *ev, u
         return apply_goal(sm, ev);
     case PCW_APP_EV_PARAM:
         return pcw_app_param_request(sm, ev->u.param.op, ev->u.param.field, ev->u.param.index,
-                                     ev->u.param.value);
+                                     ev->u.param.value, ev->u.param.too_soon);
     case PCW_APP_EV_SIMTICK:
         /* The glue runs the tick; a SimTick outside lockstep is refused. */
         return sm->cfg.lockstep ? PCW_APP_REJ_NONE : PCW_APP_REJ_NOT_ALLOWED;
     case PCW_APP_EV_DRIVE:
         apply_drive(sm, ev);
         return PCW_APP_REJ_NONE;
+    case PCW_APP_EV_SESSION_OPEN:
+        return open_session(sm, ev);
     default:
         return PCW_APP_REJ_NOT_ALLOWED;
     }
 }
 
 /* ------------------------------------------------------------------------- tick ---------- */
+/* ------------------------------------------------------------------ plausibility --------- */
+
+/* The smallest inertia each joint can show (the wheel alone: MATH.md §3's disc and rod) and the
+ * largest torque the ground can put on it (friction at the contact: mu Q r on the roll axle,
+ * mu Q (b + p) about the steer axis). A measured acceleration above
+ * margin * (|commanded torque| + that ground torque) / inertia has no physical cause. */
+static void joint_bounds(const pcw_params_t *p, float inertia[2], float ground[2])
+{
+    const float q = pcw_params_wheel_load(p);
+    inertia[0] = 0.5f * p->m_wheel * p->r * p->r;
+    inertia[1] = p->m_fork * p->b * p->b / 3.0f +
+                 p->m_wheel * (0.25f * p->r * p->r + p->b * p->b);
+    ground[0] = p->mu * q * p->r;
+    ground[1] = p->mu * q * (p->b + pcw_params_patch_radius(p));
+}
+
+static void implausible(pcw_app_sm_t *sm, size_t i, pcw_app_check_t check)
+{
+    sm->implausible++;
+    sm->drive[i].implausible_age = 0u;
+    sm->finding_stream = (uint8_t)(PCW_APP_SUP_DRIVE1 + i);
+    sm->finding_check = check;
+    if (is_driving(sm->state)) {
+        enter_fault(sm, PCW_APP_FAULT_IMPLAUSIBLE);
+    }
+}
+
+/* Checks of one fresh drive state against the last one: rates within the drive's range, the
+ * steer angle consistent with the integrated steer rate, accelerations within the model bound
+ * of the torque commanded over the period. The first state after a gap is checked for its range
+ * only. */
+static void check_plausible(pcw_app_sm_t *sm, size_t i, float dt, const float torque_prev[8])
+{
+    pcw_app_drive_t *d = &sm->drive[i];
+    if (d->implausible_age < UINT32_MAX) {
+        d->implausible_age++;
+    }
+    if (fabsf(d->roll_vel) > sm->cfg.roll_rate_max) {
+        implausible(sm, i, PCW_APP_CHECK_ROLL_RATE);
+    } else if (fabsf(d->steer_vel) > sm->cfg.steer_rate_max) {
+        implausible(sm, i, PCW_APP_CHECK_STEER_RATE);
+    } else if (d->have_prev) {
+        const float span = dt * (float)(d->prev_age + 1u);
+        const float moved = pcw_kin_wrap_angle(d->phi - d->prev_phi);
+        const float integrated = 0.5f * (d->steer_vel + d->prev_steer_vel) * span;
+        float inertia[2];
+        float ground[2];
+        joint_bounds(&sm->params, inertia, ground);
+        const float acc_roll = fabsf(d->roll_vel - d->prev_roll_vel) / span;
+        const float acc_steer = fabsf(d->steer_vel - d->prev_steer_vel) / span;
+        const float bound_roll = sm->cfg.accel_margin *
+                                 (fabsf(torque_prev[2u * i]) + ground[0]) / inertia[0];
+        const float bound_steer = sm->cfg.accel_margin *
+                                  (fabsf(torque_prev[2u * i + 1u]) + ground[1]) / inertia[1];
+        if (fabsf(moved - integrated) > sm->cfg.steer_angle_tol) {
+            implausible(sm, i, PCW_APP_CHECK_STEER_ANGLE);
+        } else if (acc_roll > bound_roll || acc_steer > bound_steer) {
+            implausible(sm, i, PCW_APP_CHECK_RESPONSE);
+        }
+    }
+    d->prev_phi = d->phi;
+    d->prev_roll_vel = d->roll_vel;
+    d->prev_steer_vel = d->steer_vel;
+    d->have_prev = true;
+}
+
+/* A supervised stream turned INVALID (masquerade: a second sender, a replay, a babbling node).
+ * While driving: a drive stream faults at once; the host's heartbeat stops the robot as a host
+ * loss would, then faults. */
+static void apply_supervision(pcw_app_sm_t *sm, const pcw_app_sup_report_t *sup)
+{
+    for (size_t i = 0; i < PCW_APP_SUP_STREAMS; i++) {
+        sm->sup_state[i] = sup->state[i];
+        if (!sup->went_invalid[i]) {
+            continue;
+        }
+        sm->masquerades++;
+        sm->finding_stream = (uint8_t)i;
+        sm->finding_check = sup->cause[i];
+        sm->have_finding = true;
+        if (!is_driving(sm->state)) {
+            continue;
+        }
+        if (i != PCW_APP_SUP_HEARTBEAT) {
+            enter_fault(sm, PCW_APP_FAULT_MASQUERADE);
+        } else if (sm->state == PCW_APP_STATE_MOVING) {
+            begin_stop(sm, true, PCW_APP_FAULT_MASQUERADE);
+        } else if (sm->state == PCW_APP_STATE_ENABLED) {
+            enter_fault(sm, PCW_APP_FAULT_MASQUERADE);
+        } else {
+            sm->stop.to_fault = true;
+            sm->stop.fault = PCW_APP_FAULT_MASQUERADE;
+        }
+    }
+}
 
 static void update_drive_ages(pcw_app_sm_t *sm, float dt)
 {
     for (size_t i = 0; i < 4u; i++) {
         pcw_app_drive_t *d = &sm->drive[i];
         if (d->fresh) {
+            d->prev_age = d->age; /* ticks the state before this one is old */
             d->age = 0u;
-            d->fresh = false;
         } else {
             if (d->age < UINT32_MAX) {
                 d->age++;
@@ -555,7 +782,20 @@ static void update_reference(pcw_app_sm_t *sm, float dt)
     }
 }
 
-static void run_control(pcw_app_sm_t *sm, float dt)
+/* panda's torque-rate limit: a command may rise by at most torque_rate_max * dt per cycle from
+ * the last one (from zero when it changes sign); falling towards zero is never limited. */
+static float rate_limit(pcw_app_sm_t *sm, float g, float prev, float dt)
+{
+    const float step = sm->cfg.torque_rate_max * dt;
+    const float base = g * prev > 0.0f ? fabsf(prev) : 0.0f;
+    if (fabsf(g) > base + step) {
+        sm->torque_rate_limited++;
+        return g > 0.0f ? base + step : -(base + step);
+    }
+    return g;
+}
+
+static void run_control(pcw_app_sm_t *sm, float dt, const float torque_prev[8])
 {
     sm->out_valid = false;
     if (!drives_alive(sm)) {
@@ -609,15 +849,29 @@ static void run_control(pcw_app_sm_t *sm, float dt)
             g = -lim;
             sm->torque_clamps++;
         }
-        sm->torque[j] = g;
+        sm->torque[j] = rate_limit(sm, g, torque_prev[j], dt);
     }
 }
 
-void pcw_app_sm_tick(pcw_app_sm_t *sm, uint64_t now_us)
+void pcw_app_sm_tick(pcw_app_sm_t *sm, uint64_t now_us, const pcw_app_sup_report_t *sup)
 {
     const float dt = (float)sm->cfg.control_period_us / US_PER_S;
+    float torque_prev[8]; /* what the drives applied over the period that just ended */
+    memcpy(torque_prev, sm->torque, sizeof torque_prev);
     update_drive_ages(sm, dt);
+    apply_supervision(sm, sup);
+    for (size_t i = 0; i < 4u; i++) {
+        if (sm->drive[i].fresh) {
+            check_plausible(sm, i, dt, torque_prev);
+            sm->drive[i].fresh = false;
+        } else if (sm->drive[i].age > sm->cfg.drive_timeout_cycles) {
+            sm->drive[i].have_prev = false; /* after a gap, start the comparisons afresh */
+        }
+    }
     check_driving(sm, now_us);
+    if (sm->session.open && !pcw_app_sm_host_fresh(sm, now_us)) {
+        close_session(sm); /* the host is gone: its session's frames are stale from now on */
+    }
     update_reference(sm, dt);
-    run_control(sm, dt);
+    run_control(sm, dt, torque_prev);
 }

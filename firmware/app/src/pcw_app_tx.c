@@ -124,8 +124,10 @@ static void send_param(pcw_app_tx_t *tx, const pcw_app_param_resp_t *r, pcw_app_
     m.index = r->index;
     m.value = r->value;
     m.result = r->result;
-    (void)send(tx, q, PCW_APP_TXS_PARAM, PCW_CAN_CTRL_PARAM_RESPONSE_FRAME_ID, buf,
-               pcw_can_ctrl_param_response_pack(buf, &m, sizeof buf), PCW_APP_TX_RESERVE);
+    if (!send(tx, q, PCW_APP_TXS_PARAM, PCW_CAN_CTRL_PARAM_RESPONSE_FRAME_ID, buf,
+              pcw_can_ctrl_param_response_pack(buf, &m, sizeof buf), PCW_APP_TX_RESERVE)) {
+        tx->param_dropped++; /* every request answered, or counted */
+    }
 }
 
 /* -------------------------------------------------------------------- telemetry --------- */
@@ -263,6 +265,32 @@ static int pack_diag(const pcw_app_snapshot_t *s, uint8_t page, uint8_t *buf)
         m.cycle_time_last = u16_sat(c->cycle_time_last_us);
         m.cycle_time_max = u16_sat(c->cycle_time_max_us);
         break;
+    case PCW_CAN_CTRL_DIAG_PAGE_RX_CHOICE:
+        m.rx_overflows = u16_wrap(c->rx_overflows);
+        m.rej_no_session = u16_wrap(c->rejects[PCW_APP_REJ_NO_SESSION]);
+        m.rej_too_fast = (uint16_t)(c->rejects[PCW_APP_REJ_TOO_FAST] &
+                                    PCW_WIRE_CTRL_DIAG_REJ_TOO_FAST_RAW_MAX);
+        break;
+    case PCW_CAN_CTRL_DIAG_PAGE_SUPERVISION_CHOICE:
+        m.masquerades = u8_wrap(c->masquerades);
+        m.implausible = u8_wrap(c->implausible);
+        m.heartbeat_sup = (uint8_t)s->sup_state[PCW_APP_SUP_HEARTBEAT];
+        m.drive1_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1];
+        m.drive2_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1 + 1];
+        m.drive3_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1 + 2];
+        m.drive4_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1 + 3];
+        m.fault_stream = s->finding_stream;
+        m.fault_check = (uint8_t)s->finding_check;
+        m.torque_rate_limited = (uint16_t)(c->torque_rate_limited &
+                                           PCW_WIRE_CTRL_DIAG_TORQUE_RATE_LIMITED_RAW_MAX);
+        break;
+    case PCW_CAN_CTRL_DIAG_PAGE_PARAM_CHOICE:
+        m.param_busy = (uint16_t)(c->param_busy & PCW_WIRE_CTRL_DIAG_PARAM_BUSY_RAW_MAX);
+        m.param_unanswered =
+            (uint16_t)(c->param_unanswered & PCW_WIRE_CTRL_DIAG_PARAM_UNANSWERED_RAW_MAX);
+        m.param_refusal = (uint8_t)s->refusal;
+        m.param_refusal_index = s->refusal_index;
+        break;
     default: {
         m.drive_missed1 = u8_wrap(s->drive_missed[0]);
         m.drive_missed2 = u8_wrap(s->drive_missed[1]);
@@ -293,6 +321,15 @@ static int pack_info(const pcw_app_snapshot_t *s, uint8_t *buf)
     return pcw_can_ctrl_info_pack(buf, &m, 8u);
 }
 
+static int pack_session(const pcw_app_snapshot_t *s, uint8_t *buf)
+{
+    struct pcw_can_ctrl_session_t m = {0};
+    m.boot_nonce = s->boot_nonce;
+    m.session_seq = s->session.open ? s->session.seq : 0u;
+    m.host_nonce = s->session.open ? s->session.host_nonce : 0u;
+    return pcw_can_ctrl_session_pack(buf, &m, 8u);
+}
+
 typedef struct {
     uint32_t id;
     uint32_t period_us; /* the DBC's GenMsgCycleTime */
@@ -307,6 +344,7 @@ static const tlm_entry_t tlm_table[PCW_APP_TLM_COUNT] = {
     [PCW_APP_TLM_SLIP] = {PCW_CAN_CTRL_SLIP_FRAME_ID, PCW_WIRE_CTRL_SLIP_PERIOD_US},
     [PCW_APP_TLM_DIAG] = {PCW_CAN_CTRL_DIAG_FRAME_ID, PCW_WIRE_CTRL_DIAG_PERIOD_US},
     [PCW_APP_TLM_INFO] = {PCW_CAN_CTRL_INFO_FRAME_ID, PCW_WIRE_CTRL_INFO_PERIOD_US},
+    [PCW_APP_TLM_SESSION] = {PCW_CAN_CTRL_SESSION_FRAME_ID, PCW_WIRE_CTRL_SESSION_PERIOD_US},
 };
 
 /* A switch rather than a table of function pointers keeps the call graph checkable. */
@@ -333,6 +371,8 @@ static int pack_tlm(pcw_app_tx_t *tx, const pcw_app_snapshot_t *s, pcw_app_tlm_t
     }
     case PCW_APP_TLM_INFO:
         return pack_info(s, buf);
+    case PCW_APP_TLM_SESSION:
+        return pack_session(s, buf);
     default:
         return -1;
     }
@@ -365,6 +405,13 @@ void pcw_app_tx_emit(pcw_app_tx_t *tx, const pcw_app_snapshot_t *snap, pcw_app_t
     }
     if (snap->tick || snap->drive_now) {
         send_drive_cmds(tx, snap, q);
+    }
+    if (snap->session_now) {
+        /* the host waits for this to learn its session: at once, then on its cycle again */
+        uint8_t buf[8];
+        (void)send(tx, q, (pcw_app_tx_stream_t)(PCW_APP_TXS_TLM0 + PCW_APP_TLM_SESSION),
+                   PCW_CAN_CTRL_SESSION_FRAME_ID, buf, pack_session(snap, buf),
+                   PCW_APP_TX_RESERVE);
     }
     if (snap->tick) {
         send_telemetry(tx, snap, q);

@@ -28,6 +28,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/random.h>
 #include <sys/signalfd.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
@@ -61,7 +62,7 @@ static void usage(FILE *out)
             "  --lockstep           run the control cycle on SimTick frames (simulation) instead\n"
             "                       of the real-time clock; time advances one period per SimTick\n"
             "  --period-us N        control period in microseconds, 500..50000 (default 2000)\n"
-            "  --host-timeout-ms N  host heartbeat watchdog, 10..10000 ms (default 250)\n"
+            "  --host-timeout-ms N  host heartbeat watchdog, 100..1000 ms (default 250)\n"
             "  --verbose            log every frame rejection counter change once per second\n"
             "  --help               this text\n"
             "  --version            firmware and protocol version\n"
@@ -115,8 +116,8 @@ static int parse_args(int argc, char **argv, options_t *o)
             }
             break;
         case 't':
-            if (!parse_u32(optarg, 10u, 10000u, &o->host_timeout_ms)) {
-                fprintf(stderr, "pcw-fw: --host-timeout-ms: expected 10..10000, got '%s'\n",
+            if (!parse_u32(optarg, 100u, 1000u, &o->host_timeout_ms)) {
+                fprintf(stderr, "pcw-fw: --host-timeout-ms: expected 100..1000, got '%s'\n",
                         optarg);
                 return 1;
             }
@@ -191,6 +192,13 @@ int main(int argc, char **argv)
     cfg.lockstep = opt.lockstep;
     cfg.control_period_us = opt.period_us;
     cfg.host_timeout_us = opt.host_timeout_ms * 1000u;
+    /* This boot's nonce for the host session (protocol/README.md): from the kernel's CSPRNG. */
+    uint32_t nonce = 0u;
+    if (getrandom(&nonce, sizeof nonce, 0) != (ssize_t)sizeof nonce) {
+        perror("pcw-fw: getrandom");
+        return 1;
+    }
+    cfg.boot_nonce = nonce & PCW_FRESH_BOOT_NONCE_MAX;
     const char *why = NULL;
     if (pcw_app_cfg_validate(&cfg, &why) != PCW_OK) {
         fprintf(stderr, "pcw-fw: invalid configuration: %s\n", why != NULL ? why : "?");
@@ -222,10 +230,12 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    fprintf(stderr, "pcw-fw %u.%u.%u protocol %u on %s: period %u us, host timeout %u ms, %s\n",
+    fprintf(stderr,
+            "pcw-fw %u.%u.%u protocol %u on %s: period %u us, host timeout %u ms, %s, "
+            "boot nonce 0x%06x\n",
             PCW_APP_FW_MAJOR, PCW_APP_FW_MINOR, PCW_APP_FW_PATCH, (unsigned)PCW_PROTOCOL_VERSION,
             opt.ifname, opt.period_us, opt.host_timeout_ms,
-            opt.lockstep ? "lockstep (SimTick)" : "real time");
+            opt.lockstep ? "lockstep (SimTick)" : "real time", (unsigned)cfg.boot_nonce);
 
     pcw_runner_t runner;
     pcw_runner_init(&runner, opt.lockstep ? HOUSEKEEPING_US : opt.period_us);
@@ -295,12 +305,14 @@ int main(int argc, char **argv)
             if (c.rx_rejects != last_rejects) {
                 fprintf(stderr,
                         "pcw-fw: rejects %u (crc %u, counter %u, length %u, id %u, range %u, "
-                        "nonfinite %u, state %u), counter jumps %u\n",
+                        "nonfinite %u, state %u, no session %u, too fast %u), counter jumps %u, "
+                        "masquerades %u, implausible %u\n",
                         c.rx_rejects, c.rejects[PCW_APP_REJ_BAD_CRC],
                         c.rejects[PCW_APP_REJ_BAD_COUNTER], c.rejects[PCW_APP_REJ_BAD_LENGTH],
                         c.rejects[PCW_APP_REJ_UNKNOWN_ID], c.rejects[PCW_APP_REJ_OUT_OF_RANGE],
                         c.rejects[PCW_APP_REJ_NONFINITE], c.rejects[PCW_APP_REJ_NOT_ALLOWED],
-                        c.counter_jumps);
+                        c.rejects[PCW_APP_REJ_NO_SESSION], c.rejects[PCW_APP_REJ_TOO_FAST],
+                        c.counter_jumps, c.masquerades, c.implausible);
                 last_rejects = c.rx_rejects;
             }
             last_report_us = now;

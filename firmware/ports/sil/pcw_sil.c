@@ -86,7 +86,7 @@ void pcw_port_watchdog_kick(pcw_port_t *port)
 /* ------------------------------------------------------------------------ SIL API -------- */
 
 _Static_assert(alignof(sil_t) <= 16, "instances must fit malloc/ctypes alignment");
-_Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u),
+_Static_assert(sizeof(pcw_sil_status_t) == 4u * (13u + 9u + 7u + 5u + 4u + 5u + 4u + 3u + 15u + 8u),
                "pcw_sil_status_t must stay a flat array of 4-byte fields");
 
 static sil_t *as_sil(void *mem)
@@ -116,7 +116,8 @@ int pcw_sil_protocol_version(void)
     return (int)PCW_PROTOCOL_VERSION;
 }
 
-int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t host_timeout_us)
+int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t host_timeout_us,
+                 uint32_t boot_nonce)
 {
     if (mem == NULL || size < sizeof(sil_t) || ((uintptr_t)mem % alignof(sil_t)) != 0u) {
         return PCW_ERR_ARG;
@@ -132,6 +133,7 @@ int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t ho
     if (host_timeout_us != 0u) {
         cfg.host_timeout_us = host_timeout_us;
     }
+    cfg.boot_nonce = boot_nonce;
     const pcw_status_t st = pcw_app_init(&s->app, &cfg);
     if (st != PCW_OK) {
         return (int)st;
@@ -263,6 +265,22 @@ int pcw_sil_get_status(const void *mem, pcw_sil_status_t *out)
     out->host_age_us = i.host_age_us;
     out->now_us_lo = (uint32_t)(i.now_us & 0xFFFFFFFFu);
     out->now_us_hi = (uint32_t)(i.now_us >> 32);
+    out->torque_rate_limited = c.torque_rate_limited;
+    out->masquerades = c.masquerades;
+    out->implausible = c.implausible;
+    out->param_busy = c.param_busy;
+    out->param_unanswered = c.param_unanswered;
+    out->boot_nonce = i.boot_nonce;
+    out->session_open = i.session.open ? 1u : 0u;
+    out->session_seq = i.session.seq;
+    out->host_nonce = i.session.host_nonce;
+    for (size_t k = 0; k < PCW_APP_SUP_STREAMS; k++) {
+        out->sup_state[k] = (uint32_t)i.sup_state[k];
+    }
+    out->finding_stream = i.finding_stream;
+    out->finding_check = (uint32_t)i.finding_check;
+    out->refusal = (uint32_t)i.refusal;
+    out->refusal_index = i.refusal_index;
     out->move_progress = i.move_progress;
     out->move_duration = i.move_duration;
     out->delivered = i.delivered;

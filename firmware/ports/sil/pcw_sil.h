@@ -32,7 +32,7 @@ extern "C" {
 #endif
 
 /* Layout version of pcw_sil_status_t (bumped when fields change). */
-#define PCW_SIL_API_VERSION 1
+#define PCW_SIL_API_VERSION 2
 
 /* Bytes to allocate per instance. */
 size_t pcw_sil_sizeof(void);
@@ -41,11 +41,13 @@ int pcw_sil_protocol_version(void);
 
 /*
  * Initialise an instance in mem (size bytes). control_period_us / host_timeout_us: 0 selects
- * the firmware default (2000 us / 250 ms). Everything else starts at its default (core
- * parameters: Table I; change them through the parameter service or pcw_sil_param_set()).
- * The instance starts in BOOT and is IDLE after the first step or tick.
+ * the firmware default (2000 us / 250 ms). boot_nonce: this boot's nonce (24 bits; the board
+ * draws it from its RNG, a simulation passes its seed so a run is reproducible). Everything else
+ * starts at its default (core parameters: Table I; change them through the parameter service or
+ * pcw_sil_param_set()). The instance starts in BOOT and is IDLE after the first step or tick.
  */
-int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t host_timeout_us);
+int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t host_timeout_us,
+                 uint32_t boot_nonce);
 
 /* Queue one received frame (11-bit id, len 0..8). 6 (BUSY) when the RX ring is full. */
 int pcw_sil_rx(void *mem, uint32_t id, const uint8_t *data, uint32_t len);
@@ -77,8 +79,8 @@ typedef struct {
     uint32_t slip_mask;      /* bit i = wheel i slipping */
     uint32_t ticks;          /* control cycles run */
     uint32_t rx_rejects;     /* all rejected frames */
-    uint32_t rejects[7];     /* by reason: CRC, COUNTER, LENGTH, UNKNOWN_ID, RANGE, NONFINITE,
-                                NOT_ALLOWED */
+    uint32_t rejects[9];     /* by reason: CRC, COUNTER, LENGTH, UNKNOWN_ID, RANGE, NONFINITE,
+                                NOT_ALLOWED, NO_SESSION, TOO_FAST */
     uint32_t counter_jumps;
     uint32_t rx_overflows;
     uint32_t tx_overflows;
@@ -86,6 +88,20 @@ typedef struct {
     uint32_t host_age_us;    /* since the last valid heartbeat, 0xFFFFFFFF if none */
     uint32_t now_us_lo;      /* controller time (sim), low and high 32 bits */
     uint32_t now_us_hi;
+    uint32_t torque_rate_limited;
+    uint32_t masquerades;    /* supervised streams that turned INVALID */
+    uint32_t implausible;    /* drive states that failed a plausibility check */
+    uint32_t param_busy;
+    uint32_t param_unanswered;
+    uint32_t boot_nonce;
+    uint32_t session_open;
+    uint32_t session_seq;
+    uint32_t host_nonce;     /* of the open session */
+    uint32_t sup_state[5];   /* heartbeat, drive 1..4: 0 NODATA, 1 INIT, 2 VALID, 3 INVALID */
+    uint32_t finding_stream; /* CtrlDiag.FaultStream */
+    uint32_t finding_check;  /* CtrlDiag.FaultCheck */
+    uint32_t refusal;        /* CtrlDiag.ParamRefusal of the last refused SET */
+    uint32_t refusal_index;
     float move_progress;     /* 0..1 */
     float move_duration;     /* s */
     float delivered;         /* fraction of the wrench delivered */

@@ -1,7 +1,8 @@
 /*
  * main.c - the controller board's main loop (STM32F405).
  *
- * Boot: clock tree (168 MHz from the crystal), TIM2 time base, the application, CAN1, the TIM6
+ * Boot: clock tree (168 MHz from the crystal), TIM2 time base, the boot nonce from the RNG, the
+ * application, CAN1, the TIM6
  * control tick, then the independent watchdog. Loop, once per TIM6 tick (PCW_CFG_TICK_US):
  *   bus-off recovery poll -> the one port runner (firmware/port/pcw_runner.c): bus status,
  *   pcw_app_step, cycle time, the TX queue into the CAN driver, and the watchdog fed only while
@@ -78,6 +79,13 @@ int main(void)
     pcw_app_cfg_t cfg;
     pcw_app_cfg_default(&cfg);
     cfg.lockstep = false; /* the board's ticks come from TIM6, never from SimTick frames */
+    /* A fresh nonce per boot: the host session's key (protocol/README.md). Without one, park:
+     * a fixed nonce would make the last boot's recorded frames valid again. */
+    uint32_t nonce = 0u;
+    if (pcw_stm32_rng_nonce(&nonce) != PCW_OK) {
+        pcw_stm32_park();
+    }
+    cfg.boot_nonce = nonce & PCW_FRESH_BOOT_NONCE_MAX;
     if (pcw_app_init(&s_app, &cfg) != PCW_OK) {
         pcw_stm32_park();
     }

@@ -153,6 +153,10 @@ pcw_status_t pcw_stm32_can_status(pcw_can_status_t *status);
 /* Bus-off recovery with back-off; call from the main loop. */
 void pcw_stm32_can_poll(uint64_t now_us);
 
+/* This boot's nonce from the true RNG (pcw_stm32_rng.c); after pcw_stm32_clock_init().
+ * PCW_ERR_NOT_READY if the RNG gives no value (no 48 MHz clock). */
+pcw_status_t pcw_stm32_rng_nonce(uint32_t *nonce);
+
 /* The board's pcw_port_t (pcw_port_stm32.c). */
 pcw_port_t *pcw_stm32_port(void);
 

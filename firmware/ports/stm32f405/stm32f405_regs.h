@@ -27,6 +27,7 @@
 #define STM32_GPIOB_BASE  0x40020400u
 #define STM32_RCC_BASE    0x40023800u
 #define STM32_FLASH_BASE  0x40023C00u
+#define STM32_RNG_BASE    0x50060800u
 #define STM32_DBGMCU_BASE 0xE0042000u
 
 /* ---- RCC, RM0090 §7.3 (STM32F405xx/07xx) --------------------------------------------------- */
@@ -81,6 +82,7 @@ _Static_assert(offsetof(stm32_rcc_t, CSR) == 0x74u, "RCC_CSR offset");
 #define RCC_AHB1ENR_GPIOAEN (1u << 0)
 #define RCC_AHB1ENR_GPIOBEN (1u << 1)
 #define RCC_AHB1ENR_CCMDATARAMEN (1u << 20)
+#define RCC_AHB2ENR_RNGEN   (1u << 6)
 #define RCC_APB1ENR_TIM2EN  (1u << 0)
 #define RCC_APB1ENR_TIM6EN  (1u << 4)
 #define RCC_APB1ENR_CAN1EN  (1u << 25)
@@ -302,6 +304,19 @@ typedef struct {
 #define DBGMCU_APB1_FZ_TIM6_STOP (1u << 4)
 #define DBGMCU_APB1_FZ_IWDG_STOP (1u << 12)
 #define DBGMCU_APB1_FZ_CAN1_STOP (1u << 25)
+
+/* ---- RNG, RM0090 §24 (true random number generator, clocked by the 48 MHz PLL48CLK) -------- */
+typedef struct {
+    PCW_REG CR; /* 0x00 */
+    PCW_REG SR; /* 0x04 */
+    PCW_REG DR; /* 0x08 */
+} stm32_rng_t;
+_Static_assert(offsetof(stm32_rng_t, DR) == 0x08u, "RNG_DR offset");
+#define STM32_RNG ((stm32_rng_t *)STM32_RNG_BASE)
+#define RNG_CR_RNGEN (1u << 2)
+#define RNG_SR_DRDY  (1u << 0)
+#define RNG_SR_CECS  (1u << 1)
+#define RNG_SR_SECS  (1u << 2)
 
 /* ---- Cortex-M4 system control space, PM0214 §4 ---------------------------------------------- */
 #define CM4_NVIC_ISER ((PCW_REG *)0xE000E100u)  /* §4.2.2 */

@@ -16,6 +16,10 @@ tu_fx_t *tu_new(const pcw_app_cfg_t *cfg)
     } else {
         pcw_app_cfg_default(&fx->cfg);
     }
+    if (fx->cfg.boot_nonce == 0u) {
+        fx->cfg.boot_nonce = TU_BOOT_NONCE;
+    }
+    fx->auto_session = true;
     assert_int_equal(pcw_app_init(&fx->app, &fx->cfg), PCW_OK);
     pcw_e2e_tx_init(&fx->tx_cmd);
     pcw_e2e_tx_init(&fx->tx_hb);
@@ -25,6 +29,8 @@ tu_fx_t *tu_new(const pcw_app_cfg_t *cfg)
     for (size_t i = 0; i < 4; i++) {
         pcw_e2e_tx_init(&fx->tx_drive[i]);
     }
+    pcw_e2e_tx_init(&fx->tx_session);
+    fx->key.boot_nonce = fx->cfg.boot_nonce;
     fx->hb_period_us = 50000u;
     fx->now_us = 1000000u; /* not zero: age arithmetic must not rely on a zero origin */
     return fx;
@@ -47,6 +53,73 @@ void tu_push_raw(tu_fx_t *fx, uint32_t id, const uint8_t *data, uint8_t len)
     assert_int_equal(pcw_app_rx_push(&fx->app, &f, fx->now_us), PCW_OK);
 }
 
+void tu_open_session(tu_fx_t *fx)
+{
+    uint8_t b[8];
+    struct pcw_can_host_session_t m = {0};
+    m.host_nonce = TU_HOST_NONCE;
+    m.boot_nonce = fx->cfg.boot_nonce;
+    assert_int_equal(pcw_can_host_session_pack(b, &m, 8), PCW_CAN_HOST_SESSION_LENGTH);
+    pcw_e2e_tx_protect(&fx->tx_session, PCW_CAN_HOST_SESSION_FRAME_ID, b,
+                       PCW_CAN_HOST_SESSION_LENGTH);
+    tu_push_raw(fx, PCW_CAN_HOST_SESSION_FRAME_ID, b, PCW_CAN_HOST_SESSION_LENGTH);
+    fx->session = true;
+    fx->key.boot_nonce = fx->cfg.boot_nonce;
+    fx->key.seq = (uint16_t)(fx->key.seq + 1u);
+    fx->key.host_nonce = TU_HOST_NONCE;
+    fx->fv_cmd = fx->fv_hb = fx->fv_goal = fx->fv_param = 0u;
+}
+
+void tu_drop_session(tu_fx_t *fx)
+{
+    fx->session = false;
+}
+
+/* Session-bound (the fixture's session) or plain E2E. */
+static void protect_host(tu_fx_t *fx, pcw_e2e_tx_t *plain, uint32_t *fv, uint32_t id,
+                         uint8_t *buf, uint8_t len)
+{
+    if (fx->session) {
+        assert_int_equal(pcw_fresh_protect(id, &fx->key, *fv, buf, len), PCW_OK);
+        (*fv)++;
+    } else {
+        pcw_e2e_tx_protect(plain, id, buf, len);
+    }
+}
+
+bool tu_would_pass(const tu_fx_t *fx, uint32_t id, const uint8_t *data, uint8_t len)
+{
+    bool plain = false;
+    pcw_e2e_verify(id, data, len, &plain);
+    if (plain || !fx->session) {
+        return plain;
+    }
+    size_t stream;
+    if (id == PCW_CAN_HOST_COMMAND_FRAME_ID) {
+        stream = PCW_APP_RXS_COMMAND;
+    } else if (id == PCW_CAN_HOST_HEARTBEAT_FRAME_ID) {
+        stream = PCW_APP_RXS_HEARTBEAT;
+    } else if (id == PCW_CAN_HOST_MOVE_GOAL_FRAME_ID) {
+        stream = PCW_APP_RXS_GOAL;
+    } else if (id == PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID) {
+        stream = PCW_APP_RXS_PARAM;
+    } else {
+        return false;
+    }
+    /* The receiver's window (its state, read for the test's sake): next - 1 .. next + 14. */
+    pcw_fresh_rx_t rx = fx->app.rx.fresh[stream];
+    pcw_e2e_check_t chk = PCW_E2E_CHECK_BAD_CRC;
+    pcw_fresh_rx_check(&rx, id, &fx->key, data, len, &chk, NULL);
+    return chk != PCW_E2E_CHECK_BAD_CRC;
+}
+
+static void ensure_session(tu_fx_t *fx)
+{
+    if (fx->auto_session && !fx->session) {
+        tu_open_session(fx);
+    }
+}
+
 static int16_t raw_s(float v, float scale)
 {
     return (int16_t)lrintf(v / scale);
@@ -56,8 +129,8 @@ uint8_t tu_build_heartbeat(tu_fx_t *fx, uint8_t *buf)
 {
     struct pcw_can_host_heartbeat_t m = {0};
     assert_int_equal(pcw_can_host_heartbeat_pack(buf, &m, 8), PCW_CAN_HOST_HEARTBEAT_LENGTH);
-    pcw_e2e_tx_protect(&fx->tx_hb, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, buf,
-                       PCW_CAN_HOST_HEARTBEAT_LENGTH);
+    protect_host(fx, &fx->tx_hb, &fx->fv_hb, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, buf,
+                 PCW_CAN_HOST_HEARTBEAT_LENGTH);
     return PCW_CAN_HOST_HEARTBEAT_LENGTH;
 }
 
@@ -70,8 +143,8 @@ uint8_t tu_build_command(tu_fx_t *fx, uint8_t *buf, uint8_t cmd, uint8_t scheme,
     m.compensation = comp;
     m.torque_limits = limits;
     assert_int_equal(pcw_can_host_command_pack(buf, &m, 8), PCW_CAN_HOST_COMMAND_LENGTH);
-    pcw_e2e_tx_protect(&fx->tx_cmd, PCW_CAN_HOST_COMMAND_FRAME_ID, buf,
-                       PCW_CAN_HOST_COMMAND_LENGTH);
+    protect_host(fx, &fx->tx_cmd, &fx->fv_cmd, PCW_CAN_HOST_COMMAND_FRAME_ID, buf,
+                 PCW_CAN_HOST_COMMAND_LENGTH);
     return PCW_CAN_HOST_COMMAND_LENGTH;
 }
 
@@ -83,8 +156,8 @@ uint8_t tu_build_goal(tu_fx_t *fx, uint8_t *buf, float x, float y, float theta, 
     m.theta = raw_s(theta, PCW_WIRE_HOST_MOVE_GOAL_THETA_SCALE);
     m.duration = (uint16_t)lrintf(dur / PCW_WIRE_HOST_MOVE_GOAL_DURATION_SCALE);
     assert_int_equal(pcw_can_host_move_goal_pack(buf, &m, 8), PCW_CAN_HOST_MOVE_GOAL_LENGTH);
-    pcw_e2e_tx_protect(&fx->tx_goal, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf,
-                       PCW_CAN_HOST_MOVE_GOAL_LENGTH);
+    protect_host(fx, &fx->tx_goal, &fx->fv_goal, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf,
+                 PCW_CAN_HOST_MOVE_GOAL_LENGTH);
     return PCW_CAN_HOST_MOVE_GOAL_LENGTH;
 }
 
@@ -98,8 +171,8 @@ uint8_t tu_build_param(tu_fx_t *fx, uint8_t *buf, uint8_t op, uint8_t field, uin
     m.value = value;
     assert_int_equal(pcw_can_host_param_request_pack(buf, &m, 8),
                      PCW_CAN_HOST_PARAM_REQUEST_LENGTH);
-    pcw_e2e_tx_protect(&fx->tx_param, PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID, buf,
-                       PCW_CAN_HOST_PARAM_REQUEST_LENGTH);
+    protect_host(fx, &fx->tx_param, &fx->fv_param, PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID, buf,
+                 PCW_CAN_HOST_PARAM_REQUEST_LENGTH);
     return PCW_CAN_HOST_PARAM_REQUEST_LENGTH;
 }
 
@@ -128,6 +201,7 @@ uint8_t tu_build_simtick(tu_fx_t *fx, uint8_t *buf)
 
 void tu_heartbeat(tu_fx_t *fx)
 {
+    ensure_session(fx);
     uint8_t b[8];
     const uint8_t n = tu_build_heartbeat(fx, b);
     tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, n);
@@ -136,6 +210,7 @@ void tu_heartbeat(tu_fx_t *fx)
 
 void tu_command(tu_fx_t *fx, uint8_t cmd, uint8_t scheme, uint8_t comp, uint8_t limits)
 {
+    ensure_session(fx);
     uint8_t b[8];
     const uint8_t n = tu_build_command(fx, b, cmd, scheme, comp, limits);
     tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, n);
@@ -143,13 +218,24 @@ void tu_command(tu_fx_t *fx, uint8_t cmd, uint8_t scheme, uint8_t comp, uint8_t 
 
 void tu_goal(tu_fx_t *fx, float x, float y, float theta, float dur)
 {
+    ensure_session(fx);
     uint8_t b[8];
     const uint8_t n = tu_build_goal(fx, b, x, y, theta, dur);
     tu_push_raw(fx, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, b, n);
 }
 
+void tu_param_gap(tu_fx_t *fx)
+{
+    while (fx->param_last_us != 0u &&
+           fx->now_us - fx->param_last_us < PCW_WIRE_HOST_PARAM_REQUEST_MIN_GAP_US) {
+        tu_cycle(fx);
+    }
+}
+
 void tu_param(tu_fx_t *fx, uint8_t op, uint8_t field, uint8_t index, float value)
 {
+    ensure_session(fx);
+    fx->param_last_us = fx->now_us;
     uint8_t b[8];
     const uint8_t n = tu_build_param(fx, b, op, field, index, value);
     tu_push_raw(fx, PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID, b, n);
@@ -214,10 +300,19 @@ static void decode(tu_fx_t *fx, const pcw_can_frame_t *f)
     case PCW_CAN_CTRL_INFO_FRAME_ID:
         assert_int_equal(pcw_can_ctrl_info_unpack(&fx->info, f->data, f->len), 0);
         break;
+    case PCW_CAN_CTRL_SESSION_FRAME_ID:
+        assert_int_equal(pcw_can_ctrl_session_unpack(&fx->ctrl_session, f->data, f->len), 0);
+        fx->ctrl_session_count++;
+        if (fx->ctrl_session.session_seq == 0u || fx->ctrl_session.host_nonce != TU_HOST_NONCE) {
+            fx->session = false; /* closed or taken: the host notices, as the host node does */
+        } else {
+            fx->key.seq = fx->ctrl_session.session_seq;
+        }
+        break;
     case PCW_CAN_CTRL_DIAG_FRAME_ID: {
         struct pcw_can_ctrl_diag_t d;
         assert_int_equal(pcw_can_ctrl_diag_unpack(&d, f->data, f->len), 0);
-        assert_true(d.page < 7u);
+        assert_true(d.page < PCW_WIRE_CTRL_DIAG_PAGE_COUNT);
         fx->diag[d.page] = d;
         fx->have_diag[d.page] = true;
         break;
@@ -304,7 +399,7 @@ void tu_enable(tu_fx_t *fx)
 {
     fx->plant_on = true;
     fx->hb_on = true;
-    tu_cycles(fx, 3);
+    tu_cycles(fx, 5); /* drive streams VALID after 3 clean cycles (PCW_APP_SUP_MIN_OK_INIT) */
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
     tu_command(fx, PCW_APP_CMD_ENABLE, PCW_DIST_SCHEME_MIFDC, 1, 1);
     tu_cycle(fx);

@@ -23,13 +23,26 @@
 #include "pcw/pcw_kin.h"
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_fresh.h"
+
+/* The boot nonce the fixture gives the application, and its host's nonce. */
+#define TU_BOOT_NONCE 0xA5C3E1u
+#define TU_HOST_NONCE 0x5A5u
 
 typedef struct {
     pcw_app_t app;
     pcw_app_cfg_t cfg;
     uint64_t now_us;
-    /* host/drive/sim E2E counters */
-    pcw_e2e_tx_t tx_cmd, tx_hb, tx_goal, tx_param, tx_tick, tx_drive[4];
+    /* host/drive/sim E2E counters (plain E2E: without a session, the drives, SimTick) */
+    pcw_e2e_tx_t tx_cmd, tx_hb, tx_goal, tx_param, tx_tick, tx_drive[4], tx_session;
+    /* the host session: opened automatically before the first host frame (auto_session) */
+    bool auto_session;
+    bool session;            /* the host believes it has one */
+    pcw_fresh_key_t key;
+    uint32_t fv_cmd, fv_hb, fv_goal, fv_param; /* freshness values of the host's streams */
+    uint64_t param_last_us;  /* time of the last tu_param() (0: none yet) */
+    struct pcw_can_ctrl_session_t ctrl_session; /* last CtrlSession seen */
+    uint32_t ctrl_session_count;
     /* plant */
     bool plant_on;       /* send drive states every cycle */
     bool drive_mute[4];  /* drive i sends nothing */
@@ -52,18 +65,30 @@ typedef struct {
     struct pcw_can_ctrl_param_response_t param_resp;
     uint32_t param_resp_count;
     struct pcw_can_ctrl_info_t info;
-    struct pcw_can_ctrl_diag_t diag[7];
-    bool have_diag[7];
+    struct pcw_can_ctrl_diag_t diag[PCW_WIRE_CTRL_DIAG_PAGE_COUNT];
+    bool have_diag[PCW_WIRE_CTRL_DIAG_PAGE_COUNT];
 } tu_fx_t;
 
 /* Allocates (test code may use the heap) and initialises with cfg (NULL: defaults). */
 tu_fx_t *tu_new(const pcw_app_cfg_t *cfg);
 void tu_free(tu_fx_t *fx);
 
+/* Open the host session now: push HostSession (this boot's nonce, TU_HOST_NONCE); the key the
+ * controller will grant (the next SessionSeq) is used from then on. */
+void tu_open_session(tu_fx_t *fx);
+/* Forget the session on the host's side (the next host frame opens a new one if auto_session). */
+void tu_drop_session(tu_fx_t *fx);
+
+/* Whether the application would take (id, data) as a valid host frame of the fixture's
+ * session: its freshness-bound CRC matches a freshness value the receiver could accept, or the
+ * plain CRC matches. For fuzz tests that must not push an accidentally valid frame. */
+bool tu_would_pass(const tu_fx_t *fx, uint32_t id, const uint8_t *data, uint8_t len);
+
 /* Push a raw frame (no E2E added). */
 void tu_push_raw(tu_fx_t *fx, uint32_t id, const uint8_t *data, uint8_t len);
 /* Pack helpers: fill buf (8 bytes) with the protected frame; return the length. The counter
- * of the stream advances. */
+ * (the freshness value in a session) of the stream advances. Host frames are bound to the
+ * fixture's session when it has one, else they carry the plain E2E CRC. */
 uint8_t tu_build_heartbeat(tu_fx_t *fx, uint8_t *buf);
 uint8_t tu_build_command(tu_fx_t *fx, uint8_t *buf, uint8_t cmd, uint8_t scheme, uint8_t comp,
                          uint8_t limits);
@@ -78,6 +103,8 @@ void tu_heartbeat(tu_fx_t *fx);
 void tu_command(tu_fx_t *fx, uint8_t cmd, uint8_t scheme, uint8_t comp, uint8_t limits);
 void tu_goal(tu_fx_t *fx, float x, float y, float theta, float dur);
 void tu_param(tu_fx_t *fx, uint8_t op, uint8_t field, uint8_t index, float value);
+/* Cycle until the DBC's minimum gap since the last tu_param() has passed. */
+void tu_param_gap(tu_fx_t *fx);
 void tu_drive_states(tu_fx_t *fx);
 void tu_simtick(tu_fx_t *fx);
 

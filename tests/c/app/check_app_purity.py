@@ -9,7 +9,8 @@
 --callgraph CI... no recursion and no indirect call (delegated to the core's checker,
                   tests/c/core/check_purity.py, which reads gcc -fcallgraph-info output).
 --layers O...     the one-way data flow, from the objects' undefined symbols (LAYERS below): the
-                  RX gate may only unpack and check (pcw_can_*_unpack, pcw_e2e_rx_*), never call the
+                  RX gate may only unpack and check (pcw_can_*_unpack, pcw_e2e_rx_*, pcw_fresh_rx_*,
+                  its supervision windows pcw_app_sup_*), never call the
                   state machine, TX or a packer; the state machine never packs, unpacks, checks E2E
                   or calls RX/TX; TX only packs and protects (pcw_can_*_pack, pcw_e2e_tx_*) into
                   the TX queue, never reads the state machine or its accessors.
@@ -31,12 +32,15 @@ ALLOWED_SYMBOL = re.compile(
     r"^(pcw_\w+|memcpy|memset|memmove|memcmp|"
     r"(sqrt|fabs|floor|ceil|sin|cos|tan|atan2|asin|acos|exp|log|fmod|hypot|tanh|round|lrint)f)$"
 )
-ALLOWED_LOCAL = frozenset({"pcw_e2e.h", "pcw_can.h", "pcw_wire.h", "pcw_app_internal.h"})
+ALLOWED_LOCAL = frozenset({"pcw_e2e.h", "pcw_fresh.h", "pcw_can.h", "pcw_wire.h",
+                           "pcw_app_internal.h"})
 MATH = r"(sqrt|fabs|floor|ceil|sin|cos|tan|atan2|asin|acos|exp|log|fmod|hypot|tanh|round|lrint)f|mem\w+"
 # Object (file stem) -> what its undefined symbols may be. pcw_app.o (the glue) may call every
 # layer; pcw_app_queue.o calls nothing.
 LAYERS = {
-    "pcw_app_rx": re.compile(rf"^(pcw_can_\w+_unpack|pcw_e2e_rx_\w+|pcw_e2e_check_\w+|{MATH})$"),
+    "pcw_app_rx": re.compile(rf"^(pcw_can_\w+_unpack|pcw_e2e_rx_\w+|pcw_e2e_check_\w+|pcw_e2e_verify|"
+                             rf"pcw_fresh_rx_\w+|pcw_app_sup_\w+|{MATH})$"),
+    "pcw_app_sup": re.compile(rf"^({MATH})$"),
     "pcw_app_sm": re.compile(rf"^(pcw_ctrl_\w+|pcw_traj_\w+|pcw_kin_\w+|pcw_params_\w+|pcw_dist_\w+|"
                              rf"pcw_app_param_request|pcw_app_validate_all|{MATH})$"),
     "pcw_app_param": re.compile(rf"^(pcw_params_\w+|pcw_app_validate_all|{MATH})$"),

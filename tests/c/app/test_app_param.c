@@ -34,10 +34,12 @@ static uint32_t index_of(const char *name)
     return 0;
 }
 
-/* One request over CAN; returns the response (asserting exactly one arrived and echoes). */
+/* One request over CAN; returns the response (asserting exactly one arrived and echoes). The
+ * host keeps the DBC's minimum gap between requests (control cycles run meanwhile). */
 static struct pcw_can_ctrl_param_response_t request(tu_fx_t *fx, uint8_t op, uint8_t field,
                                                     uint8_t index, float value)
 {
+    tu_param_gap(fx);
     const uint32_t n0 = fx->param_resp_count;
     tu_param(fx, op, field, index, value);
     tu_step(fx);
@@ -70,7 +72,7 @@ static void test_app_param_count_and_names(void **state)
 {
     tu_fx_t *fx = *state;
     const uint32_t n = pcw_app_param_count();
-    assert_int_equal(n, pcw_params_count() + 9u);
+    assert_int_equal(n, pcw_params_count() + 14u);
     assert_true(n <= 256u); /* Index is 8 bits */
     const struct pcw_can_ctrl_param_response_t r = request(fx, PCW_APP_PARAM_OP_COUNT, 0, 0, 0.0f);
     assert_int_equal(r.result, PCW_APP_PARAM_OK);
@@ -205,10 +207,11 @@ static void test_app_param_whole_set_validation(void **state)
             .result,
         PCW_APP_PARAM_OK);
     snapshot(fx, v);
-    /* ...but then a 60 ms host timeout is shorter than two periods. */
+    /* ...but then 10 drive-timeout cycles would let a drive be silent for 500 ms. */
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_host_timeout"), 60.0f).result,
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_drive_timeout"), 10.0f).result,
         PCW_APP_PARAM_INVALID_SET);
+    assert_int_equal(tu_info(fx).refusal, PCW_APP_REFUSE_DRIVE_TIMEOUT);
     assert_unchanged(fx, v);
     /* Lowering stop_decel first makes the low mu acceptable: order matters, never half-applied. */
     assert_int_equal(

@@ -121,7 +121,8 @@ static void test_app_rx_repeated_counter(void **state)
 }
 
 /* A duplicated ENABLE is refused by its counter, not executed twice; after a DISABLE the state
- * does not come back by replaying the old frame. */
+ * does not come back by replaying the old frame: it is older than its stream's last frame, so
+ * its freshness value is not the one the CRC is checked against (BAD_CRC). */
 static void test_app_rx_replayed_enable(void **state)
 {
     tu_fx_t *fx = *state;
@@ -134,26 +135,66 @@ static void test_app_rx_replayed_enable(void **state)
     tu_cycle(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
     const pcw_app_counters_t before = tu_counters(fx);
-    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, en, n); /* an old counter */
+    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, en, n); /* an old frame */
     tu_cycle(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
-    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_COUNTER);
+    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_CRC);
 }
 
-/* Jumps up to counter_max_jump are accepted (and counted); a larger one is rejected and the
- * receiver resynchronises on it, so the next frame in sequence is accepted. */
+/* Drive streams: jumps up to counter_max_jump are accepted (and counted); a larger one is
+ * rejected and the receiver resynchronises on it, so the next frame in sequence is accepted. */
 static void test_app_rx_counter_jump_and_resync(void **state)
 {
     tu_fx_t *fx = *state;
-    fx->hb_on = false;
+    fx->plant_on = false;
     const uint32_t max_jump = fx->cfg.counter_max_jump;
     uint8_t b[8];
-    tu_heartbeat(fx);
+    uint8_t n = tu_build_drive(fx, 1, b);
+    tu_push_raw(fx, PCW_CAN_DRIVE2_STATE_FRAME_ID, b, n);
     tu_step(fx);
     for (uint32_t jump = 2; jump <= max_jump; jump++) {
         for (uint32_t k = 0; k + 1 < jump; k++) {
-            tu_build_heartbeat(fx, b); /* lost frames */
+            tu_build_drive(fx, 1, b); /* lost frames */
         }
+        const pcw_app_counters_t before = tu_counters(fx);
+        n = tu_build_drive(fx, 1, b);
+        tu_push_raw(fx, PCW_CAN_DRIVE2_STATE_FRAME_ID, b, n);
+        tu_step(fx);
+        const pcw_app_counters_t now = tu_counters(fx);
+        assert_int_equal(now.rx_rejects, before.rx_rejects);
+        assert_int_equal(now.counter_jumps, before.counter_jumps + 1u);
+    }
+    /* One beyond the tolerance. */
+    for (uint32_t k = 0; k < max_jump; k++) {
+        tu_build_drive(fx, 1, b);
+    }
+    pcw_app_counters_t before = tu_counters(fx);
+    n = tu_build_drive(fx, 1, b);
+    tu_push_raw(fx, PCW_CAN_DRIVE2_STATE_FRAME_ID, b, n);
+    tu_step(fx);
+    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_COUNTER);
+    /* Resynchronised: the next frame in sequence is accepted. */
+    before = tu_counters(fx);
+    n = tu_build_drive(fx, 1, b);
+    tu_push_raw(fx, PCW_CAN_DRIVE2_STATE_FRAME_ID, b, n);
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
+    tu_cycles(fx, 80);
+    assert_int_equal(fx->diag[3].counter_jumps, tu_counters(fx).counter_jumps);
+}
+
+/* The host's streams in a session: up to 14 lost frames are accepted (counted as jumps), because
+ * the CRC pins the freshness value; the stream never resynchronises by itself: after 15 lost
+ * frames nothing of it is accepted until the host opens a new session. */
+static void test_app_rx_session_stream_jumps_never_resync(void **state)
+{
+    tu_fx_t *fx = *state;
+    fx->hb_on = false;
+    uint8_t b[8];
+    tu_heartbeat(fx);
+    tu_step(fx);
+    for (uint32_t jump = 2; jump <= PCW_FRESH_MAX_AHEAD + 1u; jump++) {
+        fx->fv_hb += jump - 1u; /* lost frames */
         const pcw_app_counters_t before = tu_counters(fx);
         tu_heartbeat(fx);
         tu_step(fx);
@@ -162,48 +203,60 @@ static void test_app_rx_counter_jump_and_resync(void **state)
         assert_int_equal(now.counter_jumps, before.counter_jumps + 1u);
         assert_true(tu_info(fx).host_age_us == 0u);
     }
-    /* One beyond the tolerance. */
-    for (uint32_t k = 0; k < max_jump; k++) {
-        tu_build_heartbeat(fx, b);
-    }
+    /* 15 lost: out of the window for good. */
+    fx->fv_hb += PCW_FRESH_MAX_AHEAD + 1u;
     const uint64_t last_ok = fx->now_us;
-    fx->now_us += 1000u;
-    pcw_app_counters_t before = tu_counters(fx);
+    for (int k = 0; k < 20; k++) {
+        fx->now_us += 1000u;
+        const pcw_app_counters_t before = tu_counters(fx);
+        tu_build_heartbeat(fx, b);
+        tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, PCW_CAN_HOST_HEARTBEAT_LENGTH);
+        tu_step(fx);
+        assert_one_reject(fx, &before, PCW_APP_REJ_BAD_CRC);
+        assert_true(tu_info(fx).host_age_us == (uint32_t)(fx->now_us - last_ok)); /* not fed */
+    }
+    /* A new session starts every stream again. */
+    fx->now_us += PCW_WIRE_HOST_SESSION_MIN_GAP_US;
+    tu_open_session(fx);
     tu_heartbeat(fx);
     tu_step(fx);
-    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_COUNTER);
-    assert_true(tu_info(fx).host_age_us == (uint32_t)(fx->now_us - last_ok)); /* not fed */
-    /* Resynchronised: the next frame in sequence is accepted. */
-    before = tu_counters(fx);
-    tu_heartbeat(fx);
-    tu_step(fx);
-    assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
     assert_true(tu_info(fx).host_age_us == 0u);
-    tu_cycles(fx, 80);
-    assert_int_equal(fx->diag[3].counter_jumps, tu_counters(fx).counter_jumps);
 }
 
-/* A sender that restarts (counter back to 0) after a silence longer than the stream timeout is
- * accepted; within the timeout the repeat is rejected. */
+/* A host that restarts (a new run of a tool) opens a new session; the previous run's frames are
+ * stale from then on, however long the silence was, and a silence longer than the host timeout
+ * closes the session by itself. */
 static void test_app_rx_restarted_sender(void **state)
 {
     tu_fx_t *fx = *state;
     fx->hb_on = false;
     uint8_t b[8];
-    pcw_e2e_tx_init(&fx->tx_cmd);
+    tu_command(fx, PCW_APP_CMD_NOP, 0, 0, 0);
+    tu_step(fx);
     tu_build_command(fx, b, PCW_APP_CMD_NOP, 0, 0, 0);
     tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
     tu_step(fx);
-    pcw_app_counters_t before = tu_counters(fx);
-    fx->now_us += 1000u;
-    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
-    tu_step(fx);
-    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_COUNTER);
+    /* silence longer than the host timeout: the session ends */
     fx->now_us += fx->cfg.host_timeout_us + 1000u;
+    tu_step(fx);
+    assert_false(tu_info(fx).session.open);
+    pcw_app_counters_t before = tu_counters(fx);
+    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH); /* replay */
+    tu_step(fx);
+    assert_one_reject(fx, &before, PCW_APP_REJ_NO_SESSION);
+    /* the restarted host: a new session, its frames accepted from FV 0 */
+    tu_open_session(fx);
+    tu_command(fx, PCW_APP_CMD_NOP, 0, 0, 0);
+    before = tu_counters(fx);
+    tu_step(fx);
+    assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
+    assert_true(tu_info(fx).session.open);
+    assert_int_equal(tu_info(fx).session.seq, 2);
+    /* ... and the old run's frame is stale (NO_SESSION), not mistaken for this one's */
     before = tu_counters(fx);
     tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
     tu_step(fx);
-    assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
+    assert_one_reject(fx, &before, PCW_APP_REJ_NO_SESSION);
 }
 
 static void test_app_rx_wrong_length(void **state)
@@ -237,7 +290,7 @@ static bool is_rx_id(uint32_t id)
 {
     return id == PCW_CAN_HOST_COMMAND_FRAME_ID || id == PCW_CAN_HOST_HEARTBEAT_FRAME_ID ||
            id == PCW_CAN_HOST_MOVE_GOAL_FRAME_ID || id == PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID ||
-           id == PCW_CAN_SIM_TICK_FRAME_ID ||
+           id == PCW_CAN_HOST_SESSION_FRAME_ID || id == PCW_CAN_SIM_TICK_FRAME_ID ||
            (id >= PCW_CAN_DRIVE1_STATE_FRAME_ID && id <= PCW_CAN_DRIVE4_STATE_FRAME_ID);
 }
 
@@ -283,8 +336,8 @@ static void test_app_rx_unknown_id_sweep(void **state)
 static void test_app_rx_out_of_range(void **state)
 {
     tu_fx_t *fx = *state;
-    /* Command 6..15 and Scheme 3 are outside the value tables. */
-    for (uint8_t cmd = 6; cmd <= 15; cmd++) {
+    /* Command 7..15 and Scheme 3 are outside the value tables. */
+    for (uint8_t cmd = PCW_WIRE_HOST_COMMAND_COMMAND_MAX + 1u; cmd <= 15; cmd++) {
         const pcw_app_counters_t before = tu_counters(fx);
         tu_command(fx, cmd, 1, 1, 1);
         tu_step(fx);
@@ -314,6 +367,7 @@ static void test_app_rx_out_of_range(void **state)
     tu_step(fx);
     assert_one_reject(fx, &before, PCW_APP_REJ_OUT_OF_RANGE);
     /* Parameter request: index past the end. */
+    tu_param_gap(fx);
     before = tu_counters(fx);
     tu_param(fx, PCW_APP_PARAM_OP_GET, 0, 255, 0.0f);
     tu_step(fx);
@@ -331,6 +385,7 @@ static void test_app_rx_nonfinite(void **state)
     float before_v;
     assert_int_equal(pcw_app_param_get(&fx->app, 0, &before_v), PCW_APP_PARAM_OK);
     for (size_t i = 0; i < 3; i++) {
+        tu_param_gap(fx);
         const pcw_app_counters_t before = tu_counters(fx);
         tu_param(fx, PCW_APP_PARAM_OP_SET, 0, 0, bad[i]);
         tu_step(fx);
@@ -391,10 +446,8 @@ static void test_app_rx_corrupted_crc_never_moves(void **state)
             const int bit = rand() % (8 * n);
             b[bit / 8] ^= (uint8_t)(1u << (bit % 8));
         }
-        bool ok = false;
-        pcw_e2e_verify(id, b, n, &ok);
-        if (ok) {
-            continue;
+        if (tu_would_pass(fx, id, b, n)) {
+            continue; /* the corruption happens to make a valid frame (CRC-8) */
         }
         tu_push_raw(fx, id, b, n);
         pushed++;
@@ -524,6 +577,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_app_rx_repeated_counter, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_replayed_enable, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_counter_jump_and_resync, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_app_rx_session_stream_jumps_never_resync, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_restarted_sender, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_wrong_length, setup, teardown),
         cmocka_unit_test_setup_teardown(test_app_rx_unknown_id_sweep, setup, teardown),

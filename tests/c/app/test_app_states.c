@@ -479,7 +479,8 @@ static void test_app_states_host_timeout_boundary(void **state)
 }
 
 /* Only valid HostHeartbeat frames feed the watchdog: other valid frames, or heartbeats with a
- * bad CRC or a repeated counter, do not. */
+ * bad CRC or a repeated counter, do not. (Two bad ones only, which the heartbeat's supervision
+ * window tolerates: a stream of them is a masquerade, test_app_states_heartbeat_masquerade.) */
 static void test_app_states_only_valid_heartbeats_feed(void **state)
 {
     tu_fx_t *fx = *state;
@@ -493,11 +494,14 @@ static void test_app_states_only_valid_heartbeats_feed(void **state)
     const uint32_t cycles = fx->cfg.host_timeout_us / fx->cfg.control_period_us + 2u;
     for (uint32_t i = 0; i < cycles && tu_state(fx) == PCW_APP_STATE_ENABLED; i++) {
         tu_command(fx, PCW_APP_CMD_NOP, 0, 0, 0);      /* valid, but not a heartbeat */
-        tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, n); /* repeated counter */
-        uint8_t c[8];
-        tu_build_heartbeat(fx, c);
-        c[1] ^= 0x01u; /* bad CRC */
-        tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, c, n);
+        if (i == 10u) {
+            tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, n); /* repeated counter */
+        } else if (i == 40u) {
+            uint8_t c[8];
+            tu_build_heartbeat(fx, c);
+            c[1] ^= 0x01u; /* bad CRC */
+            tu_push_raw(fx, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, c, n);
+        }
         tu_cycle(fx);
     }
     assert_int_equal(tu_state(fx), PCW_APP_STATE_FAULT);

@@ -13,20 +13,40 @@
 
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_fresh.h"
 #include "pcw_wire.h"
 #include "pcw_sil.h"
 
 typedef struct {
     void *mem;
-    pcw_e2e_tx_t hb, cmd, drv[4];
+    pcw_e2e_tx_t session, drv[4];
+    pcw_fresh_key_t key; /* the session the instance grants (SessionSeq 1 after boot) */
+    uint32_t fv_hb, fv_cmd;
 } inst_t;
 
-static void inst_new(inst_t *in)
+static void inst_new(inst_t *in, uint32_t boot_nonce)
 {
     memset(in, 0, sizeof *in);
     in->mem = aligned_alloc(16, (pcw_sil_sizeof() + 15u) & ~(size_t)15u);
     assert_non_null(in->mem);
-    assert_int_equal(pcw_sil_init(in->mem, pcw_sil_sizeof(), 0, 0), 0);
+    assert_int_equal(pcw_sil_init(in->mem, pcw_sil_sizeof(), 0, 0, boot_nonce), 0);
+    in->key.boot_nonce = boot_nonce;
+}
+
+/* HostSession for this instance's boot: the first session it grants is SessionSeq 1. */
+static void open_session(inst_t *in, uint16_t host_nonce)
+{
+    uint8_t b[8];
+    struct pcw_can_host_session_t m = {0};
+    m.host_nonce = host_nonce;
+    m.boot_nonce = in->key.boot_nonce;
+    pcw_can_host_session_pack(b, &m, 8);
+    pcw_e2e_tx_protect(&in->session, PCW_CAN_HOST_SESSION_FRAME_ID, b,
+                       PCW_CAN_HOST_SESSION_LENGTH);
+    assert_int_equal(pcw_sil_rx(in->mem, PCW_CAN_HOST_SESSION_FRAME_ID, b,
+                                PCW_CAN_HOST_SESSION_LENGTH), 0);
+    in->key.seq = 1u;
+    in->key.host_nonce = host_nonce;
 }
 
 static void send_heartbeat(inst_t *in)
@@ -34,7 +54,8 @@ static void send_heartbeat(inst_t *in)
     uint8_t b[8];
     struct pcw_can_host_heartbeat_t m = {0};
     pcw_can_host_heartbeat_pack(b, &m, 8);
-    pcw_e2e_tx_protect(&in->hb, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, 2);
+    assert_int_equal(pcw_fresh_protect(PCW_CAN_HOST_HEARTBEAT_FRAME_ID, &in->key, in->fv_hb++, b, 2),
+                     PCW_OK);
     assert_int_equal(pcw_sil_rx(in->mem, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, b, 2), 0);
 }
 
@@ -58,7 +79,8 @@ static void send_command(inst_t *in, uint8_t cmd)
     m.compensation = 1;
     m.torque_limits = 1;
     pcw_can_host_command_pack(b, &m, 8);
-    pcw_e2e_tx_protect(&in->cmd, PCW_CAN_HOST_COMMAND_FRAME_ID, b, 3);
+    assert_int_equal(pcw_fresh_protect(PCW_CAN_HOST_COMMAND_FRAME_ID, &in->key, in->fv_cmd++, b, 3),
+                     PCW_OK);
     assert_int_equal(pcw_sil_rx(in->mem, PCW_CAN_HOST_COMMAND_FRAME_ID, b, 3), 0);
 }
 
@@ -88,10 +110,11 @@ static void test_sil_two_instances(void **state)
     assert_int_equal(pcw_sil_status_sizeof(), sizeof(pcw_sil_status_t));
     inst_t a;
     inst_t b;
-    inst_new(&a);
-    inst_new(&b);
+    inst_new(&a, 0x111111u);
+    inst_new(&b, 0x222222u);
     uint32_t cmds_a = 0;
     uint32_t cmds_b = 0;
+    open_session(&a, 0x0A1u);
     for (int k = 0; k < 10; k++) {
         send_drives(&a);
         send_heartbeat(&a);
@@ -107,6 +130,10 @@ static void test_sil_two_instances(void **state)
     assert_int_equal(pcw_sil_get_status(a.mem, &sa), 0);
     assert_int_equal(pcw_sil_get_status(b.mem, &sb), 0);
     assert_int_equal(sa.state, 2); /* ENABLED */
+    assert_int_equal(sa.session_open, 1);
+    assert_int_equal(sa.session_seq, 1);
+    assert_int_equal(sa.host_nonce, 0x0A1u);
+    assert_int_equal(sa.boot_nonce, 0x111111u);
     assert_int_equal(sa.ticks, 11);
     assert_int_equal(cmds_a, 22);
     assert_int_equal(sa.now_us_lo, 11u * 2000u);
@@ -114,6 +141,7 @@ static void test_sil_two_instances(void **state)
     assert_int_equal(sb.ticks, 0);
     /* b ticks on its own; its drives are missing so ENABLE is refused there. */
     assert_int_equal(pcw_sil_tick(b.mem), 0);
+    open_session(&b, 0x0B2u);
     send_heartbeat(&b);
     send_command(&b, 1);
     assert_int_equal(pcw_sil_tick(b.mem), 0);
@@ -136,7 +164,7 @@ static void test_sil_two_instances(void **state)
     assert_true(v == 0.6f);
     /* Bad arguments. */
     assert_int_equal(pcw_sil_rx(a.mem, 0x800, NULL, 0), 1);
-    assert_int_equal(pcw_sil_init(a.mem, 16, 0, 0), 1);
+    assert_int_equal(pcw_sil_init(a.mem, 16, 0, 0, 0), 1);
     uint32_t id;
     uint32_t len;
     uint8_t d[8];

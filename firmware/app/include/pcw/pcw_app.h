@@ -35,6 +35,7 @@
 #include "pcw/pcw_types.h"
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_fresh.h"
 #include "pcw_wire.h"
 
 #ifdef __cplusplus
@@ -80,7 +81,9 @@ typedef enum {
     PCW_APP_FAULT_OVERRUN = PCW_CAN_CTRL_STATUS_FAULT_CODE_OVERRUN_CHOICE,
     PCW_APP_FAULT_BUS_OFF = PCW_CAN_CTRL_STATUS_FAULT_CODE_BUS_OFF_CHOICE,
     PCW_APP_FAULT_PARAMS_INVALID = PCW_CAN_CTRL_STATUS_FAULT_CODE_PARAMS_INVALID_CHOICE,
-    PCW_APP_FAULT_INTERNAL = PCW_CAN_CTRL_STATUS_FAULT_CODE_INTERNAL_CHOICE
+    PCW_APP_FAULT_INTERNAL = PCW_CAN_CTRL_STATUS_FAULT_CODE_INTERNAL_CHOICE,
+    PCW_APP_FAULT_MASQUERADE = PCW_CAN_CTRL_STATUS_FAULT_CODE_MASQUERADE_CHOICE,
+    PCW_APP_FAULT_IMPLAUSIBLE = PCW_CAN_CTRL_STATUS_FAULT_CODE_IMPLAUSIBLE_CHOICE
 } pcw_app_fault_t;
 
 /* Why a received frame was rejected. The CtrlDiag pages carry NONFINITE inside RejOutOfRange. */
@@ -92,7 +95,9 @@ typedef enum {
     PCW_APP_REJ_OUT_OF_RANGE = 4,
     PCW_APP_REJ_NONFINITE = 5,
     PCW_APP_REJ_NOT_ALLOWED = 6, /* valid frame, but not allowed in the current state/mode */
-    PCW_APP_REJ_COUNT = 7,
+    PCW_APP_REJ_NO_SESSION = 7,  /* a host frame outside the open session (none, stale, plain) */
+    PCW_APP_REJ_TOO_FAST = 8,    /* an event frame sooner than its DBC minimum gap */
+    PCW_APP_REJ_COUNT = 9,
     PCW_APP_REJ_NONE = PCW_APP_REJ_COUNT /* not a reason: the frame was accepted */
 } pcw_app_reject_t;
 
@@ -114,7 +119,8 @@ typedef enum {
     PCW_APP_CMD_DISABLE = PCW_CAN_HOST_COMMAND_COMMAND_DISABLE_CHOICE,
     PCW_APP_CMD_ESTOP = PCW_CAN_HOST_COMMAND_COMMAND_ESTOP_CHOICE,
     PCW_APP_CMD_CLEAR_FAULT = PCW_CAN_HOST_COMMAND_COMMAND_CLEAR_FAULT_CHOICE,
-    PCW_APP_CMD_RESET_POSE = PCW_CAN_HOST_COMMAND_COMMAND_RESET_POSE_CHOICE
+    PCW_APP_CMD_RESET_POSE = PCW_CAN_HOST_COMMAND_COMMAND_RESET_POSE_CHOICE,
+    PCW_APP_CMD_CLOSE_SESSION = PCW_CAN_HOST_COMMAND_COMMAND_CLOSE_SESSION_CHOICE
 } pcw_app_cmd_t;
 
 /* HostParamRequest.Op, .Field and CtrlParamResponse.Result */
@@ -145,6 +151,58 @@ typedef enum {
     PCW_APP_PARAM_BUSY = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BUSY_CHOICE
 } pcw_app_param_result_t;
 
+/* CtrlDiag.ParamRefusal: why a SET was refused. */
+typedef enum {
+    PCW_APP_REFUSE_NONE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_NONE_CHOICE,
+    PCW_APP_REFUSE_RANGE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_RANGE_CHOICE,
+    PCW_APP_REFUSE_NONFINITE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_NONFINITE_CHOICE,
+    PCW_APP_REFUSE_NOT_INTEGRAL = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_NOT_INTEGRAL_CHOICE,
+    PCW_APP_REFUSE_STATE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_STATE_CHOICE,
+    PCW_APP_REFUSE_CORE_RULE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_CORE_RULE_CHOICE,
+    PCW_APP_REFUSE_GAINS_UNSTABLE = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_GAINS_UNSTABLE_CHOICE,
+    PCW_APP_REFUSE_GAIN_ZERO = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_GAIN_ZERO_CHOICE,
+    PCW_APP_REFUSE_TORQUE_ABOVE_FRAME = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_TORQUE_ABOVE_FRAME_CHOICE,
+    PCW_APP_REFUSE_HOST_TIMEOUT = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_HOST_TIMEOUT_CHOICE,
+    PCW_APP_REFUSE_DRIVE_TIMEOUT = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_DRIVE_TIMEOUT_CHOICE,
+    PCW_APP_REFUSE_STOP_DECEL = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_STOP_DECEL_CHOICE,
+    PCW_APP_REFUSE_PERIOD = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_PERIOD_CHOICE
+} pcw_app_refusal_t;
+
+/* E2E supervision of a cyclic stream (CtrlDiag HeartbeatSup, DriveNSup). */
+typedef enum {
+    PCW_APP_SUP_NODATA = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_NODATA_CHOICE,
+    PCW_APP_SUP_INIT = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_INIT_CHOICE,
+    PCW_APP_SUP_VALID = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_VALID_CHOICE,
+    PCW_APP_SUP_INVALID = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_INVALID_CHOICE
+} pcw_app_sup_state_t;
+
+/* CtrlDiag.FaultCheck: which check made a MASQUERADE or IMPLAUSIBLE finding. */
+typedef enum {
+    PCW_APP_CHECK_NONE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_NONE_CHOICE,
+    PCW_APP_CHECK_RATE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_RATE_CHOICE,
+    PCW_APP_CHECK_REPEATED = PCW_CAN_CTRL_DIAG_FAULT_CHECK_REPEATED_CHOICE,
+    PCW_APP_CHECK_SEQUENCE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_SEQUENCE_CHOICE,
+    PCW_APP_CHECK_CRC = PCW_CAN_CTRL_DIAG_FAULT_CHECK_CRC_CHOICE,
+    PCW_APP_CHECK_ROLL_RATE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_ROLL_RATE_CHOICE,
+    PCW_APP_CHECK_STEER_RATE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_STEER_RATE_CHOICE,
+    PCW_APP_CHECK_STEER_ANGLE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_STEER_ANGLE_CHOICE,
+    PCW_APP_CHECK_RESPONSE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_RESPONSE_CHOICE
+} pcw_app_check_t;
+
+/* The supervised streams (CtrlDiag.FaultStream is this + 1; 0 is none). */
+typedef enum {
+    PCW_APP_SUP_HEARTBEAT = 0,
+    PCW_APP_SUP_DRIVE1, /* .. DRIVE4 */
+    PCW_APP_SUP_STREAMS = PCW_APP_SUP_DRIVE1 + 4
+} pcw_app_sup_stream_t;
+
+/* The supervision window (cycles) and its thresholds (pcw_app_sup.c). */
+#define PCW_APP_SUP_WINDOW 16u
+#define PCW_APP_SUP_MIN_OK_INIT 3u
+#define PCW_APP_SUP_MAX_ERR_VALID 2u
+#define PCW_APP_SUP_MIN_OK_INVALID 8u
+#define PCW_APP_SUP_RATE_SLACK 2u
+
 /*
  * The application's own configuration. The fields marked (param) are also in the parameter
  * service, after the core's parameters (see README.md); lockstep is fixed at init.
@@ -159,6 +217,12 @@ typedef struct {
     uint32_t stop_settle_us;       /* (param) hold after the stop ramp before zero torque, 200 ms */
     float track_err_max;           /* (param) position error that faults (TRACKING), m, 0.3 */
     bool goal_stretch;             /* (param) unsafe requested duration: 1 stretch, 0 reject */
+    float roll_rate_max;           /* (param) the drives' physical roll-rate range, rad/s, 50 */
+    float steer_rate_max;          /* (param) the drives' physical steer-rate range, rad/s, 50 */
+    float steer_angle_tol;         /* (param) steer angle vs the integrated steer rate, rad, 0.02 */
+    float accel_margin;            /* (param) factor on the torque model's acceleration bound, 2 */
+    float torque_rate_max;         /* (param) rise of a joint torque command, N m/s, 2000 */
+    uint32_t boot_nonce;           /* this boot's nonce (24 bits, from the port's entropy) */
     bool lockstep;                 /* ticks come from SimTick frames, not from now_us */
 } pcw_app_cfg_t;
 
@@ -172,6 +236,13 @@ typedef struct {
     bool fresh;       /* a valid state arrived since the last control tick */
     uint32_t age;     /* control ticks since the last valid state */
     uint32_t missed;  /* ticks that passed without a state (wrapping) */
+    /* plausibility: the previous state and how long since a check failed */
+    float prev_phi;
+    float prev_roll_vel;
+    float prev_steer_vel;
+    uint32_t prev_age; /* ticks between the previous state and the one before this one */
+    bool have_prev;
+    uint32_t implausible_age; /* fresh states since the last failed check */
 } pcw_app_drive_t;
 
 /* Controlled stop: the reference decelerates linearly from (p0, v0) to rest in duration T. */
@@ -194,6 +265,7 @@ typedef enum {
     PCW_APP_TLM_SLIP,
     PCW_APP_TLM_DIAG,
     PCW_APP_TLM_INFO,
+    PCW_APP_TLM_SESSION,
     PCW_APP_TLM_COUNT
 } pcw_app_tlm_t;
 
@@ -206,16 +278,18 @@ typedef enum {
 } pcw_app_tx_stream_t;
 #define PCW_APP_TX_STREAMS (PCW_APP_TXS_TLM0 + PCW_APP_TLM_COUNT)
 
-/* Received streams, each with its own E2E receiver. */
+/* Received streams. The first PCW_APP_FRESH_STREAMS are bound to the host session. */
 typedef enum {
     PCW_APP_RXS_COMMAND = 0,
     PCW_APP_RXS_HEARTBEAT,
     PCW_APP_RXS_GOAL,
     PCW_APP_RXS_PARAM,
+    PCW_APP_RXS_SESSION,
     PCW_APP_RXS_SIMTICK,
     PCW_APP_RXS_DRIVE1, /* .. DRIVE4 */
     PCW_APP_RX_STREAMS = PCW_APP_RXS_DRIVE1 + 4
 } pcw_app_rx_stream_t;
+#define PCW_APP_FRESH_STREAMS 4
 
 /* Counters for diagnostics and tests (read with pcw_app_get_counters). All wrap modulo 2^32. */
 typedef struct {
@@ -230,16 +304,55 @@ typedef struct {
     uint32_t cycle_time_last_us;
     uint32_t cycle_time_max_us;
     uint32_t torque_clamps;  /* joint torques clamped to the actuator limit before sending */
+    uint32_t torque_rate_limited; /* joint torques held back by the torque-rate limit */
+    uint32_t masquerades;    /* supervised streams that turned INVALID */
+    uint32_t implausible;    /* drive states that failed a plausibility check */
+    uint32_t param_busy;     /* parameter requests answered BUSY */
+    uint32_t param_unanswered; /* parameter requests that got no answer */
 } pcw_app_counters_t;
 
 /* ---- the three layers' state (treat as opaque; firmware/app/src/pcw_app_internal.h) ---- */
 
-/* RX gate: per-stream reception state only (it knows nothing of the state machine). */
+/* E2E supervision of one cyclic stream (pcw_app_sup.c). */
 typedef struct {
-    pcw_e2e_rx_t e2e[PCW_APP_RX_STREAMS];
-    uint64_t last_us[PCW_APP_RX_STREAMS]; /* last frame of each stream that moved its counter */
+    uint8_t frames[PCW_APP_SUP_WINDOW]; /* per cycle: frames with the stream's ID and length */
+    uint8_t ok[PCW_APP_SUP_WINDOW];     /* per cycle: 1 = an accepted frame and no error */
+    uint8_t err[PCW_APP_SUP_WINDOW];    /* per cycle: 1 = a repeated, out-of-sequence or bad frame */
+    uint8_t pos;
+    uint8_t filled;
+    uint16_t sum_frames;
+    uint16_t sum_ok;
+    uint16_t sum_err;
+    uint8_t cur_frames;
+    uint8_t cur_accepted;
+    uint8_t cur_errors;
+    pcw_app_check_t cur_cause;
+    pcw_app_check_t last_cause;
+    pcw_app_sup_state_t state;
+    pcw_app_check_t cause;  /* why it is INVALID */
+    uint32_t invalid_count;
+} pcw_app_sup_t;
+
+/* RX gate: reception state only (it knows nothing of the state machine). */
+typedef struct {
+    pcw_e2e_rx_t e2e[PCW_APP_RX_STREAMS];  /* plain streams (drives, SimTick) */
+    uint64_t last_us[PCW_APP_RX_STREAMS];  /* last frame of each stream that moved its counter */
     bool seen[PCW_APP_RX_STREAMS];
-    uint8_t max_jump;                     /* the counter_max_jump the receivers are set up with */
+    uint8_t max_jump;                      /* the counter_max_jump the receivers are set up with */
+    /* the host session the freshness receivers follow, and the previous one */
+    bool session_open;
+    pcw_fresh_key_t key;
+    pcw_fresh_rx_t fresh[PCW_APP_FRESH_STREAMS];
+    bool have_prev;
+    pcw_fresh_key_t prev_key;
+    pcw_fresh_rx_t prev_fresh[PCW_APP_FRESH_STREAMS];
+    /* minimum gaps of the event streams: the last frame that respected its gap */
+    uint64_t gap_last_us[PCW_APP_RX_STREAMS];
+    bool gap_seen[PCW_APP_RX_STREAMS];
+    /* E2E supervision: heartbeat, drive 1..4 */
+    pcw_app_sup_t sup[PCW_APP_SUP_STREAMS];
+    uint64_t hb_cycle_end_us;
+    bool hb_started;
 } pcw_app_rx_t;
 
 /* One parameter-service answer, queued by the state machine for TX. */
@@ -251,6 +364,13 @@ typedef struct {
     float value;
 } pcw_app_param_resp_t;
 
+/* The host session as the state machine keeps it (CtrlSession). */
+typedef struct {
+    bool open;
+    uint16_t seq;        /* sessions opened in this boot; the open one's number */
+    uint16_t host_nonce; /* the open session's host, 0 when none */
+} pcw_app_session_t;
+
 /* State machine, control and parameter service. */
 typedef struct {
     pcw_app_cfg_t cfg;
@@ -260,7 +380,8 @@ typedef struct {
 
     /* inputs, as the applied events left them */
     bool host_seen;
-    uint64_t host_last_us; /* last valid HostHeartbeat */
+    uint64_t host_last_us; /* last valid HostHeartbeat (or the session's opening) */
+    bool heartbeat_in_session; /* a heartbeat arrived in the open session (ENABLE needs one) */
     pcw_app_drive_t drive[4];
     float rho[4];          /* roll angles integrated from RollVel (the core needs only phi) */
     pcw_can_status_t bus;
@@ -287,13 +408,28 @@ typedef struct {
     pcw_app_stop_t stop;
 
     uint32_t torque_clamps;
+    uint32_t torque_rate_limited;
     uint32_t param_unanswered; /* requests whose answer did not fit the outbox */
+    uint32_t param_busy;
+    pcw_app_refusal_t refusal; /* the last refused SET: why, and which index */
+    uint8_t refusal_index;
+    const char *refusal_text;  /* the rule, for logs and tools without CAN (may be NULL) */
+
+    /* host session and supervision */
+    pcw_app_session_t session;
+    pcw_app_sup_state_t sup_state[PCW_APP_SUP_STREAMS];
+    uint32_t masquerades;
+    uint32_t implausible;
+    uint8_t finding_stream; /* pcw_app_sup_stream_t of the last finding (+1 on the wire) */
+    pcw_app_check_t finding_check;
+    bool have_finding;
 
     /* what this step asks TX to send besides the cyclic frames (cleared by each step) */
     pcw_app_param_resp_t param_out[PCW_APP_PARAM_OUTBOX];
     uint8_t n_param_out;
     bool drive_now;        /* DriveCmd12/34 now, not only at the next tick (ESTOP, DISABLE) */
     bool period_changed;   /* the control period was set through the parameter service */
+    bool session_now;      /* CtrlSession now: the session changed */
 } pcw_app_sm_t;
 
 /* TX: E2E senders and the telemetry schedule. */
@@ -301,7 +437,8 @@ typedef struct {
     pcw_e2e_tx_t e2e[PCW_APP_TX_STREAMS];
     uint64_t tlm_due_us[PCW_APP_TLM_COUNT];
     uint8_t diag_page;
-    uint32_t dropped; /* frames not queued (TX queue full) */
+    uint32_t dropped;       /* frames not queued (TX queue full) */
+    uint32_t param_dropped; /* of which parameter answers */
 } pcw_app_tx_t;
 
 /* All state of the application. Treat as opaque; read it through the accessors below. */
@@ -350,9 +487,18 @@ typedef struct {
     float delivered;
     uint64_t now_us;
     uint32_t host_age_us;    /* since the last valid heartbeat (UINT32_MAX if none) */
+    uint32_t boot_nonce;
+    pcw_app_session_t session;
+    pcw_app_sup_state_t sup_state[PCW_APP_SUP_STREAMS];
+    uint8_t finding_stream;  /* CtrlDiag.FaultStream: 0 none, 1 heartbeat, 2..5 drives */
+    pcw_app_check_t finding_check;
+    pcw_app_refusal_t refusal;
+    uint8_t refusal_index;
+    const char *refusal_text;
 } pcw_app_info_t;
 
-/* Defaults (the values in the comments of pcw_app_cfg_t; lockstep off). */
+/* Defaults (the values in the comments of pcw_app_cfg_t; lockstep off, boot_nonce 0: a port
+ * sets it from its entropy source before pcw_app_init). */
 void pcw_app_cfg_default(pcw_app_cfg_t *cfg);
 
 /* Whole-config check; *reason (if not NULL) names the failing rule. PCW_ERR_INVALID_PARAMS. */
