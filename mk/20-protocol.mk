@@ -91,6 +91,19 @@ $(PROTO_TEST_BIN)-san: tests/c/protocol/test_e2e.c $(PROTO_E2E_SRC) $(PROTO_E2E_
 	@mkdir -p $(@D)
 	$(HOSTCC) $(CWARN) -O1 -g $(PROTO_SAN_FLAGS) $(PROTO_INC) -o $@ $< $(PROTO_E2E_SRC) -lcmocka
 
-test-protocol: $(PROTO_TEST_BIN) $(PROTO_TEST_BIN)-san protocol-arm $(PROTO_SO)
+PROTO_FRESH_TEST_BIN := $(BUILD)/host/tests/test_fresh
+$(PROTO_FRESH_TEST_BIN): tests/c/protocol/test_fresh.c $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_HOST_DIR)/pcw_fresh.o \
+                         $(PROTO_FRESH_HDR) $(PROTO_E2E_HDR)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(HOST_CFLAGS) $(PROTO_INC) -o $@ $< $(PROTO_HOST_DIR)/pcw_e2e.o $(PROTO_HOST_DIR)/pcw_fresh.o -lcmocka
+
+$(PROTO_FRESH_TEST_BIN)-san: tests/c/protocol/test_fresh.c $(PROTO_E2E_SRC) $(PROTO_FRESH_SRC) $(PROTO_FRESH_HDR) $(PROTO_E2E_HDR)
+	@mkdir -p $(@D)
+	$(HOSTCC) $(CWARN) -O1 -g $(PROTO_SAN_FLAGS) $(PROTO_INC) -o $@ $< $(PROTO_E2E_SRC) $(PROTO_FRESH_SRC) -lcmocka
+
+test-protocol: $(PROTO_TEST_BIN) $(PROTO_TEST_BIN)-san $(PROTO_FRESH_TEST_BIN) $(PROTO_FRESH_TEST_BIN)-san \
+               protocol-arm $(PROTO_SO)
 	@$(PROTO_TEST_BIN)
 	@$(PROTO_TEST_BIN)-san
+	@$(PROTO_FRESH_TEST_BIN)
+	@$(PROTO_FRESH_TEST_BIN)-san

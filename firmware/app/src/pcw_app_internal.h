@@ -96,6 +96,8 @@ void pcw_app_rx_tick(pcw_app_rx_t *rx, const pcw_app_rx_view_t *view, pcw_app_su
 /* pcw_app_sup.c */
 void pcw_app_sup_init(pcw_app_sup_t *s);
 void pcw_app_sup_frame(pcw_app_sup_t *s, pcw_e2e_check_t chk);
+/* An error that is not one of the stream's own frames (another stream of the same session). */
+void pcw_app_sup_error(pcw_app_sup_t *s, pcw_app_check_t cause);
 /* Close a cycle; true when the stream just turned INVALID (rate_check: judge frames per cycle). */
 bool pcw_app_sup_cycle(pcw_app_sup_t *s, bool rate_check);
 

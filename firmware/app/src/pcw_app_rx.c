@@ -8,10 +8,12 @@
  *   3. E2E, by the kind of stream:
  *      - the host's session-bound streams (HostCommand, HostHeartbeat, HostMoveGoal,
  *        HostParamRequest: PcwFreshness in the DBC): the CRC over the session key and the
- *        stream's freshness value (pcw_fresh.h). A frame of the previous session, a frame with a
- *        plain CRC (no session) or any frame while no session is open is NO_SESSION, except a
- *        plain-CRC ESTOP, which is always accepted (a stop is never refused); a repeated frame
- *        BAD_COUNTER; anything else (corrupt, replayed, forged) BAD_CRC;
+ *        stream's freshness value (pcw_fresh.h). A frame of the previous session (within its
+ *        grace period), a frame with a plain CRC (no session) or any frame while no session is
+ *        open is NO_SESSION, except a plain-CRC ESTOP, which is always accepted (a stop is never
+ *        refused); a repeated frame BAD_COUNTER; anything else (corrupt, replayed, forged)
+ *        BAD_CRC. The failures of all four streams are the host session's supervision errors:
+ *        past PCW_APP_SUP_MAX_ERR_VALID of them the session is dead at once (NO_SESSION);
  *      - HostSession: the plain CRC, and its BootNonce must be this boot's (else NO_SESSION);
  *      - drive states and SimTick: the plain CRC and the alive counter (pcw_e2e.h; BAD_CRC,
  *        BAD_COUNTER); a tolerated jump is accepted and flagged. A drive stream silent for
@@ -104,22 +106,29 @@ static bool same_key(const pcw_fresh_key_t *a, const pcw_fresh_key_t *b)
     return a->boot_nonce == b->boot_nonce && a->seq == b->seq && a->host_nonce == b->host_nonce;
 }
 
+/* How long after a session change the previous session's frames are told apart (stale, not
+ * counted): two heartbeat periods, for the frames its host had in flight. After that they are
+ * failed frames like any other (counted by the new session's supervision). */
+#define PREV_SESSION_GRACE_US (2u * PCW_WIRE_HOST_HEARTBEAT_PERIOD_US)
+
 /* Follow the state machine's session: a new one starts every host stream at FV 0 and its own
- * heartbeat supervision; the previous one is kept to tell its late frames (stale) from garbage. */
+ * supervision; the previous one is kept for a grace period to tell its late frames (stale) from
+ * garbage. */
 static void sync_session(pcw_app_rx_t *rx, const pcw_app_rx_view_t *v)
 {
     if (rx->session_open == v->session_open && (!v->session_open || same_key(&rx->key, &v->key))) {
         return;
     }
+    rx->have_prev = rx->session_open;
     if (rx->session_open) {
         rx->prev_key = rx->key;
         memcpy(rx->prev_fresh, rx->fresh, sizeof rx->prev_fresh);
-        rx->have_prev = true;
+        rx->prev_until_us = v->now_us + PREV_SESSION_GRACE_US;
     }
     rx->session_open = v->session_open;
     rx->key = v->key;
     reset_fresh(rx);
-    pcw_app_sup_init(&rx->sup[PCW_APP_SUP_HEARTBEAT]);
+    pcw_app_sup_init(&rx->sup[PCW_APP_SUP_HOST]);
 }
 
 static const rx_entry_t *find_entry(uint32_t id)
@@ -218,13 +227,30 @@ static pcw_app_reject_t decode_drive(size_t i, const pcw_can_frame_t *f, pcw_app
 /* ---------------------------------------------------------------------- E2E checks ------- */
 
 /* A session-bound frame: PCW_APP_REJ_NONE when it belongs to the open session (*jump set), or
- * when it is a sessionless ESTOP (*sessionless set). */
-static pcw_app_reject_t check_fresh(pcw_app_rx_t *rx, pcw_app_rx_stream_t s,
+ * when it is a sessionless ESTOP (*sessionless set). The previous session's frames are checked
+ * first during its grace period, so none of them can pass for this session's by a CRC-8
+ * collision (a frame of this session is taken for a stale one with the same odds, about 1 in
+ * 256, in those first two heartbeat periods only; the host node sends no command then). */
+static pcw_app_reject_t check_fresh(pcw_app_rx_t *rx, pcw_app_rx_stream_t s, uint64_t t,
                                     const pcw_can_frame_t *f, bool *jump, bool *sessionless)
 {
     pcw_e2e_check_t chk = PCW_E2E_CHECK_BAD_CRC;
     uint8_t lost = 0u;
-    if (rx->session_open) {
+    if (rx->have_prev && t >= rx->prev_until_us) {
+        rx->have_prev = false;
+    }
+    if (rx->have_prev) {
+        pcw_e2e_check_t prev = PCW_E2E_CHECK_BAD_CRC;
+        (void)pcw_fresh_rx_check(&rx->prev_fresh[s], f->id, &rx->prev_key, f->data, f->len,
+                                 &prev, &lost);
+        if (prev != PCW_E2E_CHECK_BAD_CRC) {
+            return PCW_APP_REJ_NO_SESSION;
+        }
+    }
+    /* A session whose supervision found too many failed frames is dead from that frame on (the
+     * state machine closes it at the next tick): no more tries at its key. */
+    const bool usable = rx->session_open && rx->sup[PCW_APP_SUP_HOST].state != PCW_APP_SUP_INVALID;
+    if (usable) {
         (void)pcw_fresh_rx_check(&rx->fresh[s], f->id, &rx->key, f->data, f->len, &chk, &lost);
         if (chk == PCW_E2E_CHECK_OK || chk == PCW_E2E_CHECK_JUMP) {
             *jump = chk == PCW_E2E_CHECK_JUMP;
@@ -232,15 +258,6 @@ static pcw_app_reject_t check_fresh(pcw_app_rx_t *rx, pcw_app_rx_stream_t s,
         }
         if (chk == PCW_E2E_CHECK_REPEATED) {
             return PCW_APP_REJ_BAD_COUNTER;
-        }
-    }
-    /* Not of the open session: late or replayed frames of the previous session are stale. */
-    if (rx->have_prev) {
-        pcw_e2e_check_t prev = PCW_E2E_CHECK_BAD_CRC;
-        (void)pcw_fresh_rx_check(&rx->prev_fresh[s], f->id, &rx->prev_key, f->data, f->len,
-                                 &prev, &lost);
-        if (prev != PCW_E2E_CHECK_BAD_CRC) {
-            return PCW_APP_REJ_NO_SESSION;
         }
     }
     bool plain = false;
@@ -256,7 +273,7 @@ static pcw_app_reject_t check_fresh(pcw_app_rx_t *rx, pcw_app_rx_stream_t s,
         }
         return PCW_APP_REJ_NO_SESSION;
     }
-    return rx->session_open ? PCW_APP_REJ_BAD_CRC : PCW_APP_REJ_NO_SESSION;
+    return usable ? PCW_APP_REJ_BAD_CRC : PCW_APP_REJ_NO_SESSION;
 }
 
 /* A drive state or a SimTick: plain CRC and alive counter. */
@@ -325,14 +342,21 @@ pcw_app_reject_t pcw_app_rx_frame(pcw_app_rx_t *rx, const pcw_app_rx_view_t *v,
     const pcw_app_rx_stream_t s = e->stream;
     pcw_app_reject_t why = PCW_APP_REJ_NONE;
     if (s < PCW_APP_FRESH_STREAMS) {
-        why = check_fresh(rx, s, f, &ev->jump, &ev->sessionless);
-        if (s == PCW_APP_RXS_HEARTBEAT && rx->session_open && !ev->sessionless &&
-            why != PCW_APP_REJ_NO_SESSION) {
-            /* the open session's heartbeat stream (a stale frame tells nothing about it) */
-            pcw_app_sup_frame(&rx->sup[PCW_APP_SUP_HEARTBEAT],
-                              why == PCW_APP_REJ_NONE        ? PCW_E2E_CHECK_OK
-                              : why == PCW_APP_REJ_BAD_COUNTER ? PCW_E2E_CHECK_REPEATED
-                                                               : PCW_E2E_CHECK_BAD_CRC);
+        why = check_fresh(rx, s, t, f, &ev->jump, &ev->sessionless);
+        if (rx->session_open && !ev->sessionless && why != PCW_APP_REJ_NO_SESSION &&
+            rx->sup[PCW_APP_SUP_HOST].state != PCW_APP_SUP_INVALID) {
+            /* The open session's supervision (a stale frame tells nothing about it): the
+             * heartbeat's frames for its rate, every stream's failures as errors. */
+            if (s == PCW_APP_RXS_HEARTBEAT) {
+                pcw_app_sup_frame(&rx->sup[PCW_APP_SUP_HOST],
+                                  why == PCW_APP_REJ_NONE        ? PCW_E2E_CHECK_OK
+                                  : why == PCW_APP_REJ_BAD_COUNTER ? PCW_E2E_CHECK_REPEATED
+                                                                   : PCW_E2E_CHECK_BAD_CRC);
+            } else if (why != PCW_APP_REJ_NONE) {
+                pcw_app_sup_error(&rx->sup[PCW_APP_SUP_HOST],
+                                  why == PCW_APP_REJ_BAD_COUNTER ? PCW_APP_CHECK_REPEATED
+                                                                 : PCW_APP_CHECK_CRC);
+            }
         }
     } else if (s == PCW_APP_RXS_SESSION) {
         bool plain = false;
@@ -396,19 +420,25 @@ void pcw_app_rx_tick(pcw_app_rx_t *rx, const pcw_app_rx_view_t *v, pcw_app_sup_r
     }
     /* the heartbeat: a cycle per its DBC period of application time. Its rate is not judged in
      * lockstep, where a wall-clock host's heartbeats arrive faster in simulated time. */
-    pcw_app_sup_t *hb = &rx->sup[PCW_APP_SUP_HEARTBEAT];
+    pcw_app_sup_t *hb = &rx->sup[PCW_APP_SUP_HOST];
     if (!rx->hb_started) {
         rx->hb_cycle_end_us = v->now_us + PCW_WIRE_HOST_HEARTBEAT_PERIOD_US;
         rx->hb_started = true;
     }
     for (uint32_t n = 0; n < PCW_APP_SUP_WINDOW && v->now_us >= rx->hb_cycle_end_us; n++) {
         if (pcw_app_sup_cycle(hb, !v->lockstep) && rx->session_open) {
-            rep->went_invalid[PCW_APP_SUP_HEARTBEAT] = true;
+            rep->went_invalid[PCW_APP_SUP_HOST] = true;
         }
         rx->hb_cycle_end_us += PCW_WIRE_HOST_HEARTBEAT_PERIOD_US;
     }
     if (v->now_us >= rx->hb_cycle_end_us) {
         rx->hb_cycle_end_us = v->now_us + PCW_WIRE_HOST_HEARTBEAT_PERIOD_US; /* long gap */
+    }
+    if (hb->invalid_pending) {
+        /* turned INVALID at a failed frame: the state machine closes the session now, not at
+         * the end of the heartbeat cycle */
+        hb->invalid_pending = false;
+        rep->went_invalid[PCW_APP_SUP_HOST] = rx->session_open;
     }
     for (size_t i = 0; i < PCW_APP_SUP_STREAMS; i++) {
         rep->state[i] = rx->sup[i].state;

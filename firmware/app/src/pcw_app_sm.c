@@ -482,7 +482,7 @@ static pcw_app_reject_t apply_command(pcw_app_sm_t *sm, const pcw_app_event_t *e
         /* ENABLE only with a fresh heartbeat of this session and a heartbeat stream that is not
          * INVALID, four drives ready, and a working bus. */
         if (s == PCW_APP_STATE_IDLE && pcw_app_sm_host_fresh(sm, now_us) &&
-            sm->heartbeat_in_session && sm->sup_state[PCW_APP_SUP_HEARTBEAT] != PCW_APP_SUP_INVALID &&
+            sm->heartbeat_in_session && sm->sup_state[PCW_APP_SUP_HOST] != PCW_APP_SUP_INVALID &&
             drives_ready(sm) && sm->bus.state != PCW_CAN_STATE_BUS_OFF) {
             sm->mode.scheme = (pcw_dist_scheme_t)ev->u.cmd.scheme;
             sm->mode.compensation = ev->u.cmd.compensation;
@@ -607,6 +607,7 @@ static void implausible(pcw_app_sm_t *sm, size_t i, pcw_app_check_t check)
     sm->drive[i].implausible_age = 0u;
     sm->finding_stream = (uint8_t)(PCW_APP_SUP_DRIVE1 + i);
     sm->finding_check = check;
+    sm->have_finding = true;
     if (is_driving(sm->state)) {
         enter_fault(sm, PCW_APP_FAULT_IMPLAUSIBLE);
     }
@@ -652,8 +653,9 @@ static void check_plausible(pcw_app_sm_t *sm, size_t i, float dt, const float to
 }
 
 /* A supervised stream turned INVALID (masquerade: a second sender, a replay, a babbling node).
- * While driving: a drive stream faults at once; the host's heartbeat stops the robot as a host
- * loss would, then faults. */
+ * While driving: a drive stream faults at once; the host session stops the robot as a host loss
+ * would, then faults. A host session that turned INVALID is closed in every state: its host
+ * opens a new one (frames replayed into it get no more tries). */
 static void apply_supervision(pcw_app_sm_t *sm, const pcw_app_sup_report_t *sup)
 {
     for (size_t i = 0; i < PCW_APP_SUP_STREAMS; i++) {
@@ -665,10 +667,13 @@ static void apply_supervision(pcw_app_sm_t *sm, const pcw_app_sup_report_t *sup)
         sm->finding_stream = (uint8_t)i;
         sm->finding_check = sup->cause[i];
         sm->have_finding = true;
+        if (i == PCW_APP_SUP_HOST) {
+            close_session(sm);
+        }
         if (!is_driving(sm->state)) {
             continue;
         }
-        if (i != PCW_APP_SUP_HEARTBEAT) {
+        if (i != PCW_APP_SUP_HOST) {
             enter_fault(sm, PCW_APP_FAULT_MASQUERADE);
         } else if (sm->state == PCW_APP_STATE_MOVING) {
             begin_stop(sm, true, PCW_APP_FAULT_MASQUERADE);

@@ -274,7 +274,7 @@ static int pack_diag(const pcw_app_snapshot_t *s, uint8_t page, uint8_t *buf)
     case PCW_CAN_CTRL_DIAG_PAGE_SUPERVISION_CHOICE:
         m.masquerades = u8_wrap(c->masquerades);
         m.implausible = u8_wrap(c->implausible);
-        m.heartbeat_sup = (uint8_t)s->sup_state[PCW_APP_SUP_HEARTBEAT];
+        m.host_sup = (uint8_t)s->sup_state[PCW_APP_SUP_HOST];
         m.drive1_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1];
         m.drive2_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1 + 1];
         m.drive3_sup = (uint8_t)s->sup_state[PCW_APP_SUP_DRIVE1 + 2];

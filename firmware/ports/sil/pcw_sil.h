@@ -97,7 +97,7 @@ typedef struct {
     uint32_t session_open;
     uint32_t session_seq;
     uint32_t host_nonce;     /* of the open session */
-    uint32_t sup_state[5];   /* heartbeat, drive 1..4: 0 NODATA, 1 INIT, 2 VALID, 3 INVALID */
+    uint32_t sup_state[5];   /* host session, drive 1..4: 0 NODATA, 1 INIT, 2 VALID, 3 INVALID */
     uint32_t finding_stream; /* CtrlDiag.FaultStream */
     uint32_t finding_check;  /* CtrlDiag.FaultCheck */
     uint32_t refusal;        /* CtrlDiag.ParamRefusal of the last refused SET */

@@ -252,11 +252,12 @@ static void test_app_rx_restarted_sender(void **state)
     assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
     assert_true(tu_info(fx).session.open);
     assert_int_equal(tu_info(fx).session.seq, 2);
-    /* ... and the old run's frame is stale (NO_SESSION), not mistaken for this one's */
+    /* ... and the old run's frame is not taken for one of this session's: its CRC fails (a failed
+     * frame of the session, counted by its supervision) */
     before = tu_counters(fx);
     tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
     tu_step(fx);
-    assert_one_reject(fx, &before, PCW_APP_REJ_NO_SESSION);
+    assert_one_reject(fx, &before, PCW_APP_REJ_BAD_CRC);
 }
 
 static void test_app_rx_wrong_length(void **state)
@@ -412,7 +413,7 @@ static void test_app_rx_not_allowed_counted(void **state)
     assert_int_equal(fx->diag[2].rej_not_allowed, 1);
 }
 
-/* Fuzz: random corruptions of ENABLE and goal frames (and random garbage on every RX ID) with
+/* Fuzz: random corruptions of ENABLE and goal frames (and random garbage on the command ID) with
  * fresh drives and heartbeat: the robot never leaves IDLE and never gets a nonzero torque. */
 static void test_app_rx_corrupted_crc_never_moves(void **state)
 {
@@ -459,7 +460,10 @@ static void test_app_rx_corrupted_crc_never_moves(void **state)
     tu_cycles(fx, 10);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
     assert_false(fx->nonzero_torque_seen);
-    assert_int_equal(rej(fx, PCW_APP_REJ_BAD_CRC), pushed);
+    /* Bad CRCs in the open session; the host session's supervision closes it after a few (a
+     * replayer gets no more tries), and later frames find no session. */
+    assert_int_equal(rej(fx, PCW_APP_REJ_BAD_CRC) + rej(fx, PCW_APP_REJ_NO_SESSION), pushed);
+    assert_true(tu_counters(fx).masquerades >= 1u);
     assert_true(pushed > 3500);
 }
 

@@ -168,12 +168,12 @@ typedef enum {
     PCW_APP_REFUSE_PERIOD = PCW_CAN_CTRL_DIAG_PARAM_REFUSAL_PERIOD_CHOICE
 } pcw_app_refusal_t;
 
-/* E2E supervision of a cyclic stream (CtrlDiag HeartbeatSup, DriveNSup). */
+/* E2E supervision of a stream (CtrlDiag HostSup, DriveNSup). */
 typedef enum {
-    PCW_APP_SUP_NODATA = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_NODATA_CHOICE,
-    PCW_APP_SUP_INIT = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_INIT_CHOICE,
-    PCW_APP_SUP_VALID = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_VALID_CHOICE,
-    PCW_APP_SUP_INVALID = PCW_CAN_CTRL_DIAG_HEARTBEAT_SUP_INVALID_CHOICE
+    PCW_APP_SUP_NODATA = PCW_CAN_CTRL_DIAG_HOST_SUP_NODATA_CHOICE,
+    PCW_APP_SUP_INIT = PCW_CAN_CTRL_DIAG_HOST_SUP_INIT_CHOICE,
+    PCW_APP_SUP_VALID = PCW_CAN_CTRL_DIAG_HOST_SUP_VALID_CHOICE,
+    PCW_APP_SUP_INVALID = PCW_CAN_CTRL_DIAG_HOST_SUP_INVALID_CHOICE
 } pcw_app_sup_state_t;
 
 /* CtrlDiag.FaultCheck: which check made a MASQUERADE or IMPLAUSIBLE finding. */
@@ -189,9 +189,10 @@ typedef enum {
     PCW_APP_CHECK_RESPONSE = PCW_CAN_CTRL_DIAG_FAULT_CHECK_RESPONSE_CHOICE
 } pcw_app_check_t;
 
-/* The supervised streams (CtrlDiag.FaultStream is this + 1; 0 is none). */
+/* The supervised streams (CtrlDiag.FaultStream is this + 1; 0 is none). HOST is the host
+ * session: the heartbeat's rate and the failed frames of all four session-bound streams. */
 typedef enum {
-    PCW_APP_SUP_HEARTBEAT = 0,
+    PCW_APP_SUP_HOST = 0,
     PCW_APP_SUP_DRIVE1, /* .. DRIVE4 */
     PCW_APP_SUP_STREAMS = PCW_APP_SUP_DRIVE1 + 4
 } pcw_app_sup_stream_t;
@@ -199,7 +200,7 @@ typedef enum {
 /* The supervision window (cycles) and its thresholds (pcw_app_sup.c). */
 #define PCW_APP_SUP_WINDOW 16u
 #define PCW_APP_SUP_MIN_OK_INIT 3u
-#define PCW_APP_SUP_MAX_ERR_VALID 2u
+#define PCW_APP_SUP_MAX_ERR_VALID 2u /* error frames tolerated in the window */
 #define PCW_APP_SUP_MIN_OK_INVALID 8u
 #define PCW_APP_SUP_RATE_SLACK 2u
 
@@ -317,7 +318,7 @@ typedef struct {
 typedef struct {
     uint8_t frames[PCW_APP_SUP_WINDOW]; /* per cycle: frames with the stream's ID and length */
     uint8_t ok[PCW_APP_SUP_WINDOW];     /* per cycle: 1 = an accepted frame and no error */
-    uint8_t err[PCW_APP_SUP_WINDOW];    /* per cycle: 1 = a repeated, out-of-sequence or bad frame */
+    uint8_t err[PCW_APP_SUP_WINDOW];    /* per cycle: repeated, out-of-sequence or bad frames */
     uint8_t pos;
     uint8_t filled;
     uint16_t sum_frames;
@@ -331,6 +332,7 @@ typedef struct {
     pcw_app_sup_state_t state;
     pcw_app_check_t cause;  /* why it is INVALID */
     uint32_t invalid_count;
+    bool invalid_pending;   /* turned INVALID at a frame; reported when the cycle closes */
 } pcw_app_sup_t;
 
 /* RX gate: reception state only (it knows nothing of the state machine). */
@@ -344,6 +346,7 @@ typedef struct {
     pcw_fresh_key_t key;
     pcw_fresh_rx_t fresh[PCW_APP_FRESH_STREAMS];
     bool have_prev;
+    uint64_t prev_until_us; /* the previous session's frames are told apart until then */
     pcw_fresh_key_t prev_key;
     pcw_fresh_rx_t prev_fresh[PCW_APP_FRESH_STREAMS];
     /* minimum gaps of the event streams: the last frame that respected its gap */
@@ -490,7 +493,7 @@ typedef struct {
     uint32_t boot_nonce;
     pcw_app_session_t session;
     pcw_app_sup_state_t sup_state[PCW_APP_SUP_STREAMS];
-    uint8_t finding_stream;  /* CtrlDiag.FaultStream: 0 none, 1 heartbeat, 2..5 drives */
+    uint8_t finding_stream;  /* CtrlDiag.FaultStream: 0 none, 1 host session, 2..5 drives */
     pcw_app_check_t finding_check;
     pcw_app_refusal_t refusal;
     uint8_t refusal_index;
