@@ -10,7 +10,15 @@ Behind the bus, a background thread runs the SIL: the firmware library (libpcw_s
 from the same sources as the board) in lockstep with the plant as its four drives, one control
 period per cycle, paced against the wall clock at `realtime_factor` (1.0 = real time, 10 = ten
 times faster, 0 or inf = as fast as the machine allows). The user is the host: nobody else sends
-heartbeats, so the firmware's host watchdog works exactly as on the robot.
+heartbeats, so the firmware's host watchdog works exactly as on the robot. Commands, goals,
+heartbeats and parameter requests need a host session (protocol/README.md); the project's host
+node does that for you:
+
+    from pcwproto.node import HostNode
+    with HostNode(bus) as node:          # CtrlSession -> HostSession -> granted, heartbeat thread
+        node.command("ENABLE", ("ENABLED",), timeout=5.0,
+                     extra={"Scheme": "MIFDC", "Compensation": 1, "TorqueLimits": 0})
+        node.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
 
 Options (keyword arguments of `can.Bus`, all optional):
     realtime_factor   float, default 1.0

@@ -2,8 +2,9 @@
 
 One control cycle of `SilRunner` is, in this order:
 
-1. host frames due now (HostHeartbeat at its period in sim time, queued commands, goals, parameter
-   requests) go into the firmware;
+1. host frames due now go into the firmware: the host node (pcwproto.node.HostProtocol, in sim
+   time) opens its session once it saw CtrlSession, then sends HostHeartbeat at its period and
+   the queued commands, goals and parameter requests;
 2. a SimTick frame goes in and the firmware steps: it drains its receive ring, runs exactly one
    control period and queues its transmit frames;
 3. the firmware's frames are popped: DriveCmd12/34 go to the drives, everything else is the
@@ -96,7 +97,10 @@ class Codec:
 
 # ----- the firmware instance (firmware/ports/sil/pcw_sil.h) -------------------------------------
 
-SIL_API_VERSION = 1
+SIL_API_VERSION = 2
+# The boot nonce of a simulated controller: fixed by default so that a run is reproducible bit
+# for bit (a real board draws it from its RNG at every boot).
+DEFAULT_BOOT_NONCE = 0x51A51A
 _U32 = ctypes.c_uint32
 _F32 = ctypes.c_float
 
@@ -107,9 +111,14 @@ class SilStatus(ctypes.Structure):
                 ("plan_outcome", _U32), ("plan_fail", _U32), ("scheme", _U32),
                 ("compensation", _U32), ("torque_limits", _U32), ("limited", _U32),
                 ("slip_mask", _U32), ("ticks", _U32), ("rx_rejects", _U32),
-                ("rejects", _U32 * 7), ("counter_jumps", _U32), ("rx_overflows", _U32),
+                ("rejects", _U32 * 9), ("counter_jumps", _U32), ("rx_overflows", _U32),
                 ("tx_overflows", _U32), ("torque_clamps", _U32), ("host_age_us", _U32),
-                ("now_us_lo", _U32), ("now_us_hi", _U32), ("move_progress", _F32),
+                ("now_us_lo", _U32), ("now_us_hi", _U32), ("torque_rate_limited", _U32),
+                ("masquerades", _U32), ("implausible", _U32), ("param_busy", _U32),
+                ("param_unanswered", _U32), ("boot_nonce", _U32), ("session_open", _U32),
+                ("session_seq", _U32), ("host_nonce", _U32), ("sup_state", _U32 * 5),
+                ("finding_stream", _U32), ("finding_check", _U32), ("refusal", _U32),
+                ("refusal_index", _U32), ("move_progress", _F32),
                 ("move_duration", _F32), ("delivered", _F32), ("pose", _F32 * 3),
                 ("twist", _F32 * 3), ("ref_x", _F32 * 3), ("ref_xd", _F32 * 3),
                 ("ref_xdd", _F32 * 3), ("torque", _F32 * 8)]
@@ -132,7 +141,7 @@ class Firmware:
     """One firmware instance inside libpcw_sil.so (caller-owned memory, lockstep time)."""
 
     def __init__(self, lib_path: str | os.PathLike | None = None, period_s: float = CTRL_PERIOD_S,
-                 host_timeout_s: float | None = None):
+                 host_timeout_s: float | None = None, boot_nonce: int = DEFAULT_BOOT_NONCE):
         path = find_library(lib_path)
         lib = ctypes.CDLL(str(path))
         self._bind(lib)
@@ -149,7 +158,7 @@ class Firmware:
         self._mem = ctypes.create_string_buffer(size)
         self._inst = ctypes.cast(self._mem, ctypes.c_void_p)
         hto = 0 if host_timeout_s is None else int(round(host_timeout_s * 1e6))
-        st = lib.pcw_sil_init(self._inst, size, int(round(period_s * 1e6)), hto)
+        st = lib.pcw_sil_init(self._inst, size, int(round(period_s * 1e6)), hto, int(boot_nonce))
         if st != 0:
             raise SilLibraryError(f"pcw_sil_init failed with status {st}")
         self._id = ctypes.c_uint32()
@@ -165,7 +174,7 @@ class Firmware:
             "pcw_sil_sizeof": (ctypes.c_size_t, []),
             "pcw_sil_api_version": (ctypes.c_int, []),
             "pcw_sil_protocol_version": (ctypes.c_int, []),
-            "pcw_sil_init": (ctypes.c_int, [vp, ctypes.c_size_t, _U32, _U32]),
+            "pcw_sil_init": (ctypes.c_int, [vp, ctypes.c_size_t, _U32, _U32, _U32]),
             "pcw_sil_rx": (ctypes.c_int, [vp, _U32, u8p, _U32]),
             "pcw_sil_step": (ctypes.c_int, [vp, ctypes.c_uint64]),
             "pcw_sil_tx_pop": (ctypes.c_int, [vp, ctypes.POINTER(_U32), u8p, ctypes.POINTER(_U32)]),
@@ -173,6 +182,7 @@ class Firmware:
             "pcw_sil_get_status": (ctypes.c_int, [vp, ctypes.POINTER(SilStatus)]),
             "pcw_sil_param_count": (_U32, []),
             "pcw_sil_param_name": (ctypes.c_char_p, [_U32]),
+            "pcw_sil_param_get": (ctypes.c_int, [vp, _U32, ctypes.POINTER(_F32)]),
         }
         try:
             for name, (res, args) in protos.items():
@@ -199,6 +209,14 @@ class Firmware:
             raise SilLibraryError(f"pcw_sil_get_status failed with status {st}")
         return out
 
+    def param_get(self, index: int) -> float:
+        """A parameter's value without CAN (for tests and checks; hosts use the service)."""
+        v = _F32()
+        st = self.lib.pcw_sil_param_get(self._inst, int(index), ctypes.byref(v))
+        if st != 0:
+            raise SilLibraryError(f"pcw_sil_param_get({index}) answered {st}")
+        return float(v.value)
+
     def param_names(self) -> list[str]:
         """Names of the parameter service's indices (core parameters, then app_*)."""
         return [self.lib.pcw_sil_param_name(i).decode()
@@ -214,20 +232,24 @@ class Firmware:
 # ----- the host node --------------------------------------------------------------------------
 
 class Host:
-    """The host side in sim time: HostHeartbeat at its period, queued frames at their spacing.
-
-    Frames are queued by name (encoded when sent, so their alive counters are in send order)
-    or raw (bytes as given, for fault-injection tests). The DBC asks for minimum gaps between
-    event frames of one kind; the host keeps them, as pcwtool does.
+    """The host side in sim time: the project's host node (pcwproto.node.HostProtocol) without
+    threads. It opens the host session as soon as CtrlSession has named the controller's boot
+    nonce, then sends HostHeartbeat at its period and the queued frames, one of a kind per cycle
+    and at the DBC's minimum gaps, as pcwtool does. Frames are queued by name (encoded when sent,
+    so their freshness values are in send order) or raw (bytes as given, for fault injection).
     """
 
-
     def __init__(self, codec: Codec, heartbeat: bool = True,
-                 heartbeat_period_s: float = HEARTBEAT_PERIOD_S):
+                 heartbeat_period_s: float = HEARTBEAT_PERIOD_S, host_nonce: int = 0x1A5):
+        from pcwproto.node import HostProtocol
+
         self.codec = codec
         self.heartbeat = heartbeat
         self.heartbeat_period_s = heartbeat_period_s
+        self.proto = HostProtocol(host_nonce)
         self._next_hb = 0.0
+        self._open_at = None      # when the session was requested (sim time)
+        self._ready_at = None     # when commands may go (two heartbeats after the grant)
         self._queue: list[tuple[str | None, dict | int, bytes | None]] = []
         self._last: dict[str, float] = {}
 
@@ -240,11 +262,37 @@ class Host:
     def pending(self) -> int:
         return len(self._queue)
 
-    def due(self, t: float) -> list[tuple[int, bytes]]:
-        out = []
+    def on_frame(self, can_id: int, data: bytes, t: float) -> None:
+        """A frame the controller sent (its telemetry: CtrlSession above all)."""
+        self.proto.on_frame(can_id, data, t)
+
+    @property
+    def session_open(self) -> bool:
+        return self.proto.session.granted
+
+    def _session(self, t: float, out: list) -> bool:
+        """Open (or reopen) the session; True once commands may be sent."""
         eps = 1e-9
-        if self.heartbeat and t + eps >= self._next_hb:
-            out.append(self.codec.encode("HostHeartbeat"))
+        s = self.proto.session
+        if not s.granted:
+            self._ready_at = None
+            retry = self._open_at is None or t + eps >= self._open_at + 4 * self.codec.min_gap_s("HostSession")
+            if s.boot_nonce is not None and retry:
+                out.append(self.proto.open_request())
+                self._open_at = t
+            return False
+        if self._ready_at is None:
+            self._ready_at = t + 2 * self.heartbeat_period_s
+            self._next_hb = t
+        return t + eps >= self._ready_at
+
+    def due(self, t: float) -> list[tuple[int, bytes]]:
+        out: list[tuple[int, bytes]] = []
+        eps = 1e-9
+        ready = self._session(t, out) if self.heartbeat else self.session_open
+        if self.heartbeat and self.session_open and t + eps >= self._next_hb:
+            can_id, data, _ = self.proto.encode("HostHeartbeat")
+            out.append((can_id, data))
             self._next_hb += self.heartbeat_period_s
         keep = []
         blocked: set[str] = set()
@@ -255,11 +303,12 @@ class Host:
             gap = self.codec.min_gap_s(name)
             last = self._last.get(name)
             # one frame of a kind per cycle, and FIFO within a kind
-            if name in blocked or (last is not None and t + eps < last + gap):
+            if (not ready or name in blocked or (last is not None and t + eps < last + gap)):
                 blocked.add(name)
                 keep.append((name, val, raw))
                 continue
-            out.append(self.codec.encode(name, val))
+            can_id, data, _ = self.proto.encode(name, val)
+            out.append((can_id, data))
             self._last[name] = t
             blocked.add(name)
         self._queue = keep
@@ -354,7 +403,7 @@ class SilRunner:
                  on_host_frame: Callable[[Frame], None] | None = None,
                  on_frame: Callable[[Frame], None] | None = None,
                  drive_options: dict | None = None, decode_telemetry: bool = True,
-                 record_truth: bool = True):
+                 record_truth: bool = True, boot_nonce: int = DEFAULT_BOOT_NONCE):
         from .plant.drives_can import DrivesCan
         from .plant.params import PlantParams
         from .plant.plant import Plant
@@ -362,7 +411,7 @@ class SilRunner:
         self.period_s = float(period_s)
         self.substeps = int(substeps)
         self.codec = Codec()
-        self.fw = Firmware(lib_path, self.period_s)
+        self.fw = Firmware(lib_path, self.period_s, boot_nonce=boot_nonce)
         self.plant_params = plant_params if plant_params is not None else PlantParams()
         self.plant = Plant(self.plant_params, dt=self.period_s / self.substeps)
         self.drives = DrivesCan(self.plant, **(drive_options or {}))
@@ -374,6 +423,7 @@ class SilRunner:
         self.record_truth = record_truth
         self.tick = 0
         self.drive_cmd_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
+        self._session_id = self.codec.frame_id("CtrlSession")
         self._pending_drive_states: list[tuple[int, bytes]] = []
         self._gamma = np.zeros(8)
         self.info = self.fw.status()
@@ -396,6 +446,21 @@ class SilRunner:
 
     def send_raw(self, can_id: int, data: bytes) -> None:
         self.host.queue_raw(can_id, data)
+
+    def inject_before_drives(self, can_id: int, data: bytes) -> None:
+        """A frame that reaches the firmware in the next cycle before the drives' states
+        (fault injection: a node masquerading as a drive)."""
+        self._pending_drive_states.insert(0, (int(can_id), bytes(data)))
+
+    def replace_drive_states(self, edit: Callable[[int, bytes], bytes | None]) -> None:
+        """Let ``edit(can_id, data)`` change (or drop, with None) the drive states owed for the
+        next cycle (fault injection: a drive reporting something implausible)."""
+        out = []
+        for can_id, data in self._pending_drive_states:
+            new = edit(can_id, data)
+            if new is not None:
+                out.append((can_id, bytes(new)))
+        self._pending_drive_states = out
 
     # -- one control cycle --
     def cycle(self) -> None:
@@ -465,6 +530,8 @@ class SilRunner:
         self._gamma[off + 3] = sig[f"TorqueSteer{w + 1}"]
 
     def _telemetry(self, fr: Frame) -> None:
+        if self.host.heartbeat and fr.can_id == self._session_id:
+            self.host.on_frame(fr.can_id, fr.data, fr.t)  # the sim-time host needs CtrlSession
         if not self.decode_telemetry:
             if self.on_host_frame is not None:
                 self.on_host_frame(fr)

@@ -51,11 +51,28 @@ SOURCES = (("SlipWheels", "CtrlStatus.SlipWheels (50 ms)"),
            ("mask", "slip mask every cycle (SIL status, 2 ms)"))
 
 
+def sim_drive_limits() -> dict[str, float]:
+    """Firmware parameters for the simulated drives on a slippery floor: the plant's drives have
+    no speed limit (only the torque saturates), so a spinning wheel reaches what RollVel carries
+    (measured: 65.2 rad/s roll, 35.6 rad/s steer on the mu = 0.2 floor),
+    and the experiment keeps the torque commands unlimited in rate, as the paper's controller has
+    them. Set over CAN like any parameter; a real robot keeps the defaults (its drives' range)."""
+    import pcwproto
+    msg = pcwproto.message("Drive1State")
+
+    def carried(name: str) -> float:
+        sig = msg.get_signal_by_name(name)
+        return max(abs(sig.minimum), abs(sig.maximum))
+
+    return {"app_roll_rate_max": carried("RollVel"), "app_steer_rate_max": carried("SteerVel"),
+            "app_torque_rate_max": 100000.0}
+
+
 def slip_spec(mu: float = SLIP_MU, goal=(2.0, 1.0, 0.0), scheme: str = "MIFDC",
               settle_s: float = 1.0) -> MoveSpec:
     return MoveSpec(name=f"slip-mu{mu:g}", scheme=scheme, compensation=True,
                     torque_limits=False, goal=tuple(goal), duration=0.0, settle_s=settle_s,
-                    plant_params={"mu": mu})
+                    plant_params={"mu": mu}, fw_params=sim_drive_limits())
 
 
 def _episodes(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -12,11 +12,13 @@ from pcwproto.dbc import (DBC_PATH, control_period_s, cycle_s, load_database, mi
                           mux_pages, protocol_version, signal_max, signal_scale)
 from pcwproto.e2e import (Check, CounterReceiver, CounterSender, crc8_j1850, frame_counter,
                           frame_crc, protect, verify)
+from pcwproto.fresh import FreshReceiver, FreshSender, SessionKey, fresh_crc, fresh_protect
 
 PROTOCOL_VERSION = protocol_version()
 
 __all__ = [
     "BadCounter", "BadCrc", "BadLength", "BusLoad", "Check", "CounterReceiver", "CounterSender",
+    "FreshReceiver", "FreshSender", "SessionKey", "fresh_crc", "fresh_protect",
     "DBC_PATH", "Decoder", "control_period_s", "cycle_s", "min_gap_s", "mux_pages",
     "signal_max", "signal_scale", "Frame", "OutOfRange", "PROTOCOL_VERSION", "ProtocolError",
     "UnknownMessage", "bus_load", "classic_frame_bits", "crc8_j1850", "decode", "encode",

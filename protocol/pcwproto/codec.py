@@ -19,8 +19,8 @@ import can
 from cantools.database.can import Message as DbcMessage
 from cantools.database.can import Signal
 
-from pcwproto import e2e
-from pcwproto.dbc import load_database
+from pcwproto import e2e, fresh
+from pcwproto.dbc import is_session_bound, load_database
 
 E2E_SIGNALS = ("Counter", "CRC")
 
@@ -156,14 +156,23 @@ def _expected_signals(msg: DbcMessage, values: Mapping[str, Any]) -> list[Signal
     return wanted
 
 
-def encode_data(name: str, signals: Mapping[str, Any], counter: int) -> bytes:
-    """Payload bytes of message ``name``: range-checked, Counter set, CRC computed."""
+def encode_data(name: str, signals: Mapping[str, Any], counter: int, *,
+                key: fresh.SessionKey | None = None) -> bytes:
+    """Payload bytes of message ``name``: range-checked, Counter set, CRC computed.
+
+    With ``key``, ``counter`` is the stream's freshness value in that host session (any 32-bit
+    value; its low 4 bits go into Counter) and the CRC is the freshness-bound one (pcwproto.fresh);
+    without it the plain E2E CRC (the controller takes such a HostCommand only as an ESTOP).
+    """
     msg = message(name)
-    if not 0 <= int(counter) < e2e.COUNTER_MOD:
+    if key is not None:
+        if not 0 <= int(counter) <= 0xFFFFFFFF:
+            raise OutOfRange(f"{name}: freshness value {counter} is not 32 bits")
+    elif not 0 <= int(counter) < e2e.COUNTER_MOD:
         raise OutOfRange(f"{name}: counter {counter} is not 0..15")
-    for key in E2E_SIGNALS:
-        if key in signals:
-            raise ProtocolError(f"{name}: {key} is set by encode(), do not pass it")
+    for e2e_signal in E2E_SIGNALS:
+        if e2e_signal in signals:
+            raise ProtocolError(f"{name}: {e2e_signal} is set by encode(), do not pass it")
     expected = _expected_signals(msg, signals)
     expected_names = {s.name for s in expected}
     unknown = sorted(set(signals) - expected_names)
@@ -178,21 +187,25 @@ def encode_data(name: str, signals: Mapping[str, Any], counter: int) -> bytes:
         if sig.name in E2E_SIGNALS:
             continue
         physical[sig.name] = check_value(msg, sig, signals[sig.name])
-    physical["Counter"] = int(counter)
+    physical["Counter"] = int(counter) & 0x0F
     physical["CRC"] = 0
     data = msg.encode(physical, scaling=True, strict=True, padding=False)
+    if key is not None:
+        return fresh.fresh_protect(msg.frame_id, data, key, int(counter))
     return e2e.protect(msg.frame_id, data, int(counter))
 
 
 def encode(name: str, signals: Mapping[str, Any], counter: int, *,
-           timestamp: float = 0.0, channel: Any = None) -> can.Message:
+           key: fresh.SessionKey | None = None, timestamp: float = 0.0,
+           channel: Any = None) -> can.Message:
     """A python-can Message of ``name`` with ``signals`` (physical values or choice names).
 
     Raises OutOfRange for a value outside the DBC range, a non-finite value or an unknown choice,
-    ProtocolError for missing or unknown signals. Counter and CRC are filled in here.
+    ProtocolError for missing or unknown signals. Counter and CRC are filled in here (``key``:
+    see encode_data).
     """
     msg = message(name)
-    data = encode_data(name, signals, counter)
+    data = encode_data(name, signals, counter, key=key)
     return can.Message(arbitration_id=msg.frame_id, is_extended_id=False, data=data,
                        dlc=len(data), timestamp=timestamp, channel=channel)
 
@@ -204,6 +217,9 @@ def decode(frame: can.Message, *, check_crc: bool = True, check_range: bool = Tr
     Raises UnknownMessage (unknown or extended ID, remote or error frame), BadLength (DLC differs
     from the DBC), BadCrc, OutOfRange (a raw value outside its signal's range, a non-finite float,
     an unknown multiplexer page). The counter is not judged here: use a Decoder for that.
+    The CRC of a session-bound message (the host's, PcwFreshness) covers its session's key, which
+    a passive listener does not hold: it is not checked here (a plain-CRC frame, a sessionless
+    ESTOP, passes either way); the controller and pcwproto.node check it.
     """
     if frame.is_extended_id or frame.is_remote_frame or frame.is_error_frame:
         raise UnknownMessage(f"0x{frame.arbitration_id:X}: not a protocol frame "
@@ -212,7 +228,7 @@ def decode(frame: can.Message, *, check_crc: bool = True, check_range: bool = Tr
     data = bytes(frame.data)
     if len(data) != msg.length or frame.dlc != msg.length:
         raise BadLength(f"{msg.name}: {len(data)} bytes, the protocol has {msg.length}")
-    if check_crc and not e2e.verify(msg.frame_id, data):
+    if check_crc and not is_session_bound(msg) and not e2e.verify(msg.frame_id, data):
         raise BadCrc(f"{msg.name}: CRC 0x{data[-1]:02X}, expected "
                      f"0x{e2e.frame_crc(msg.frame_id, data):02X}")
     try:

@@ -61,6 +61,11 @@ def is_control_cycle(msg: Message) -> bool:
     return int(message_attribute(msg, "PcwControlCycle", 0) or 0) == 1
 
 
+def is_session_bound(msg: Message) -> bool:
+    """Whether the message's CRC is bound to the host session (PcwFreshness = 1)."""
+    return int(message_attribute(msg, "PcwFreshness", 0) or 0) == 1
+
+
 def min_interval_ms(msg: Message) -> int:
     """Spontaneous messages: the smallest gap between two of them (GenMsgDelayTime)."""
     return int(message_attribute(msg, "GenMsgDelayTime", 0) or 0)

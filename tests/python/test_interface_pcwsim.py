@@ -6,27 +6,14 @@ import can
 import pytest
 
 import pcwproto
+from pcwproto.node import HostNode
 
 
 class Host:
-    """A minimal host: heartbeat thread, counters per message, decoded receive."""
+    """Reads the bus with a plain recv() loop (no host session: a listener)."""
 
-    def __init__(self, bus, period_s=0.02):
+    def __init__(self, bus):
         self.bus = bus
-        self.counters = {}
-        self.stop = threading.Event()
-        self.period_s = period_s
-        self.thread = threading.Thread(target=self._beat, daemon=True)
-
-    def send(self, name, signals=None):
-        c = self.counters.get(name, 0)
-        self.counters[name] = (c + 1) % 16
-        self.bus.send(pcwproto.encode(name, signals or {}, counter=c))
-
-    def _beat(self):
-        while not self.stop.is_set():
-            self.send("HostHeartbeat")
-            self.stop.wait(self.period_s)
 
     def wait(self, name, pred=lambda f: True, timeout=20.0):
         end = time.monotonic() + timeout
@@ -62,42 +49,41 @@ def test_entry_point_and_status_arrive(bus):
         assert msg.arbitration_id not in (0x20, 0x21, 0x30, 0x31, 0x32, 0x33, 0x40)
 
 
-def test_enable_needs_heartbeats_then_a_short_move_reaches_its_goal(bus):
-    h = Host(bus)
-    h.wait("CtrlStatus", lambda f: f["State"] == "IDLE", timeout=10)
+def test_enable_needs_a_session_then_a_short_move_reaches_its_goal(bus):
     cmd = {"Command": "ENABLE", "Scheme": "MIFDC", "Compensation": 1, "TorqueLimits": 0}
-    h.send("HostCommand", cmd)                   # no heartbeat yet: refused
-    st = h.wait("CtrlStatus", timeout=10)
-    st = h.wait("CtrlStatus", timeout=10)
-    assert st["State"] == "IDLE"
-    assert int(st["RxRejects"]) > 0
-    h.thread.start()
-    try:
-        time.sleep(0.2)
-        h.send("HostCommand", cmd)
-        h.wait("CtrlStatus", lambda f: f["State"] == "ENABLED", timeout=10)
-        h.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
-        done = h.wait("CtrlStatus", lambda f: f["GoalStatus"] == "DONE", timeout=60)
+    with HostNode(bus) as node:
+        node.wait_for(lambda: (st := node.latest.get("CtrlStatus")) is not None
+                      and st["State"] == "IDLE", 10)
+        # Without a host session (a plain CRC, as protocol 1 sent it): refused, NO_SESSION
+        raw = pcwproto.encode("HostCommand", cmd, counter=0)
+        node.send_raw(raw.arbitration_id, bytes(raw.data))
+        assert node.wait_for(lambda: int(node.latest["CtrlStatus"]["RxRejects"]) > 0, 10)
+        assert node.wait_for(lambda: node.reject_counts().get("NO_SESSION", 0) > 0, 10)
+        assert node.latest["CtrlStatus"]["State"] == "IDLE"
+        node.check_version()
+        node.command("ENABLE", ("ENABLED",), timeout=10, extra=cmd)   # opens the session
+        node.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
+        done = node.wait_for(lambda: (st := node.latest["CtrlStatus"])["GoalStatus"] == "DONE"
+                             and st, 60)
+        assert done, "the goal did not finish"
         assert done["FaultCode"] == "NONE"
-        pose = h.wait("CtrlPose", timeout=5)
+        pose = node.wait_new("CtrlPose", 5)
         assert pose["X"] == pytest.approx(0.3, abs=0.01)
         assert abs(bus.plant.pose[0] - 0.3) < 0.01      # ground truth agrees
-    finally:
-        h.stop.set()
-        h.thread.join()
+        node.command("DISABLE", ("IDLE",), timeout=10)
 
 
 def test_heartbeat_loss_stops_the_robot(bus):
-    h = Host(bus)
-    h.thread.start()
-    h.wait("CtrlStatus", lambda f: f["State"] == "IDLE", timeout=10)
-    h.send("HostCommand", {"Command": "ENABLE", "Scheme": "MTN", "Compensation": 1,
-                           "TorqueLimits": 0})
-    h.wait("CtrlStatus", lambda f: f["State"] == "ENABLED", timeout=10)
-    h.stop.set()
-    h.thread.join()
-    st = h.wait("CtrlStatus", lambda f: f["State"] == "FAULT", timeout=20)
-    assert st["FaultCode"] == "HOST_TIMEOUT"
+    node = HostNode(bus).__enter__()
+    try:
+        node.command("ENABLE", ("ENABLED",), timeout=10,
+                     extra={"Scheme": "MTN", "Compensation": 1, "TorqueLimits": 0})
+        node._stop_heartbeat()          # the host goes silent, its session stays
+        st = node.wait_for(lambda: (f := node.latest["CtrlStatus"])["State"] == "FAULT" and f, 20)
+        assert st and st["FaultCode"] == "HOST_TIMEOUT"
+        assert not node.wait_for(lambda: node.session_open is False, 5) is None
+    finally:
+        node.close()
 
 
 def test_drive_traffic_option_and_clean_shutdown():

@@ -1,10 +1,12 @@
 """A small fake CTRL node for the pcwtool tests, on python-can's `virtual` interface.
 
 It is not the firmware (that one is tested over vcan/SIL elsewhere); it follows the protocol's
-host-facing contract closely enough to exercise every pcwtool path: the state machine's host
-commands, rejection through RxRejects and CtrlDiag's reject counters, the heartbeat requirement,
-move goals with progress, the parameter service, the protocol version in CtrlInfo. Its cyclic
-messages run faster than the real ones so that the tests stay quick.
+host-facing contract closely enough to exercise every pcwtool path: the host session (CtrlSession
+with a boot nonce, HostSession granted, session-bound frames checked with pcwproto.fresh, a
+sessionless ESTOP), the state machine's host commands, rejection through RxRejects and CtrlDiag's
+reject counters, the heartbeat requirement, move goals with progress, the parameter service, the
+protocol version in CtrlInfo. Its cyclic messages run faster than the real ones so that the tests
+stay quick.
 
 The module also tests the fake itself, so the CLI tests stand on something checked.
 """
@@ -12,13 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import random
 import threading
 import time
 
 import can
 
 import pcwproto
-from pcwproto import e2e
+from pcwproto import e2e, fresh
+from pcwproto.dbc import is_session_bound
 
 _channels = itertools.count()
 
@@ -61,7 +65,7 @@ class FakeCtrl:
         self._goal: tuple[float, float, float, float, list[float]] | None = None
         self.rejects: dict[str, int] = {r: 0 for r in
                                         ("BAD_CRC", "BAD_COUNTER", "BAD_LENGTH", "UNKNOWN_ID",
-                                         "OUT_OF_RANGE", "NOT_ALLOWED")}
+                                         "OUT_OF_RANGE", "NOT_ALLOWED", "NO_SESSION", "TOO_FAST")}
         self.rx_rejects = 0
         self.heartbeats: list[tuple[float, int]] = []  # (time, counter) of valid heartbeats
         self.commands: list[str] = []
@@ -69,6 +73,13 @@ class FakeCtrl:
                        Param(100.0, 0.0, 1000.0, 100.0)]
         self._decoder = pcwproto.Decoder(max_delta=3)
         self._tx = {}
+        # the host session, as the firmware keeps it
+        self.boot_nonce = random.randrange(1 << 24)
+        self.session_seq = 0
+        self.session_host = 0
+        self._fresh: dict[int, fresh.FreshReceiver] = {}
+        self.sessions_opened = 0
+        self.sessions_closed = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="fake-ctrl", daemon=True)
 
@@ -93,15 +104,74 @@ class FakeCtrl:
     @property
     def real_commands(self) -> list[str]:
         """Accepted-for-processing HostCommands other than pcwtool's counter-sync NOPs."""
-        return [c for c in self.commands if c != "NOP"]
+        return [c for c in self.commands if c not in ("NOP", "CLOSE_SESSION")]
 
     def heartbeat_fresh(self, now: float) -> bool:
         return bool(self.heartbeats) and now - self.heartbeats[-1][0] < 0.2
 
     # -- receive ---------------------------------------------------------------------------
-    def _on_frame(self, msg: can.Message, now: float) -> None:
+    @property
+    def key(self) -> fresh.SessionKey | None:
+        return (fresh.SessionKey(self.boot_nonce, self.session_seq, self.session_host)
+                if self.session_host else None)
+
+    def _send_session(self) -> None:
+        self._send("CtrlSession", {"BootNonce": self.boot_nonce,
+                                   "SessionSeq": self.session_seq if self.session_host else 0,
+                                   "HostNonce": self.session_host})
+
+    def _session_check(self, msg: can.Message) -> pcwproto.Frame | None:
+        """The freshness check of a session-bound frame (pcwproto.fresh, as the firmware does);
+        a plain-CRC ESTOP passes without a session."""
+        data = bytes(msg.data)
         try:
-            frame = self._decoder.decode(msg)
+            frame = pcwproto.decode(msg)
+        except pcwproto.ProtocolError as exc:
+            self._reject(exc.reason)
+            return None
+        if self.key is not None:
+            rx = self._fresh.setdefault(msg.arbitration_id, fresh.FreshReceiver())
+            check = rx.check(msg.arbitration_id, data, self.key)
+            if check.accepted:
+                return frame
+            if check is e2e.Check.REPEATED:
+                self._reject("BAD_COUNTER")
+                return None
+        if e2e.verify(msg.arbitration_id, data):
+            if frame.name == "HostCommand" and str(frame["Command"]) == "ESTOP":
+                return frame
+            self._reject("NO_SESSION")
+            return None
+        self._reject("BAD_CRC" if self.key is not None else "NO_SESSION")
+        return None
+
+    def _on_frame(self, msg: can.Message, now: float) -> None:
+        if msg.arbitration_id == pcwproto.message("HostSession").frame_id:
+            try:
+                frame = pcwproto.decode(msg)
+            except pcwproto.ProtocolError as exc:
+                self._reject(exc.reason)
+                return
+            if int(frame["BootNonce"]) != self.boot_nonce:
+                self._reject("NO_SESSION")
+            elif (self.key is not None and self.state in ("ENABLED", "MOVING")
+                  and self.heartbeats and now - self.heartbeats[-1][0] <= 0.1):
+                self._reject("NOT_ALLOWED")  # driving under a live host: it keeps the robot
+            else:
+                self.session_seq += 1
+                self.session_host = int(frame["HostNonce"])
+                self._fresh = {}
+                self.sessions_opened += 1
+                self.heartbeats = []
+                self._send_session()
+            return
+        try:
+            if is_session_bound(pcwproto.message(int(msg.arbitration_id))):
+                frame = self._session_check(msg)
+                if frame is None:
+                    return
+            else:
+                frame = self._decoder.decode(msg)
         except pcwproto.ProtocolError as exc:
             self._reject(exc.reason)
             return
@@ -135,6 +205,10 @@ class FakeCtrl:
             self.pose = [0.0, 0.0, 0.0]
         elif cmd == "NOP":
             pass
+        elif cmd == "CLOSE_SESSION" and self.state not in ("ENABLED", "MOVING"):
+            self.session_host = 0
+            self.sessions_closed += 1
+            self._send_session()
         else:
             self._reject("NOT_ALLOWED")
 
@@ -217,6 +291,14 @@ class FakeCtrl:
             {"Page": 5, "CycleOverruns": 0, "CycleTimeLast": 420, "CycleTimeMax": 610},
             {"Page": 6, "DriveMissed1": 0, "DriveMissed2": 0, "DriveMissed3": 0, "DriveMissed4": 0,
              "HostHeartbeatAge": 0},
+            {"Page": 7, "RxOverflows": 0, "RejNoSession": r["NO_SESSION"],
+             "RejTooFast": r["TOO_FAST"]},
+            {"Page": 8, "Masquerades": 0, "Implausible": 0, "HostSup": "VALID",
+             "Drive1Sup": "VALID", "Drive2Sup": "VALID", "Drive3Sup": "VALID",
+             "Drive4Sup": "VALID", "FaultStream": "NONE", "FaultCheck": "NONE",
+             "TorqueRateLimited": 0},
+            {"Page": 9, "ParamBusy": 0, "ParamUnanswered": 0, "ParamRefusal": "NONE",
+             "ParamRefusalIndex": 0},
         ]
         self._send("CtrlDiag", pages[page % len(pages)])
 
@@ -242,6 +324,7 @@ class FakeCtrl:
                 self._send("CtrlInfo", {"ProtocolVersion": self.protocol_version, "FwMajor": 0,
                                         "FwMinor": 1, "FwPatch": 0, "ControlPeriod": 2000,
                                         "Lockstep": 0})
+                self._send_session()
                 next_info = now + self.info_period
 
 
@@ -260,10 +343,21 @@ def test_fake_ctrl_answers_with_valid_frames():
         assert int(seen["CtrlInfo"]["ProtocolVersion"]) == pcwproto.PROTOCOL_VERSION
 
 
-def test_fake_ctrl_rejects_enable_without_heartbeat():
+def test_fake_ctrl_rejects_enable_without_session_or_heartbeat():
+    from pcwproto.node import HostNode
+
     channel = new_channel()
     with FakeCtrl(channel) as ctrl, can.Bus(interface="virtual", channel=channel) as host:
+        # no session: a plain-CRC ENABLE is refused (only an ESTOP is taken that way)
         host.send(pcwproto.encode("HostCommand", {"Command": "ENABLE", "Scheme": "MTN",
                                                   "Compensation": 0, "TorqueLimits": 0}, 0))
         time.sleep(0.1)
-        assert ctrl.state == "IDLE" and ctrl.rejects["NOT_ALLOWED"] == 1 and ctrl.rx_rejects == 1
+        assert ctrl.state == "IDLE" and ctrl.rejects["NO_SESSION"] == 1 and ctrl.rx_rejects == 1
+        # a session, but no heartbeat: refused by the state
+        with HostNode(host, heartbeat=False) as node:
+            node.connect(timeout=1.0)
+            node.send("HostCommand", {"Command": "ENABLE", "Scheme": "MTN", "Compensation": 0,
+                                      "TorqueLimits": 0})
+            time.sleep(0.1)
+        assert ctrl.state == "IDLE" and ctrl.rejects["NOT_ALLOWED"] == 1 and ctrl.rx_rejects == 2
+        assert ctrl.sessions_opened == 1 and ctrl.sessions_closed == 1  # given back at exit

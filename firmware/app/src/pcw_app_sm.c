@@ -81,9 +81,9 @@ static verdict_t cfg_verdict(const pcw_app_cfg_t *cfg)
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "stop_settle: 0..2000 ms"};
     } else if (!in_range_f(cfg->track_err_max, 0.01f, 10.0f)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "track_err_max: 0.01..10 m"};
-    } else if (!in_range_f(cfg->roll_rate_max, 1.0f, PCW_WIRE_DRIVE1_STATE_ROLL_VEL_MAX)) {
+    } else if (!in_range_f(cfg->roll_rate_max, 1.0f, -PCW_WIRE_DRIVE1_STATE_ROLL_VEL_MIN)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "roll_rate_max: 1 rad/s .. what RollVel carries"};
-    } else if (!in_range_f(cfg->steer_rate_max, 1.0f, PCW_WIRE_DRIVE1_STATE_STEER_VEL_MAX)) {
+    } else if (!in_range_f(cfg->steer_rate_max, 1.0f, -PCW_WIRE_DRIVE1_STATE_STEER_VEL_MIN)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_rate_max: 1 rad/s .. what SteerVel carries"};
     } else if (!in_range_f(cfg->steer_angle_tol, 0.001f, 1.0f)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_angle_tol: 0.001..1 rad"};
@@ -448,11 +448,20 @@ static void close_session(pcw_app_sm_t *sm)
     }
 }
 
-/* A host asks for a session. Refused while driving under another session (the robot keeps its
- * host), and once the per-boot sequence is used up (it never wraps: a new key per session). */
+/* Silence of a session's host after which another host may take a driving robot over: two
+ * heartbeat periods (its host has left, e.g. `pcwtool enable` ended; the new host's heartbeat
+ * keeps the robot, or its host timeout stops it). */
+#define TAKEOVER_SILENCE_US (2u * PCW_WIRE_HOST_HEARTBEAT_PERIOD_US)
+
+/* A host asks for a session. Refused while driving under a session whose host is alive (the
+ * robot keeps its host), and once the per-boot sequence is used up (it never wraps: a new key
+ * per session). */
 static pcw_app_reject_t open_session(pcw_app_sm_t *sm, const pcw_app_event_t *ev)
 {
-    if ((sm->session.open && is_driving(sm->state)) || sm->session.seq == PCW_FRESH_SEQ_MAX) {
+    const bool host_alive = sm->host_seen && ev->t_us >= sm->host_last_us &&
+                            ev->t_us - sm->host_last_us <= TAKEOVER_SILENCE_US;
+    if ((sm->session.open && is_driving(sm->state) && host_alive) ||
+        sm->session.seq == PCW_FRESH_SEQ_MAX) {
         return PCW_APP_REJ_NOT_ALLOWED;
     }
     sm->session.seq++;

@@ -550,7 +550,9 @@ static void test_sessionless_estop_stops(void **state)
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
 }
 
-/* While driving, the session stays with its host: another OPEN is refused, CLOSE too. */
+/* While driving, the session stays with its host while it is alive: another OPEN is refused,
+ * CLOSE too; once the host has been silent for two heartbeat periods, a new host may take the
+ * robot over (test_session_takeover_after_silence). */
 static void test_session_kept_while_driving(void **state)
 {
     tu_fx_t *fx = *state;
@@ -579,6 +581,24 @@ static void test_session_kept_while_driving(void **state)
     tu_cycle(fx);
     assert_false(tu_info(fx).session.open);
     assert_int_equal(fx->ctrl_session.session_seq, 0u);
+}
+
+static void test_session_takeover_after_silence(void **state)
+{
+    tu_fx_t *fx = *state;
+    tu_enable(fx);
+    fx->hb_on = false;           /* the host left */
+    tu_cycles(fx, 60);           /* 120 ms: beyond two heartbeat periods, within the timeout */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    tu_open_session(fx);         /* a new run of the tool */
+    tu_heartbeat(fx);
+    fx->hb_on = true;
+    tu_cycles(fx, 200);          /* its heartbeat keeps the robot */
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_ENABLED);
+    assert_int_equal(tu_info(fx).session.seq, 2);
+    tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
+    tu_cycle(fx);
+    assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
 }
 
 int main(void)
@@ -613,6 +633,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_torque_rate_limited, setup, teardown),
         cmocka_unit_test_setup_teardown(test_sessionless_estop_stops, setup, teardown),
         cmocka_unit_test_setup_teardown(test_session_kept_while_driving, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_session_takeover_after_silence, setup, teardown),
     };
     return cmocka_run_group_tests_name("app_findings", tests, NULL, NULL);
 }

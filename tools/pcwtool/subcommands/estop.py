@@ -11,10 +11,9 @@ def _run(args: argparse.Namespace) -> int:
     from pcwtool.errors import CommandFailed, NoResponse
 
     with open_bus(args) as bus, Session(bus) as session:
-        # No version check and no wait before sending: an emergency stop goes out first.
-        for _ in range(args.repeat):
-            session.send("HostCommand", {"Command": "ESTOP", "Scheme": "MTN", "Compensation": 0,
-                                         "TorqueLimits": 0})
+        # No version check, no session and no wait before sending: an emergency stop goes out
+        # first, with the plain CRC every controller takes an ESTOP with.
+        session.send_estop(args.repeat)
         st = session.wait_for(
             lambda: (s := session.latest.get("CtrlStatus")) is not None
             and choice_name(s["State"]) == "ESTOP" and s, args.timeout)

@@ -30,11 +30,10 @@ def _run(args: argparse.Namespace) -> int:
         if choice_name(st["State"]) != "ENABLED":
             raise CommandFailed(f"move needs the controller ENABLED; it is {choice_name(st['State'])}"
                                 f" (fault {choice_name(st['FaultCode'])})")
-        # Continue the controller's goal counter so this goal is in sequence and GoalCounter
-        # cannot be mistaken for the previous goal's.
-        session.seed_counter("HostMoveGoal", int(st["GoalCounter"]) + 1)
+        # The goal's counter must differ from the one GoalCounter still names (the previous
+        # goal's), so that its status cannot be mistaken for this goal's.
         rejects_before = int(st["RxRejects"])
-        counter = session.send("HostMoveGoal", goal)
+        counter = session.send("HostMoveGoal", goal, avoid_counter=int(st["GoalCounter"]))
 
         def ours():
             s = session.latest.get("CtrlStatus")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
 from pcwtool.args import add_session_args
 
@@ -59,57 +58,27 @@ def _core_descriptors() -> list[Descriptor] | None:
 
 
 class ParamClient:
-    """Request/response over a Session, one request in flight, paced at HostParamRequest's
-    minimum gap (the DBC's GenMsgDelayTime)."""
+    """Request/response over a Session (pcwproto.node: one request in flight, paced at
+    HostParamRequest's minimum gap, BUSY answers retried)."""
 
     def __init__(self, session, timeout: float) -> None:
         self.session = session
         self.timeout = timeout
-        self._last = 0.0
 
     def request(self, op: str, index: int = 0, field: str = "VALUE", value: float = 0.0):
         from pcwtool.common import choice_name
-        from pcwtool.errors import CommandFailed, NoResponse
+        from pcwtool.errors import CommandFailed
 
-        import pcwproto
-
-        gap = self._last + pcwproto.min_gap_s("HostParamRequest") - time.monotonic()
-        if gap > 0:
-            time.sleep(gap)
-        s = self.session
-        seen = s.frames_received("CtrlParamResponse")
-        s.send("HostParamRequest", {"Op": op, "Field": field, "Index": index, "Value": value})
-        self._last = time.monotonic()
-
-        def answer():
-            if s.received.get("CtrlParamResponse", 0) <= seen:
-                return None
-            r = s.latest["CtrlParamResponse"]
-            if choice_name(r["Op"]) == op and int(r["Index"]) == index and choice_name(r["Field"]) == field:
-                return r
-            return None
-
-        resp = s.wait_for(answer, self.timeout)
-        if resp is None:
-            raise NoResponse(f"no CtrlParamResponse to {op} {index} within {self.timeout:g} s")
+        resp = self.session.param(op, index, field, value, timeout=self.timeout)
         result = choice_name(resp["Result"])
         if result != "OK":
-            raise CommandFailed(f"{op} of parameter {index} refused: {result}")
+            why = self.session.refusal(index) if op == "SET" else None
+            raise CommandFailed(f"{op} of parameter {index} refused: {result}"
+                                + (f" ({why})" if why else ""))
         return resp
 
     def count(self) -> int:
-        """The number of parameters. The first request of a run also brings the request counter
-        in sequence with the controller (see Session.sync_commands): if the controller drops it
-        as a repetition, it is asked again."""
-        from pcwtool.errors import NoResponse
-
-        full, self.timeout = self.timeout, min(self.timeout, 0.3)
-        try:
-            return int(round(float(self.request("COUNT")["Value"])))
-        except NoResponse:
-            pass
-        finally:
-            self.timeout = full
+        """The number of parameters."""
         return int(round(float(self.request("COUNT")["Value"])))
 
 

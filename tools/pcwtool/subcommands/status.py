@@ -51,11 +51,42 @@ def render(session) -> list[str]:
     if timing is not None:
         lines.append(f"timing     cycle {int(timing['CycleTimeLast'])} us (max "
                      f"{int(timing['CycleTimeMax'])} us), overruns {int(timing['CycleOverruns'])}")
+    rx = session.get("CtrlDiag.RX")
+    if rx is not None:
+        lines.append(f"dropped    rx ring overflows {int(rx['RxOverflows'])}  "
+                     f"no session {int(rx['RejNoSession'])}  too fast {int(rx['RejTooFast'])}")
+    sup = session.get("CtrlDiag.SUPERVISION")
+    if sup is not None:
+        streams = "  ".join(f"{label} {choice_name(sup[sig])}" for label, sig in
+                            (("host", "HostSup"), ("drive1", "Drive1Sup"), ("drive2", "Drive2Sup"),
+                             ("drive3", "Drive3Sup"), ("drive4", "Drive4Sup")))
+        last = ""
+        if choice_name(sup["FaultStream"]) != "NONE":
+            last = (f"  last finding {choice_name(sup['FaultStream'])} "
+                    f"{choice_name(sup['FaultCheck'])}")
+        lines.append(f"supervise  {streams}")
+        lines.append(f"           masquerades {int(sup['Masquerades'])}  implausible "
+                     f"{int(sup['Implausible'])}  torque rate limited "
+                     f"{int(sup['TorqueRateLimited'])}{last}")
+    par = session.get("CtrlDiag.PARAM")
+    if par is not None:
+        refusal = choice_name(par["ParamRefusal"])
+        lines.append(f"params     busy {int(par['ParamBusy'])}  unanswered "
+                     f"{int(par['ParamUnanswered'])}" +
+                     (f"  last refusal {refusal} (index {int(par['ParamRefusalIndex'])})"
+                      if refusal != "NONE" else ""))
+    ses = session.get("CtrlSession")
+    if ses is not None:
+        seq = int(ses["SessionSeq"])
+        lines.append(f"session    boot 0x{int(ses['BootNonce']):06X}  " +
+                     (f"open #{seq} (host 0x{int(ses['HostNonce']):03X})" if seq else "none open"))
     return lines
 
 
 def _run(args: argparse.Namespace) -> int:
     import time
+
+    import pcwproto
 
     from pcwtool.common import Session, choice_name, open_bus
 
@@ -63,7 +94,9 @@ def _run(args: argparse.Namespace) -> int:
         session.status(args.timeout)
         # Let the slower messages (CtrlInfo once a second, the diagnostic pages) come in.
         session.wait_for(lambda: "CtrlInfo" in session.latest, args.info_timeout)
-        session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= 7, 0.3)
+        pages = len(pcwproto.mux_pages("CtrlDiag"))
+        session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= pages,
+                         0.5)
         while True:
             lines = render(session)
             if args.watch:
