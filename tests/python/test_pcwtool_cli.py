@@ -41,11 +41,13 @@ def test_heartbeat_is_sent_every_50ms_with_valid_counters(channel):
         assert run(channel, "move", "0.5", "0.2", "0", "-q") == 0
         elapsed = time.monotonic() - t0
         beats = list(ctrl.heartbeats)
+        sent = list(ctrl.heartbeat_sent)
     assert len(beats) >= 0.6 / 0.05 - 2
     assert len(beats) <= elapsed / 0.05 + 2
     counters = [c for _, c in beats]
     assert all((b - a) % 16 == 1 for a, b in zip(counters, counters[1:])), counters
-    gaps = [b - a for (a, _), (b, _) in zip(beats, beats[1:])]
+    # gaps between the send times (the fake controller's own scheduling is not under test)
+    gaps = [b - a for a, b in zip(sent, sent[1:])]
     # What matters is that the firmware's host watchdog (250 ms) is always fed; 200 ms leaves it
     # margin and does not trip on a loaded machine's scheduling jitter.
     assert max(gaps) < 0.2, gaps
@@ -175,9 +177,11 @@ def test_monitor_scroll_decodes_and_counts_invalid(channel, capsys):
     with FakeCtrl(channel), can.Bus(interface="virtual", channel=channel) as other:
         def inject():
             time.sleep(0.1)
-            good = pcwproto.encode("HostHeartbeat", {}, counter=1)
-            other.send(can.Message(arbitration_id=0x080, is_extended_id=False,
-                                   data=bytes([good.data[0], good.data[1] ^ 1])))
+            # a plain-CRC frame with a flipped CRC bit (a session-bound frame's CRC covers the
+            # session key, which a monitor does not have)
+            good = pcwproto.encode("HostSession", {"HostNonce": 1, "BootNonce": 2}, counter=1)
+            other.send(can.Message(arbitration_id=good.arbitration_id, is_extended_id=False,
+                                   data=bytes(good.data[:-1]) + bytes([good.data[-1] ^ 1])))
         t = threading.Thread(target=inject)
         t.start()
         assert run(channel, "monitor", "--scroll", "--duration", "0.4") == 0

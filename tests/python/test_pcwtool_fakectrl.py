@@ -68,6 +68,7 @@ class FakeCtrl:
                                          "OUT_OF_RANGE", "NOT_ALLOWED", "NO_SESSION", "TOO_FAST")}
         self.rx_rejects = 0
         self.heartbeats: list[tuple[float, int]] = []  # (time, counter) of valid heartbeats
+        self.heartbeat_sent: list[float] = []  # their send times (the virtual bus's timestamps)
         self.commands: list[str] = []
         self.params = [Param(0.055, 0.01, 0.2, 0.055), Param(0.02, 0.005, 0.1, 0.02),
                        Param(100.0, 0.0, 1000.0, 100.0)]
@@ -177,6 +178,7 @@ class FakeCtrl:
             return
         if frame.name == "HostHeartbeat":
             self.heartbeats.append((now, frame.counter))
+            self.heartbeat_sent.append(float(msg.timestamp))
         elif frame.name == "HostCommand":
             if self.command_delay:
                 self._pending.append((now + self.command_delay, frame))

@@ -11,6 +11,7 @@ import re
 
 import pytest
 
+from pcwproto import PROTOCOL_VERSION
 from pcwtool.cli import main
 
 SIM = ["--interface", "pcwsim", "--channel", "sil", "-O", "realtime_factor=3"]
@@ -29,7 +30,7 @@ def _need_sil():
 def test_status_of_the_sil_firmware(capsys):
     assert main(["status", *SIM]) == 0
     out = capsys.readouterr().out
-    assert "state      IDLE" in out and "protocol 1" in out and "lockstep YES" in out
+    assert "state      IDLE" in out and f"protocol {PROTOCOL_VERSION}" in out and "lockstep YES" in out
 
 
 def test_move_on_the_sil_firmware(capsys):

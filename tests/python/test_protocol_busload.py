@@ -43,9 +43,10 @@ def test_default_budget_classic_500hz_1mbit():
     assert len(drive) == 6 and all(math.isclose(r.period_s, 0.002) for r in drive)
     assert math.isclose(bl.by_kind("control"), 6 * 135 / 1e6 / 0.002)
     # Hand count of the rest: 5 telemetry + diag at 20 ms, status and heartbeat at 50 ms,
-    # CtrlInfo at 1 s, events at their minimum gaps.
-    rest = (6 * 135 / 0.020 + 135 / 0.050 + 75 / 0.050 + 135 / 1.0
-            + 85 / 0.050 + 135 / 0.050 + 2 * 135 / 0.020) / 1e6
+    # CtrlSession at 100 ms, CtrlInfo at 1 s, events at their minimum gaps (HostSession's 6
+    # bytes: 115 bits at 50 ms).
+    rest = (6 * 135 / 0.020 + 135 / 0.050 + 75 / 0.050 + 135 / 0.100 + 135 / 1.0
+            + 85 / 0.050 + 135 / 0.050 + 2 * 135 / 0.020 + 115 / 0.050) / 1e6
     assert math.isclose(bl.total - bl.by_kind("control"), rest)
     with_sim = pcwproto.bus_load(500.0, 1_000_000, include_sim=True)
     assert with_sim.total > bl.total

@@ -71,7 +71,7 @@ def test_encode_sets_counter_and_crc_and_decodes():
     ("HostMoveGoal", {"X": math.nan, "Y": 0, "Theta": 0, "Duration": 0}, "not finite"),
     ("HostMoveGoal", {"X": 0, "Y": 0, "Theta": 0, "Duration": -0.1}, "outside"),
     ("HostCommand", {"Command": "FLY", "Scheme": "MTN", "Compensation": 0, "TorqueLimits": 0}, "FLY"),
-    ("HostCommand", {"Command": 6, "Scheme": "MTN", "Compensation": 0, "TorqueLimits": 0}, "outside"),
+    ("HostCommand", {"Command": 7, "Scheme": "MTN", "Compensation": 0, "TorqueLimits": 0}, "outside"),
     ("HostParamRequest", {"Op": "SET", "Field": "VALUE", "Index": 0, "Value": math.inf}, "finite"),
 ])
 def test_encode_range_checks(name, signals, match):
@@ -95,8 +95,11 @@ def test_encode_signal_set_errors():
 def test_decode_rejects_each_reason():
     good = pcwproto.encode("HostCommand", {"Command": "ENABLE", "Scheme": "MTN",
                                            "Compensation": 0, "TorqueLimits": 0}, counter=1)
-    bad_crc = can.Message(arbitration_id=0x010, is_extended_id=False,
-                          data=bytes(good.data[:2]) + bytes([good.data[2] ^ 0xFF]))
+    # A plain-CRC message (HostSession): a flipped CRC byte is BAD_CRC. (A session-bound one's
+    # CRC covers a session key the decoder does not have: only the controller checks it.)
+    sess = pcwproto.encode("HostSession", {"HostNonce": 5, "BootNonce": 77}, counter=1)
+    bad_crc = can.Message(arbitration_id=0x0B0, is_extended_id=False,
+                          data=bytes(sess.data[:-1]) + bytes([sess.data[-1] ^ 0xFF]))
     with pytest.raises(pcwproto.BadCrc) as err:
         pcwproto.decode(bad_crc)
     assert err.value.reason == "BAD_CRC"

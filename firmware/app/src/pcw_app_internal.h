@@ -15,6 +15,9 @@
 
 #include "pcw/pcw_app.h"
 
+/* The smallest steer-angle tolerance of the plausibility check: ten LSBs of SteerAngle. */
+#define PCW_APP_STEER_ANGLE_TOL_MIN (10.0f * PCW_WIRE_DRIVE1_STATE_STEER_ANGLE_SCALE)
+
 /* ------------------------------------------------------------------------- events ------- */
 
 typedef enum {

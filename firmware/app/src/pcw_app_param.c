@@ -55,7 +55,8 @@ static const app_desc_t app_table[APP_P_COUNT] = {
                              -PCW_WIRE_DRIVE1_STATE_ROLL_VEL_MIN, 50.0f, false},
     [APP_P_STEER_RATE_MAX] = {"app_steer_rate_max", "rad/s", 1.0f,
                               -PCW_WIRE_DRIVE1_STATE_STEER_VEL_MIN, 50.0f, false},
-    [APP_P_STEER_ANGLE_TOL] = {"app_steer_angle_tol", "rad", 0.001f, 1.0f, 0.02f, false},
+    [APP_P_STEER_ANGLE_TOL] = {"app_steer_angle_tol", "rad",
+                               PCW_APP_STEER_ANGLE_TOL_MIN, 1.0f, 0.02f, false},
     [APP_P_ACCEL_MARGIN] = {"app_accel_margin", "-", 1.0f, 100.0f, 2.0f, false},
     [APP_P_TORQUE_RATE_MAX] = {"app_torque_rate_max", "N m/s", 1.0f, 100000.0f, 2000.0f, false},
 };

@@ -85,8 +85,8 @@ static verdict_t cfg_verdict(const pcw_app_cfg_t *cfg)
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "roll_rate_max: 1 rad/s .. what RollVel carries"};
     } else if (!in_range_f(cfg->steer_rate_max, 1.0f, -PCW_WIRE_DRIVE1_STATE_STEER_VEL_MIN)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_rate_max: 1 rad/s .. what SteerVel carries"};
-    } else if (!in_range_f(cfg->steer_angle_tol, 0.001f, 1.0f)) {
-        v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_angle_tol: 0.001..1 rad"};
+    } else if (!in_range_f(cfg->steer_angle_tol, PCW_APP_STEER_ANGLE_TOL_MIN, 1.0f)) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "steer_angle_tol: 10 SteerAngle LSBs..1 rad"};
     } else if (!in_range_f(cfg->accel_margin, 1.0f, 100.0f)) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "accel_margin: 1..100"};
     } else if (!in_range_f(cfg->torque_rate_max, 1.0f, 100000.0f)) {
