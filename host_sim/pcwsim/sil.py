@@ -183,6 +183,7 @@ class Firmware:
             "pcw_sil_param_count": (_U32, []),
             "pcw_sil_param_name": (ctypes.c_char_p, [_U32]),
             "pcw_sil_param_get": (ctypes.c_int, [vp, _U32, ctypes.POINTER(_F32)]),
+            "pcw_sil_param_set": (ctypes.c_int, [vp, _U32, _F32]),
         }
         try:
             for name, (res, args) in protos.items():
@@ -216,6 +217,11 @@ class Firmware:
         if st != 0:
             raise SilLibraryError(f"pcw_sil_param_get({index}) answered {st}")
         return float(v.value)
+
+    def param_set(self, index: int, value: float) -> int:
+        """A parameter SET without CAN, through the same validation as the service (for tests);
+        returns the CtrlParamResponse Result (0 OK; the refusal code is in status().refusal)."""
+        return int(self.lib.pcw_sil_param_set(self._inst, int(index), float(value)))
 
     def param_names(self) -> list[str]:
         """Names of the parameter service's indices (core parameters, then app_*)."""

@@ -5,7 +5,8 @@ loaded with ctypes; its structs are mirrored from the generated header itself, s
 generator's layout shows up here rather than as silent corruption. For every message: C pack ->
 cantools decode and cantools encode -> C unpack, at every signal's range limits and for random raw
 values (hypothesis), plus the single-precision scaling helpers against cantools' physical values.
-The E2E CRC and the counter receiver are checked C against Python.
+The E2E CRC and the counter receiver are checked C against Python, and so are the host session's
+freshness-bound CRC and its receiver (protocol/c/pcw_fresh.c against pcwproto.fresh).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pcwproto
-from pcwproto import e2e
+from pcwproto import e2e, fresh
 from pcwproto.codec import raw_limits
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -324,3 +325,75 @@ def test_counter_receiver_rules():
     assert rx.check_counter(10) is e2e.Check.INITIAL
     with pytest.raises(ValueError):
         pcwproto.CounterReceiver(max_delta=0)
+
+
+# -- freshness (host session): protocol/c/pcw_fresh.c against pcwproto.fresh ------------------
+
+class CKey(ctypes.Structure):
+    _fields_ = [("boot_nonce", ctypes.c_uint32), ("seq", ctypes.c_uint16),
+                ("host_nonce", ctypes.c_uint16)]
+
+
+class CFreshRx(ctypes.Structure):
+    _fields_ = [("next_fv", ctypes.c_uint32)]
+
+
+keys = st.builds(fresh.SessionKey, st.integers(0, (1 << 24) - 1), st.integers(1, 0xFFFF),
+                 st.integers(1, 0xFFF))
+
+
+@settings(max_examples=300, deadline=None, database=None)
+@given(frame_id=st.integers(0, 0x7FF), data=st.binary(min_size=2, max_size=8), key=keys,
+       fv=st.integers(0, 0xFFFFFFFF))
+def test_fresh_crc_and_protect_c_equals_python(lib, frame_id, data, key, fv):
+    lib.pcw_fresh_crc.restype = ctypes.c_int
+    lib.pcw_fresh_protect.restype = ctypes.c_int
+    ck = CKey(key.boot_nonce, key.seq, key.host_nonce)
+    crc = ctypes.c_uint8()
+    assert lib.pcw_fresh_crc(ctypes.c_uint32(frame_id), ctypes.byref(ck), ctypes.c_uint32(fv), data,
+                             ctypes.c_uint8(len(data)), ctypes.byref(crc)) == 0
+    assert crc.value == fresh.fresh_crc(frame_id, key, fv, data)
+    buf = ctypes.create_string_buffer(data, len(data))
+    assert lib.pcw_fresh_protect(ctypes.c_uint32(frame_id), ctypes.byref(ck), ctypes.c_uint32(fv),
+                                 buf, ctypes.c_uint8(len(data))) == 0
+    assert buf.raw == fresh.fresh_protect(frame_id, data, key, fv)
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@given(key=keys, steps=st.lists(st.tuples(st.sampled_from(["next", "skip", "repeat", "old",
+                                                            "other", "corrupt"]),
+                                           st.integers(1, 20)), min_size=1, max_size=40))
+def test_fresh_receiver_c_equals_python(lib, key, steps):
+    """A stream with losses, duplicates, replays of old frames, frames of another session and
+    corruption: C and Python judge every frame alike and never resynchronise on their own."""
+    lib.pcw_fresh_rx_check.restype = ctypes.c_int
+    frame_id = 0x080
+    ck = CKey(key.boot_nonce, key.seq, key.host_nonce)
+    other = fresh.SessionKey(key.boot_nonce, (key.seq % 0xFFFF) + 1, key.host_nonce)
+    rx_c, rx_py = CFreshRx(0), fresh.FreshReceiver()
+    sent: list[bytes] = []
+    fv = 0
+    for kind, n in steps:
+        if kind == "skip":
+            fv += n % 15
+        if kind in ("next", "skip") or not sent:
+            data = fresh.fresh_protect(frame_id, bytes(2), key, fv)
+            fv += 1
+            sent.append(data)
+        elif kind == "repeat":
+            data = sent[-1]
+        elif kind == "old":
+            data = sent[-1 - (n % len(sent))]
+        elif kind == "other":
+            data = fresh.fresh_protect(frame_id, bytes(2), other, fv)
+        else:
+            data = bytes([sent[-1][0] ^ (1 << (n % 8)), sent[-1][1]])
+        res, lost = ctypes.c_int(-1), ctypes.c_uint8()
+        assert lib.pcw_fresh_rx_check(ctypes.byref(rx_c), ctypes.c_uint32(frame_id), ctypes.byref(ck),
+                                      data, ctypes.c_uint8(len(data)), ctypes.byref(res),
+                                      ctypes.byref(lost)) == 0
+        py = rx_py.check(frame_id, data, key)
+        assert res.value == py, (kind, n)
+        assert rx_c.next_fv == rx_py.next_fv
+        # (a foreign frame passes only by a CRC-8 collision, 1 in 256: then the sender is behind)
+        fv = max(fv, rx_py.next_fv)
