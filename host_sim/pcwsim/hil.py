@@ -168,101 +168,68 @@ class HostError(RuntimeError):
 class ScenarioHost:
     """The host side of a move, as `pcwtool move` does it, with timeouts that scale.
 
-    A real-time host: HostHeartbeat every 50 ms of wall time from a thread, then NOP, ENABLE,
-    HostMoveGoal (its counter continued from CtrlStatus.GoalCounter), follow CtrlStatus until
-    GoalStatus DONE for this goal, DISABLE. Unlike pcwtool (which expects a CtrlStatus within
-    1 s, right for a robot), every wait is `slowdown` times longer, so it also works against a
-    lockstep simulation running far below real time in the TCG VM.
+    A real-time host on the project's host node (pcwproto.node.HostNode): it opens the host
+    session, beats HostHeartbeat at its period from a thread, then ENABLE, HostMoveGoal (a
+    Counter other than the one CtrlStatus.GoalCounter names), follows CtrlStatus until GoalStatus
+    DONE for this goal, DISABLE. Unlike pcwtool (which expects a CtrlStatus within 1 s, right for
+    a robot), every wait is `slowdown` times longer, so it also works against a lockstep
+    simulation running far below real time in the TCG VM.
     """
 
     def __init__(self, bus, slowdown: float = 1.0) -> None:
-        import pcwproto
-
-        self.pcwproto = pcwproto
         self.bus = bus
         self.slowdown = slowdown
-        self.counters: dict[str, Any] = {}
-        self.latest: dict[str, Any] = {}
-        self._new = threading.Condition()
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
         self.log: list[str] = []
-
-    def _send(self, name: str, signals: dict | None = None, counter: int | None = None) -> int:
-        with self._lock:
-            sender = self.counters.setdefault(name, self.pcwproto.CounterSender())
-            if counter is not None:
-                sender = self.counters[name] = self.pcwproto.CounterSender(counter)
-            c = sender.next()
-            self.bus.send(self.pcwproto.encode(name, signals or {}, c), timeout=1.0)
-        return c
-
-    def _heartbeat(self) -> None:
-        while not self._stop.wait(0.05):
-            self._send("HostHeartbeat")
-
-    def _listen(self) -> None:
-        status_id = self.pcwproto.message("CtrlStatus").frame_id
-        pose_id = self.pcwproto.message("CtrlPose").frame_id
-        while not self._stop.is_set():
-            msg = self.bus.recv(timeout=0.1)
-            if msg is None or msg.arbitration_id not in (status_id, pose_id):
-                continue
-            fr = self.pcwproto.decode(msg)
-            with self._new:
-                self.latest[fr.name] = (self.latest.get(fr.name, (0, None))[0] + 1, fr)
-                self._new.notify_all()
+        self.node = None
 
     def wait(self, pred, seconds: float, what: str):
         """Wait for a CtrlStatus newer than now that satisfies `pred`; HostError naming `what`."""
-        deadline = time.monotonic() + seconds * self.slowdown
-        with self._new:
-            seen = self.latest.get("CtrlStatus", (0, None))[0]
-            while True:
-                n, st = self.latest.get("CtrlStatus", (0, None))
-                if n > seen:
-                    seen = n
-                    if pred(st):
-                        return st
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    last = "none" if st is None else (f"State {st['State']} GoalStatus "
-                                                     f"{st['GoalStatus']} FaultCode {st['FaultCode']}")
-                    raise HostError(f"{what}: not within {seconds * self.slowdown:g} s (last "
-                                    f"CtrlStatus: {last})")
-                self._new.wait(min(left, 0.2))
+        node = self.node
+        seen = [node.frames_received("CtrlStatus")]
+
+        def newer():
+            n = node.proto.received.get("CtrlStatus", 0)
+            if n > seen[0]:
+                seen[0] = n
+                st = node.proto.latest["CtrlStatus"]
+                return st if pred(st) else None
+            return None
+
+        st = node.wait_for(newer, seconds)
+        if st is None:
+            last = node.get("CtrlStatus")
+            last = "none" if last is None else (f"State {last['State']} GoalStatus "
+                                               f"{last['GoalStatus']} FaultCode {last['FaultCode']}")
+            raise HostError(f"{what}: not within {seconds * self.slowdown:g} s (last "
+                            f"CtrlStatus: {last})")
+        return st
 
     def move(self, goal: tuple[float, float, float], scheme: str = "MIFDC",
              move_timeout_s: float = 30.0) -> str:
-        threads = [threading.Thread(target=f, daemon=True) for f in (self._heartbeat, self._listen)]
-        for t in threads:
-            t.start()
-        try:
-            self.wait(lambda st: st["State"] == "IDLE", 2.0, "controller IDLE")
-            time.sleep(0.15)  # three heartbeats out before commanding (pcwproto README)
-            flags = {"Scheme": scheme, "Compensation": 1, "TorqueLimits": 1}
-            self._send("HostCommand", {"Command": "NOP", **flags})
-            self._send("HostCommand", {"Command": "ENABLE", **flags})
-            st = self.wait(lambda st: st["State"] in ("ENABLED", "FAULT", "ESTOP"), 2.0, "ENABLED")
-            if st["State"] != "ENABLED":
-                raise HostError(f"ENABLE failed: {st['State']} {st['FaultCode']}")
-            counter = self._send("HostMoveGoal", {"X": goal[0], "Y": goal[1], "Theta": goal[2],
-                                                  "Duration": 0.0},
-                                 counter=(int(st["GoalCounter"]) + 1) % 16)
-            st = self.wait(lambda st: (int(st["GoalCounter"]) == counter
-                                       and st["GoalStatus"] in DONE_STATES)
-                           or st["State"] in ("FAULT", "ESTOP"), move_timeout_s, "move DONE")
-            self.log.append(f"goal {goal}: {st['GoalStatus']}, state {st['State']}")
-            if st["GoalStatus"] != "DONE":
-                raise HostError(f"move failed: GoalStatus {st['GoalStatus']}, State {st['State']}, "
-                                f"FaultCode {st['FaultCode']}")
-            self._send("HostCommand", {"Command": "DISABLE", **flags})
-            self.wait(lambda st: st["State"] == "IDLE", 2.0, "IDLE after DISABLE")
-            return "DONE"
-        finally:
-            self._stop.set()
-            for t in threads:
-                t.join(timeout=2.0)
+        from pcwproto.node import HostNode, NodeError
+
+        with HostNode(self.bus, slowdown=self.slowdown) as node:
+            self.node = node
+            try:
+                self.wait(lambda st: st["State"] == "IDLE", 2.0, "controller IDLE")
+                node.check_version(timeout=2.0)
+                flags = {"Scheme": scheme, "Compensation": 1, "TorqueLimits": 1}
+                node.connect(timeout=2.0)
+                st = node.command("ENABLE", ("ENABLED",), 2.0, extra=flags)
+                counter = node.send("HostMoveGoal", {"X": goal[0], "Y": goal[1],
+                                                     "Theta": goal[2], "Duration": 0.0},
+                                    avoid_counter=int(st["GoalCounter"]))
+                st = self.wait(lambda st: (int(st["GoalCounter"]) == counter
+                                           and st["GoalStatus"] in DONE_STATES)
+                               or st["State"] in ("FAULT", "ESTOP"), move_timeout_s, "move DONE")
+                self.log.append(f"goal {goal}: {st['GoalStatus']}, state {st['State']}")
+                if st["GoalStatus"] != "DONE":
+                    raise HostError(f"move failed: GoalStatus {st['GoalStatus']}, State "
+                                    f"{st['State']}, FaultCode {st['FaultCode']}")
+                node.command("DISABLE", ("IDLE",), 2.0, extra=flags)
+                return "DONE"
+            except NodeError as exc:
+                raise HostError(str(exc)) from None
 
 
 # ----- the orchestrated run -----------------------------------------------------------------

@@ -104,7 +104,7 @@ class HostProtocol:
     the frames to send. Not thread-safe by itself (HostNode holds a lock around it)."""
 
     def __init__(self, host_nonce: int | None = None, *, rng: random.Random | None = None,
-                 max_delta: int = 3) -> None:
+                 max_delta: int = 3, drive_traffic: bool = False) -> None:
         rng = rng or random.SystemRandom()
         self.host_nonce = int(host_nonce) if host_nonce else rng.randrange(1, 1 << fresh.HOST_NONCE_BITS)
         if not 1 <= self.host_nonce < (1 << fresh.HOST_NONCE_BITS):
@@ -113,16 +113,22 @@ class HostProtocol:
         self.decoder = codec.Decoder(max_delta=max_delta)
         self._fresh: dict[str, fresh.FreshSender] = {}
         self._plain: dict[str, e2e.CounterSender] = {}
-        self._host_ids = {m.frame_id for m in load_database().messages if "HOST" in m.senders}
+        # Frames this node does not decode: the hosts' own, and unless ``drive_traffic`` the
+        # drive bus's (DriveCmd, DriveNState, SimTick: a host does not need them).
+        self._skip_ids = {m.frame_id for m in load_database().messages
+                          if "HOST" in m.senders or (not drive_traffic and (
+                              "CTRL" not in m.senders
+                              or any(r.startswith("DRV") for r in m.receivers)))}
         self.latest: dict[str, codec.Frame] = {}
         self.received: dict[str, int] = {}
         self.bad_frames = 0
 
     # -- receive --------------------------------------------------------------------------
     def on_frame(self, can_id: int, data: bytes, timestamp: float = 0.0) -> codec.Frame | None:
-        """One frame from the bus. Returns the decoded controller frame, or None (another host's
-        frame, or one that fails its checks: counted in ``bad_frames``)."""
-        if can_id in self._host_ids:
+        """One frame from the bus. Returns the decoded controller frame, or None (a host's or,
+        unless ``drive_traffic``, the drive bus's frame; or one that fails its checks: counted in
+        ``bad_frames``)."""
+        if can_id in self._skip_ids:
             return None
         msg = can.Message(arbitration_id=can_id, data=bytes(data), dlc=len(data),
                           is_extended_id=False, timestamp=timestamp)
@@ -131,6 +137,11 @@ class HostProtocol:
         except codec.ProtocolError:
             self.bad_frames += 1
             return None
+        return self.on_decoded(frame)
+
+    def on_decoded(self, frame: codec.Frame) -> codec.Frame:
+        """A controller frame its caller has already decoded and checked (a harness that judges
+        the controller's frames itself, tests/hil/fwharness.py)."""
         key = frame.name
         if frame.name == "CtrlDiag":
             key = f"CtrlDiag.{choice_name(frame['Page'])}"
@@ -233,9 +244,10 @@ class HostNode:
 
     def __init__(self, bus: can.BusABC, *, heartbeat: bool = True,
                  heartbeat_period: float | None = None, host_nonce: int | None = None,
-                 slowdown: float = 1.0, rng: random.Random | None = None) -> None:
+                 slowdown: float = 1.0, rng: random.Random | None = None,
+                 drive_traffic: bool = False) -> None:
         self.bus = bus
-        self.proto = HostProtocol(host_nonce, rng=rng)
+        self.proto = HostProtocol(host_nonce, rng=rng, drive_traffic=drive_traffic)
         self.slowdown = float(slowdown)
         self._cv = threading.Condition()
         self._want_heartbeat = heartbeat

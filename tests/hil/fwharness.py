@@ -2,10 +2,13 @@
 
 `Firmware` starts and stops the process (`build/host/pcw-fw --can vcan0 --lockstep`) and keeps
 its stderr. `Rig` is everything else on the bus, in the test's own thread: four fake drives that
-report a fixed state with their own alive counters, the host (heartbeat and commands, with
-per-message counters), and the simulator's SimTick. One `Rig.step()` is one control cycle:
+report a fixed state with their own alive counters, the host (the project's host node,
+pcwproto.node.HostProtocol, in sim time: it opens the host session as soon as CtrlSession names
+the boot nonce, again whenever the controller closes it, and binds heartbeat, commands, goals and
+parameter requests to it), and the simulator's SimTick. One `Rig.step()` is one control cycle:
 
-    drive states  ->  [heartbeat every 50 ms of sim time]  ->  SimTick  ->  wait for DriveCmd12/34
+    drive states  ->  [HostSession]  ->  [heartbeat every 50 ms of sim time]  ->  host frames
+                  ->  SimTick  ->  wait for DriveCmd12/34
 
 so time in the firmware is simulated time (ticks x period) and a run gives the same result on
 the 20x slower TCG guest as on a bench PC. Every frame the firmware sends is decoded with
@@ -29,6 +32,8 @@ from typing import Any
 import can
 
 import pcwproto
+from pcwproto import fresh
+from pcwproto.node import HostProtocol
 from pcwsim.hil import ChildProcess
 
 from conftest import REPO, slow
@@ -41,7 +46,8 @@ DRIVE_STATES = ("Drive1State", "Drive2State", "Drive3State", "Drive4State")
 TORQUES = ("TorqueRoll1", "TorqueSteer1", "TorqueRoll2", "TorqueSteer2",
            "TorqueRoll3", "TorqueSteer3", "TorqueRoll4", "TorqueSteer4")
 DIAG_SIGNALS = ("RejBadCrc", "RejBadCounter", "RejBadLength", "RejUnknownId", "RejOutOfRange",
-                "RejNotAllowed", "CounterJumps", "RejTotal")
+                "RejNotAllowed", "CounterJumps", "RejTotal", "RejNoSession", "RejTooFast",
+                "RxOverflows", "Masquerades", "Implausible")
 
 
 # Encoding and decoding through pcwproto (cantools) costs 0.1-0.2 ms a frame natively and 20x
@@ -193,16 +199,24 @@ class Rig:
     """Drives, host and simulator around one `pcw-fw --lockstep` on `bus` (see module doc).
 
     Host frames (`send`, `send_raw`, `command`) are queued and go out in the next `step()`,
-    after the drive states and before the SimTick, as the SIL runner orders them.
+    after the drive states and before the SimTick, as the SIL runner orders them. `host=False`:
+    the rig is no host at all (another process is: pcwtool); `heartbeat = False` keeps the
+    session but stops its heartbeat (a host that went silent).
     """
 
     def __init__(self, bus: can.BusABC, drives: FakeDrives | PlantDrives | None = None, *,
-                 period_us: int = PERIOD_US) -> None:
+                 period_us: int = PERIOD_US, host: bool = True) -> None:
         self.bus = bus
         self.period_us = period_us
         self.tick = 0
         self.drives = drives if drives is not None else FakeDrives()
-        self.heartbeat = True
+        self.host = HostProtocol()
+        self.is_host = host
+        self.heartbeat = host
+        self.sessions_opened = 0
+        self._session_tick: int | None = None
+        self._heartbeat_ticks = max(1, int(round(pcwproto.cycle_s("HostHeartbeat") * 1e6)) // period_us)
+        self._session_gap = max(1, -(-int(round(pcwproto.min_gap_s("HostSession") * 1e6)) // period_us))
         self._counters: dict[str, pcwproto.CounterSender] = {}
         self._rx: dict[int, pcwproto.CounterReceiver] = {}
         self._queue: list[can.Message] = []
@@ -219,14 +233,41 @@ class Rig:
 
     # ----- sending ----------------------------------------------------------------------
     def next_counter(self, name: str) -> int:
+        """The next plain alive counter of `name` (SimTick; a session-bound message's frames
+        take their counter from the session instead, see `send`)."""
         return self._counters.setdefault(name, pcwproto.CounterSender()).next()
 
-    def send(self, name: str, signals: Mapping[str, Any] | None = None,
-             counter: int | None = None) -> can.Message:
-        """Queue a valid frame of `name` (its stream's next counter unless `counter` is given)."""
-        msg = encode(name, signals or {}, self.next_counter(name) if counter is None else counter)
+    @property
+    def key(self) -> fresh.SessionKey | None:
+        """The open host session's key (None without one)."""
+        return self.host.session.key
+
+    def send(self, name: str, signals: Mapping[str, Any] | None = None) -> can.Message:
+        """Queue a valid frame of `name`: bound to the host session (its stream's next freshness
+        value) for the host's session-bound messages, else with its own alive counter."""
+        if pcwproto.is_session_bound(pcwproto.message(name)):
+            frame_id, data, _ = self.host.encode(name, signals or {})
+            msg = can.Message(arbitration_id=frame_id, data=data, dlc=len(data),
+                              is_extended_id=False)
+        else:
+            msg = encode(name, signals or {}, self.next_counter(name))
         self.send_raw(msg)
         return msg
+
+    def protect(self, name: str, data: bytes, fv: int | None = None) -> can.Message:
+        """Any payload of a session-bound message, with the session's bound CRC for freshness
+        value `fv` (default: the stream's next one, which it then uses up)."""
+        sender = self.host._fresh.setdefault(name, fresh.FreshSender())
+        if fv is None:
+            fv = sender.fv
+            sender.fv += 1
+        out = fresh.fresh_protect(pcwproto.message(name).frame_id, data, self.key, fv)
+        return can.Message(arbitration_id=pcwproto.message(name).frame_id, data=out,
+                           dlc=len(out), is_extended_id=False)
+
+    def last_fv(self, name: str) -> int:
+        """The freshness value of the last frame of `name` sent in this session."""
+        return self.host._fresh[name].fv - 1
 
     def send_raw(self, msg: can.Message) -> None:
         """Queue any frame, valid or not, for the next step."""
@@ -247,7 +288,9 @@ class Rig:
             self._drain(0.0)
             for msg in self.drives.states():
                 self._put(msg)
-            if self.heartbeat and (self.tick * self.period_us) % (HEARTBEAT_TICKS * PERIOD_US) < self.period_us:
+            self._session_step()
+            if (self.heartbeat and self.key is not None
+                    and self.tick % self._heartbeat_ticks == 0):
                 self.send("HostHeartbeat")
                 self.heartbeat_ticks.append(self.tick)
             for msg in self._queue:
@@ -261,6 +304,19 @@ class Rig:
                 raise TimeoutError(f"pcw-fw sent no DriveCmd34 for SimTick {self.tick}")
             self.drives.advance(self.period_us * 1e-6)
             self.tick += 1
+
+    def _session_step(self) -> None:
+        """Open the host session when there is none (at HostSession's minimum gap)."""
+        s = self.host.session
+        if not self.is_host or s.granted or s.boot_nonce is None:
+            return
+        if self._session_tick is not None and self.tick - self._session_tick < self._session_gap:
+            return
+        frame_id, data = self.host.open_request()
+        self._session_tick = self.tick
+        self.sessions_opened += 1
+        self._put(can.Message(arbitration_id=frame_id, data=data, dlc=len(data),
+                              is_extended_id=False))
 
     def run_until(self, pred: Callable[["Rig"], bool], max_ticks: int) -> int:
         """Step until `pred(self)` holds; returns the ticks it took. AssertionError if never."""
@@ -299,6 +355,8 @@ class Rig:
         self.seen.append(Seen(self.tick, fr))
         if fr.name in ("DriveCmd12", "DriveCmd34"):
             self.drives.on_command(msg)
+        elif fr.name.startswith("Ctrl"):
+            self.host.on_decoded(fr)
         self.latest[fr.name] = fr
         if fr.name == "CtrlDiag":
             for sig in DIAG_SIGNALS:
@@ -352,10 +410,11 @@ class Rig:
         self.run_until(lambda r: bool(r.frames("CtrlStatus", start + 1)), ticks)
         return self.latest["CtrlStatus"]
 
-    def fresh_diag(self, ticks: int = 80) -> dict[str, int]:
-        """Step until every CtrlDiag reject page was sent after now (7 pages at 20 ms each)."""
+    def fresh_diag(self, ticks: int = 120) -> dict[str, int]:
+        """Step until every CtrlDiag reject page and the RX page were sent after now (the
+        pages go in turn, one every 20 ms)."""
         start = self.tick
-        pages = {"REJECTS_1", "REJECTS_2", "REJECTS_3", "REJECTS_4"}
+        pages = {"REJECTS_1", "REJECTS_2", "REJECTS_3", "REJECTS_4", "RX"}
 
         def have_all(r: "Rig") -> bool:
             got = {str(s.frame["Page"]) for s in r.frames("CtrlDiag", start + 1)}
@@ -364,10 +423,29 @@ class Rig:
         self.run_until(have_all, ticks)
         return dict(self.diag)
 
+    def fresh_page(self, page: str, ticks: int = 150) -> pcwproto.Frame:
+        """Step until CtrlDiag page `page` (RX, SUPERVISION, PARAM, ...) was sent after now."""
+        start = self.tick
+        got = lambda r: [s for s in r.frames("CtrlDiag", start + 1) if str(s.frame["Page"]) == page]
+        self.run_until(lambda r: bool(got(r)), ticks)
+        return got(self)[-1].frame
+
     def boot(self, ticks: int = 10) -> None:
-        """Run until IDLE with fresh drives and heartbeat, ready for ENABLE."""
+        """Run until IDLE with fresh drives, a host session and its heartbeat, ready for
+        ENABLE."""
         self.run_until(lambda r: r.state() == "IDLE", 40)
+        if self.is_host:
+            self.wait_session()
         self.step(ticks)
+
+    def wait_session(self, max_ticks: int = 300) -> int:
+        """Step until a host session is open and a heartbeat of it went out; returns ticks."""
+        n = self.run_until(lambda r: r.key is not None, max_ticks)
+        opened = self.tick
+        if self.heartbeat:
+            n += self.run_until(lambda r: bool(r.heartbeat_ticks) and r.heartbeat_ticks[-1] >= opened,
+                                max_ticks)
+        return n
 
     def enable(self, scheme: str = "MIFDC", compensation: int = 1, torque_limits: int = 1) -> None:
         self.command("ENABLE", scheme, compensation, torque_limits)

@@ -60,8 +60,7 @@ def test_pcwtool_status_and_enable(bus_factory, firmware, channel, measure):
     firmware.cmd += ["--period-us", str(PERIOD_US)]
     bus = bus_factory()
     firmware.start()
-    rig = Rig(bus, period_us=PERIOD_US)
-    rig.heartbeat = False  # pcwtool is the host here
+    rig = Rig(bus, period_us=PERIOD_US, host=False)  # pcwtool is the host here
     with Ticker(rig):
         t0 = time.monotonic()
         out = pcwtool("status", "--timeout", f"{slow(1.0):g}", "--info-timeout", f"{slow(2.0):g}",

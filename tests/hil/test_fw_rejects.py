@@ -1,4 +1,10 @@
-"""pcw-fw over vcan: bad frames are rejected, counted by reason, and change nothing."""
+"""pcw-fw over vcan: bad frames are rejected, counted by reason, and change nothing.
+
+The host's frames are bound to its host session (pcwproto.fresh); the harness's host node opens
+it. A few failed frames are tolerated; more than PCW_APP_SUP_MAX_ERR_VALID (2) in the session's
+supervision window end the session at once (firmware/app/README.md), and the host opens a new
+one.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,7 @@ import random
 import can
 
 import pcwproto
+from pcwproto import fresh
 
 
 def raw(frame_id: int, data: bytes) -> can.Message:
@@ -39,14 +46,13 @@ def test_bad_crc_is_rejected(rig):
 
 def test_repeated_counter_is_rejected(rig):
     enabled_rig(rig)
-    enable = [m for _, m in rig.host_sent if m.arbitration_id == 0x010][-1]
-    # DISABLE with the counter of the ENABLE already accepted: a stale/duplicated frame.
-    stale = pcwproto.encode("HostCommand", {"Command": "DISABLE", "Scheme": "MIFDC",
-                                            "Compensation": 1, "TorqueLimits": 1},
-                            counter=pcwproto.frame_counter(bytes(enable.data)))
+    # DISABLE with the freshness value of the ENABLE already accepted: a stale/duplicated frame.
+    stale = rig.protect("HostCommand", pcwproto.encode_data(
+        "HostCommand", {"Command": "DISABLE", "Scheme": "MIFDC", "Compensation": 1,
+                        "TorqueLimits": 1}, 0), fv=rig.last_fv("HostCommand"))
     rig.send_raw(stale)
     check_unchanged(rig, "ENABLED", "RejBadCounter", 1)
-    # The stream is not locked out: the next counter in sequence is accepted.
+    # The stream is not locked out: the next frame in sequence is accepted.
     rig.command("DISABLE")
     rig.run_until(lambda r: r.state() == "IDLE", 40)
 
@@ -54,11 +60,10 @@ def test_repeated_counter_is_rejected(rig):
 def test_wrong_length_is_rejected(rig):
     enabled_rig(rig)
     good = pcwproto.encode_data("HostCommand", {"Command": "DISABLE", "Scheme": "MIFDC",
-                                                "Compensation": 1, "TorqueLimits": 1},
-                                rig.next_counter("HostCommand"))
+                                                "Compensation": 1, "TorqueLimits": 1}, 0)
     # One byte longer, with a CRC that is right for its length: only the length is wrong.
-    longer = pcwproto.protect(0x010, good[:-1] + b"\x00" + b"\x00", pcwproto.frame_counter(good))
-    rig.send_raw(raw(0x010, longer))
+    longer = rig.protect("HostCommand", good[:-1] + b"\x00" + b"\x00")
+    rig.send_raw(longer)
     check_unchanged(rig, "ENABLED", "RejBadLength", 1)
 
 
@@ -70,10 +75,8 @@ def test_unknown_id_is_rejected(rig):
 
 def test_out_of_range_command_is_rejected(rig):
     enabled_rig(rig)
-    counter = rig.next_counter("HostCommand")
-    # Command 9 fits the 4 bits but not the value table (0..5); CRC and counter valid.
-    data = pcwproto.protect(0x010, bytes([0x09 | (1 << 4), counter << 4, 0]), counter)
-    rig.send_raw(raw(0x010, data))
+    # Command 9 fits the 4 bits but not the value table (0..6); CRC and freshness valid.
+    rig.send_raw(rig.protect("HostCommand", bytes([0x09 | (1 << 4), 0, 0])))
     check_unchanged(rig, "ENABLED", "RejOutOfRange", 1)
 
 
@@ -85,7 +88,9 @@ def test_command_not_allowed_in_state_is_rejected(rig):
 
 def test_corrupted_crc_never_moves_the_robot(rig):
     """ENABLE and move goals with corrupted CRCs, many of them: never a nonzero torque on the
-    bus, never a state change; every one counted. A valid ENABLE after them works (the frames
+    bus, never a state change; every one counted. Every third failed frame in the session's
+    window ends the session (the host opens a new one); the failed frames are BAD_CRC while a
+    session is usable and NO_SESSION in between. A valid ENABLE after them works (the frames
     themselves were fine apart from the CRC)."""
     rng = random.Random(3)
     rig.boot()
@@ -93,6 +98,8 @@ def test_corrupted_crc_never_moves_the_robot(rig):
     n = 0
     for k in range(24):
         name = "HostCommand" if k % 2 == 0 else "HostMoveGoal"
+        if rig.key is None:
+            rig.wait_session()
         if name == "HostCommand":
             msg = rig.command("ENABLE")
         else:
@@ -101,7 +108,8 @@ def test_corrupted_crc_never_moves_the_robot(rig):
         for _ in range(rng.randint(1, 3)):
             bit = rng.randrange(8 * len(msg.data))
             msg.data[bit // 8] ^= 1 << (bit % 8)
-        if pcwproto.verify(msg.arbitration_id, bytes(msg.data)):
+        if fresh.fresh_crc(msg.arbitration_id, rig.key, rig.last_fv(name),
+                           bytes(msg.data)) == msg.data[-1]:
             msg.data[-1] ^= 0x80  # a flip pattern that kept the CRC valid: corrupt it for sure
         n += 1
         rig.step(3)
@@ -109,6 +117,11 @@ def test_corrupted_crc_never_moves_the_robot(rig):
     assert rig.max_abs_torque(start) == 0.0
     assert all(s.frame["State"] == "IDLE" for s in rig.frames("CtrlStatus", start))
     diag = rig.fresh_diag()
-    assert diag["RejBadCrc"] == n, diag
-    # Positive control: the same ENABLE with its CRC intact enables.
+    assert diag["RejBadCrc"] + diag["RejNoSession"] == n, diag
+    assert diag["RejBadCrc"] >= 3, diag
+    sup = rig.fresh_page("SUPERVISION")
+    assert int(sup["Masquerades"]) >= 1 and str(sup["FaultCheck"]) == "CRC", sup.signals
+    assert rig.sessions_opened >= 2
+    # Positive control: the same ENABLE with its CRC intact enables (in the host's new session).
+    rig.wait_session()
     rig.enable()

@@ -46,16 +46,17 @@ def test_heartbeat_loss_enabled_faults_within_timeout(rig, firmware, measure):
 
 
 def test_invalid_heartbeats_do_not_feed_the_watchdog(rig):
-    """Only valid HostHeartbeat frames count: bad-CRC heartbeats and other frames do not."""
+    """Only valid HostHeartbeat frames count: bad-CRC heartbeats and other frames do not. (Two
+    bad ones: a third in the supervision window would end the session, the next test.)"""
     rig.boot()
     rig.enable()
     rig.heartbeat = False
     start = rig.tick
     n_bad = 0
-    # Keep the bus busy with frames that must not count as a heartbeat: bad CRC every 25 ms
+    # Keep the bus busy with frames that must not count as a heartbeat: two bad-CRC heartbeats
     # and a valid NOP command every 50 ms.
     while rig.state() == "ENABLED" and rig.tick - start < HOST_TIMEOUT_MS // 2 + 60:
-        if (rig.tick - start) % 12 == 0:
+        if (rig.tick - start) % 40 == 0 and n_bad < 2:
             msg = rig.send("HostHeartbeat")
             msg.data[-1] ^= 0x5A
             n_bad += 1
@@ -67,7 +68,29 @@ def test_invalid_heartbeats_do_not_feed_the_watchdog(rig):
     seen_ms = (first_tick(rig, "FAULT", start) - start) * TICK_MS
     assert seen_ms <= HOST_TIMEOUT_MS + STATUS_PERIOD_MS + 2 * TICK_MS + 50  # last good hb < start
     diag = rig.fresh_diag()
-    assert diag["RejBadCrc"] >= n_bad - 1  # the last may still be queued
+    assert diag["RejBadCrc"] == n_bad
+
+
+def test_a_burst_of_bad_heartbeats_ends_the_session_and_stops(rig, measure):
+    """Bad-CRC heartbeats one after the other (a replaying or babbling node on the host's
+    stream): the third failed frame in the window ends the host session and faults the enabled
+    robot (MASQUERADE) in that cycle; zero torque from then on."""
+    rig.boot()
+    rig.enable()
+    start = rig.tick
+    for _ in range(3):
+        msg = rig.send("HostHeartbeat")
+        msg.data[-1] ^= 0x5A
+        rig.step()
+    rig.run_until(lambda r: r.state() == "FAULT", 40)
+    fault_tick = first_tick(rig, "FAULT", start)
+    st = rig.latest["CtrlStatus"]
+    assert st["FaultCode"] == "MASQUERADE", rig.status_summary()
+    measure("bad_heartbeat_burst_to_fault_seen_ms_sim", (fault_tick - start) * TICK_MS)
+    sup = rig.fresh_page("SUPERVISION")
+    assert str(sup["FaultStream"]) == "HOST" and str(sup["FaultCheck"]) == "CRC", sup.signals
+    rig.step(5)
+    assert rig.max_abs_torque(fault_tick + 1) == 0.0
 
 
 def test_heartbeat_loss_while_moving_stops_then_faults(rig, firmware, measure):

@@ -270,6 +270,19 @@ def test_readme_worked_example():
     assert pcwproto.crc8_j1850(bytes([0x10, 0x00, 0xD1, 0x30])) == 0xED
 
 
+def test_readme_worked_example_of_a_session():
+    """protocol/README.md, "Host session and freshness": the key and three bound frames."""
+    key = fresh.SessionKey(0x51A51A, 1, 0x123)
+    assert key.to_bytes() == bytes.fromhex("1aa5510100 2301".replace(" ", ""))
+    assert pcwproto.encode_data("HostHeartbeat", {}, 0, key=key) == bytes.fromhex("0030")
+    assert pcwproto.encode_data("HostHeartbeat", {}, 17, key=key) == bytes.fromhex("1079")
+    assert pcwproto.encode_data("HostCommand", {"Command": "ENABLE", "Scheme": "MIFDC",
+                                                "Compensation": 1, "TorqueLimits": 1}, 0,
+                                key=key) == bytes.fromhex("d100f1")
+    assert pcwproto.encode_data("HostSession", {"HostNonce": 0x123, "BootNonce": 0x51A51A},
+                                0) == bytes.fromhex("23a1511a0508")
+
+
 @settings(max_examples=300, deadline=None, database=None)
 @given(frame_id=st.integers(0, 0x7FF), data=st.binary(min_size=2, max_size=8),
        counter=st.integers(0, 15))

@@ -2,10 +2,12 @@
  * test_app_m4.c - the firmware's logic (application + core + generated CAN code + E2E, the very
  * objects of `make firmware`) on the Cortex-M4F in QEMU, without the board's drivers.
  *
- * A host and four drives are simulated on the frame level: heartbeats every 50 ms, drive states
- * every cycle from a kinematic plant that follows the application's reference exactly (as in
- * tests/c/app), frames built with the generated pack functions and protected with pcw_e2e.
- * Scenario: boot -> IDLE, ENABLE (MIFDC, compensation, limits) -> ENABLED, a 0.4 m / 0.2 m move
+ * A host and four drives are simulated on the frame level: the host opens its host session
+ * (CtrlSession's boot nonce -> HostSession -> granted) and binds its heartbeats (every 50 ms),
+ * command and goal to it with pcw_fresh; drive states every cycle from a kinematic plant that
+ * follows the application's reference exactly (as in tests/c/app), frames built with the
+ * generated pack functions and protected with pcw_e2e.
+ * Scenario: boot -> IDLE, session, ENABLE (MIFDC, compensation, limits) -> ENABLED, a 0.4 m / 0.2 m move
  * planned on board -> MOVING -> DONE, back in ENABLED near the goal. Every frame the application
  * sends is CRC-checked, every drive torque is within the actuator limits.
  * SysTick (with -icount shift=0) measures the instructions of every pcw_app_step(), including the
@@ -18,6 +20,7 @@
 #include "pcw/pcw_kin.h"
 #include "pcw_can.h"
 #include "pcw_e2e.h"
+#include "pcw_fresh.h"
 #include "semihost.h"
 #include "tgt_check.h"
 
@@ -29,8 +32,15 @@
  * benchmark calibrates this; here it is checked once against a loop of known length. */
 #define CAL_ITER 100000u
 
+#define BOOT_NONCE 0x5A5A5Au
+#define HOST_NONCE 0x123u
+
 static pcw_app_t s_app;
-static pcw_e2e_tx_t s_tx_hb, s_tx_cmd, s_tx_goal, s_tx_drive[4];
+static pcw_e2e_tx_t s_tx_session, s_tx_drive[4];
+static uint32_t s_fv_hb, s_fv_cmd, s_fv_goal; /* the session's freshness values per stream */
+static pcw_fresh_key_t s_key;                 /* seq 0: no session granted yet */
+static uint32_t s_boot_seen;
+static bool s_have_boot;
 static uint64_t s_now;
 static float s_phi[4];
 static float s_qd[8];
@@ -70,14 +80,33 @@ static int16_t raw_s(float v, float scale)
     return (int16_t)lrintf(v / scale);
 }
 
+static void send_session(void)
+{
+    uint8_t buf[8] = {0};
+    struct pcw_can_host_session_t m = {0};
+    m.host_nonce = HOST_NONCE;
+    m.boot_nonce = s_boot_seen;
+    tgt_check_true("session pack",
+                   pcw_can_host_session_pack(buf, &m, 8) == PCW_CAN_HOST_SESSION_LENGTH);
+    (void)pcw_e2e_tx_protect(&s_tx_session, PCW_CAN_HOST_SESSION_FRAME_ID, buf,
+                             PCW_CAN_HOST_SESSION_LENGTH);
+    push(PCW_CAN_HOST_SESSION_FRAME_ID, buf, PCW_CAN_HOST_SESSION_LENGTH);
+}
+
+/* A session-bound frame: the stream's next freshness value, the CRC bound to the session. */
+static void protect_fresh(uint32_t id, uint32_t *fv, uint8_t *buf, uint8_t len)
+{
+    tgt_check_status("pcw_fresh_protect", pcw_fresh_protect(id, &s_key, *fv, buf, len));
+    ++*fv;
+}
+
 static void send_heartbeat(void)
 {
     uint8_t buf[8] = {0};
     struct pcw_can_host_heartbeat_t m = {0};
     tgt_check_true("heartbeat pack",
                    pcw_can_host_heartbeat_pack(buf, &m, 8) == PCW_CAN_HOST_HEARTBEAT_LENGTH);
-    (void)pcw_e2e_tx_protect(&s_tx_hb, PCW_CAN_HOST_HEARTBEAT_FRAME_ID, buf,
-                             PCW_CAN_HOST_HEARTBEAT_LENGTH);
+    protect_fresh(PCW_CAN_HOST_HEARTBEAT_FRAME_ID, &s_fv_hb, buf, PCW_CAN_HOST_HEARTBEAT_LENGTH);
     push(PCW_CAN_HOST_HEARTBEAT_FRAME_ID, buf, PCW_CAN_HOST_HEARTBEAT_LENGTH);
 }
 
@@ -91,8 +120,7 @@ static void send_command(uint8_t cmd)
     m.torque_limits = 1u;
     tgt_check_true("command pack",
                    pcw_can_host_command_pack(buf, &m, 8) == PCW_CAN_HOST_COMMAND_LENGTH);
-    (void)pcw_e2e_tx_protect(&s_tx_cmd, PCW_CAN_HOST_COMMAND_FRAME_ID, buf,
-                             PCW_CAN_HOST_COMMAND_LENGTH);
+    protect_fresh(PCW_CAN_HOST_COMMAND_FRAME_ID, &s_fv_cmd, buf, PCW_CAN_HOST_COMMAND_LENGTH);
     push(PCW_CAN_HOST_COMMAND_FRAME_ID, buf, PCW_CAN_HOST_COMMAND_LENGTH);
 }
 
@@ -106,8 +134,7 @@ static void send_goal(float x, float y, float theta, float dur)
     m.duration = (uint16_t)lrintf(dur / PCW_WIRE_HOST_MOVE_GOAL_DURATION_SCALE);
     tgt_check_true("goal pack",
                    pcw_can_host_move_goal_pack(buf, &m, 8) == PCW_CAN_HOST_MOVE_GOAL_LENGTH);
-    (void)pcw_e2e_tx_protect(&s_tx_goal, PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf,
-                             PCW_CAN_HOST_MOVE_GOAL_LENGTH);
+    protect_fresh(PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, &s_fv_goal, buf, PCW_CAN_HOST_MOVE_GOAL_LENGTH);
     push(PCW_CAN_HOST_MOVE_GOAL_FRAME_ID, buf, PCW_CAN_HOST_MOVE_GOAL_LENGTH);
 }
 
@@ -154,7 +181,19 @@ static void drain_tx(void)
         if (f.len < 2u || pcw_e2e_verify(f.id, f.data, f.len, &ok) != PCW_OK || !ok) {
             ++s_tx_bad_crc;
         }
-        if (f.id == PCW_CAN_DRIVE_CMD12_FRAME_ID) {
+        if (f.id == PCW_CAN_CTRL_SESSION_FRAME_ID) {
+            struct pcw_can_ctrl_session_t m;
+            if (pcw_can_ctrl_session_unpack(&m, f.data, f.len) == 0) {
+                s_boot_seen = m.boot_nonce;
+                s_have_boot = true;
+                if (m.host_nonce == HOST_NONCE && m.session_seq != 0u && s_key.seq == 0u) {
+                    s_key.boot_nonce = m.boot_nonce;
+                    s_key.seq = m.session_seq;
+                    s_key.host_nonce = m.host_nonce;
+                    s_fv_hb = s_fv_cmd = s_fv_goal = 0u;
+                }
+            }
+        } else if (f.id == PCW_CAN_DRIVE_CMD12_FRAME_ID) {
             struct pcw_can_drive_cmd12_t m;
             if (pcw_can_drive_cmd12_unpack(&m, f.data, f.len) == 0) {
                 const int16_t raw[4] = {m.torque_roll1, m.torque_steer1, m.torque_roll2,
@@ -208,7 +247,7 @@ static void cycle(void)
 {
     const uint32_t period = s_app.sm.cfg.control_period_us;
     send_drive_states();
-    if (s_now % 50000u < period) {
+    if (s_key.seq != 0u && s_now % PCW_WIRE_HOST_HEARTBEAT_PERIOD_US < period) {
         send_heartbeat();
     }
     const bool planning = s_app.sm.planning;
@@ -257,6 +296,7 @@ int main(void)
 
     pcw_app_cfg_t cfg;
     pcw_app_cfg_default(&cfg);
+    cfg.boot_nonce = BOOT_NONCE; /* the board draws it from its RNG (pcw_stm32_rng.c) */
     tgt_check_status("pcw_app_init", pcw_app_init(&s_app, &cfg));
     pcw_params_t p;
     (void)pcw_app_get_params(&s_app, &p);
@@ -266,7 +306,18 @@ int main(void)
     s_now = 1000u;
 
     tgt_check_true("BOOT -> IDLE", run_until(PCW_APP_STATE_IDLE, 5u));
-    for (int i = 0; i < 5; ++i) {
+    /* The host session: CtrlSession names the boot nonce, the host asks, the controller grants;
+     * then heartbeats of the session (the first at the next 50 ms boundary) before ENABLE. */
+    for (uint32_t i = 0; i < 200u && !s_have_boot; ++i) {
+        cycle();
+    }
+    tgt_check_true("CtrlSession names this boot's nonce", s_have_boot && s_boot_seen == BOOT_NONCE);
+    send_session();
+    for (uint32_t i = 0; i < 10u && s_key.seq == 0u; ++i) {
+        cycle();
+    }
+    tgt_check_true("host session granted", s_key.seq == 1u);
+    for (int i = 0; i < 60; ++i) {
         cycle();
     }
     send_command((uint8_t)PCW_APP_CMD_ENABLE);

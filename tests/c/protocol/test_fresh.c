@@ -116,6 +116,23 @@ static void test_fresh_arguments(void **state)
     assert_int_equal(pcw_fresh_rx_check(&rx, ID, &KEY, f, 3, NULL, NULL), PCW_ERR_ARG);
 }
 
+/* protocol/README.md's worked example (also a vector of the Python tests). */
+static void test_fresh_readme_worked_example(void **state)
+{
+    (void)state;
+    const pcw_fresh_key_t key = {0x51A51Au, 1u, 0x123u};
+    uint8_t hb[2] = {0u, 0u};
+    assert_int_equal(pcw_fresh_protect(0x080u, &key, 0u, hb, 2), PCW_OK);
+    assert_int_equal(hb[0], 0x00u);
+    assert_int_equal(hb[1], 0x30u);
+    assert_int_equal(pcw_fresh_protect(0x080u, &key, 17u, hb, 2), PCW_OK);
+    assert_int_equal(hb[0], 0x10u);
+    assert_int_equal(hb[1], 0x79u);
+    uint8_t cmd[3] = {0xD1u, 0x00u, 0x00u};
+    assert_int_equal(pcw_fresh_protect(0x010u, &key, 0u, cmd, 3), PCW_OK);
+    assert_int_equal(cmd[2], 0xF1u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -123,6 +140,7 @@ int main(void)
         cmocka_unit_test(test_fresh_duplicate_and_replays),
         cmocka_unit_test(test_fresh_other_session_fails),
         cmocka_unit_test(test_fresh_arguments),
+        cmocka_unit_test(test_fresh_readme_worked_example),
     };
     return cmocka_run_group_tests_name("fresh", tests, NULL, NULL);
 }
