@@ -94,9 +94,11 @@ def _run(args: argparse.Namespace) -> int:
         session.status(args.timeout)
         # Let the slower messages (CtrlInfo once a second, the diagnostic pages) come in.
         session.wait_for(lambda: "CtrlInfo" in session.latest, args.info_timeout)
+        # The pages go in turn (one per CtrlDiag period); a loaded simulation runs slower than
+        # real time, so leave several rounds' worth before showing what came.
         pages = len(pcwproto.mux_pages("CtrlDiag"))
         session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= pages,
-                         0.5)
+                         max(1.5, 5 * pages * pcwproto.cycle_s("CtrlDiag")))
         while True:
             lines = render(session)
             if args.watch:
