@@ -3,7 +3,8 @@
 It is not the firmware (that one is tested over vcan/SIL elsewhere); it follows the protocol's
 host-facing contract closely enough to exercise every pcwtool path: the state machine's host
 commands, rejection through RxRejects and CtrlDiag's reject counters, the heartbeat requirement,
-move goals with progress, the parameter service, the protocol version in CtrlInfo. Its cyclic
+move goals planned like the firmware's (GoalStatus ACCEPTED while planning, then ACCEPTED,
+STRETCHED or REJECTED_UNSAFE) with progress, the parameter service, the protocol version in CtrlInfo. Its cyclic
 messages run faster than the real ones so that the tests stay quick.
 
 The module also tests the fake itself, so the CLI tests stand on something checked.
@@ -42,7 +43,8 @@ class FakeCtrl:
     def __init__(self, channel: str, *, protocol_version: int | None = None,
                  require_heartbeat: bool = True, move_duration: float = 0.4,
                  fault_during_move: bool = False, status_period: float = 0.02,
-                 info_period: float = 0.1, command_delay: float = 0.0) -> None:
+                 info_period: float = 0.1, command_delay: float = 0.0,
+                 plan_time: float = 0.1) -> None:
         self.channel = channel
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.protocol_version = pcwproto.PROTOCOL_VERSION if protocol_version is None else protocol_version
@@ -52,6 +54,8 @@ class FakeCtrl:
         self.status_period = status_period
         self.info_period = info_period
         self.command_delay = command_delay  # a slow controller: commands act this much later
+        self.plan_time = plan_time  # GoalStatus stays ACCEPTED (state ENABLED) while planning
+        self._plan: tuple[float, pcwproto.Frame] | None = None
         self._pending: list[tuple[float, pcwproto.Frame]] = []
         self.state = "IDLE"
         self.fault = "NONE"
@@ -67,6 +71,8 @@ class FakeCtrl:
         self.commands: list[str] = []
         self.params = [Param(0.055, 0.01, 0.2, 0.055), Param(0.02, 0.005, 0.1, 0.02),
                        Param(100.0, 0.0, 1000.0, 100.0)]
+        # A rule over the whole set (values by index -> valid?), as the firmware's cross checks.
+        self.cross_rule = None
         self._decoder = pcwproto.Decoder(max_delta=3)
         self._tx = {}
         self._stop = threading.Event()
@@ -128,7 +134,9 @@ class FakeCtrl:
             self.scheme, self.compensation = str(frame["Scheme"]), int(frame.num("Compensation"))
             self.torque_limits = int(frame.num("TorqueLimits"))
         elif cmd == "DISABLE" and self.state in ("IDLE", "ENABLED", "MOVING"):
-            self.state, self._goal = "IDLE", None
+            if self._goal is not None or self._plan is not None:
+                self.goal_status = "ABORTED"  # as the firmware's abort_move
+            self.state, self._goal, self._plan = "IDLE", None, None
         elif cmd == "CLEAR_FAULT" and self.state in ("FAULT", "ESTOP"):
             self.state, self.fault = "IDLE", "NONE"
         elif cmd == "RESET_POSE" and self.state == "IDLE":
@@ -143,6 +151,11 @@ class FakeCtrl:
         if self.state != "ENABLED":
             self.goal_status = "REJECTED_STATE"
             return
+        # As the firmware: ACCEPTED at once, the planner's verdict some cycles later.
+        self.goal_status, self._plan = "ACCEPTED", (now + self.plan_time, frame)
+
+    def _planned(self, frame: pcwproto.Frame, now: float) -> None:
+        self._plan = None
         if abs(frame["X"]) > 5.0 or abs(frame["Y"]) > 5.0:
             self.goal_status = "REJECTED_UNSAFE"
             return
@@ -169,6 +182,9 @@ class FakeCtrl:
                 result, value = "REJECTED_STATE", p.value
             elif not p.lo <= new <= p.hi:
                 result, value = "BAD_VALUE", p.value
+            elif self.cross_rule is not None and not self.cross_rule(
+                    [new if i == index else q.value for i, q in enumerate(self.params)]):
+                result, value = "INVALID_SET", p.value   # the whole set would be invalid
             else:
                 p.value = value = new
         self._send("CtrlParamResponse", {"Op": op, "Field": field, "Index": index, "Value": value,
@@ -176,6 +192,11 @@ class FakeCtrl:
 
     # -- the loop --------------------------------------------------------------------------
     def _advance(self, now: float) -> None:
+        if self._plan is not None and now >= self._plan[0]:
+            if self.state == "ENABLED":
+                self._planned(self._plan[1], now)
+            else:
+                self._plan = None
         if self.state != "MOVING" or self._goal is None:
             return
         t0, x, y, th, start = self._goal
