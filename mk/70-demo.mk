@@ -6,11 +6,17 @@
 
 PAPER_OUT := $(OUT)/paper
 DEMO_SIL_LIB := $(BUILD)/host/libpcw_sil.so
+# What pcwtool alloc/model load (the control core with firmware/ffi; its rule is in mk/10-core.mk).
+DEMO_CORE_LIB := $(BUILD)/host/libpcw_core.so
 
 .PHONY: demo
-demo: deps venv $(DEMO_SIL_LIB)
+demo: deps venv
+	@echo "==> make demo: building the firmware as a SIL library ($(DEMO_SIL_LIB)) and the control core for pcwtool alloc/model ($(DEMO_CORE_LIB))"
+	@$(MAKE) --no-print-directory $(DEMO_SIL_LIB) $(DEMO_CORE_LIB)
 	@mkdir -p $(PAPER_OUT)
+	@echo "==> make demo: running the paper's simulations in SIL (python -m pcwsim.paper) into $(PAPER_OUT)/"
 	$(PY) -m pcwsim.paper --out $(PAPER_OUT)
+	@echo "==> make demo: done: $(PAPER_OUT)/ (figures, results.json, slip.json); also try .venv/bin/pcwtool alloc --phi 0,0,0,0 --force -100,0,0"
 
 test-python: $(DEMO_SIL_LIB)
 

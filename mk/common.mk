@@ -29,6 +29,7 @@ $(DEPS_STAMP): scripts/install-deps.sh scripts/apt-packages.txt
 VENV_STAMP := $(VENV)/.pcw-stamp
 venv: $(VENV_STAMP)
 $(VENV_STAMP): pyproject.toml | $(DEPS_STAMP)
+	@echo "==> make venv: the Python environment $(VENV) (pip install -e '.[dev]', pyproject.toml)"
 	@test -x $(PY) || python3 -m venv $(VENV)
 	@$(PY) -m pip install -q --upgrade pip
 	@$(PY) -m pip install -q -e '.[dev]'

@@ -21,13 +21,21 @@ Options (keyword arguments of `can.Bus`, all optional):
     sil_lib           path of libpcw_sil.so (default: build/host/, or $PCW_SIL_LIB)
     timestamps        "wall" (default, time.time() of the simulated instant) or "sim" (sim seconds)
     rx_queue_size     frames kept for recv() before the oldest are dropped (default 100000)
+    max_lag_s         float: when the simulation falls this far behind its pacing, it stops
+                      trying to catch up (the pacing is re-anchored; `lag_resets` counts it).
+                      Default None: always catch up, running faster until the lag is gone.
+
+The channel is "pcwsim" (or "sil"); any other name is refused, so a typo does not go unnoticed.
 
 Every Bus is a fresh robot: it boots at the origin when the bus opens and is gone when it shuts
-down, so a sequence of separate `pcwtool` calls does not share one robot (`pcwtool move` enables,
-moves and disables within one call, which works).
+down, so a sequence of separate `pcwtool -i pcwsim` calls does not share one robot. For one robot
+that outlives a command and that several processes share, run `pcwsim serve` (this bus behind the
+socketcand protocol) and connect with `-i socketcand`.
 
 If the machine cannot keep up with the requested factor the simulation still runs every cycle,
-only slower; `bus.lag_s` says how far behind the wall clock it is (sim time never skips).
+only slower; `bus.lag_s` says how far behind its pacing it is, `bus.behind_s` how far the robot's
+clock is behind the wall clock in all (sim time never skips; `bus_time()` is the robot's clock on
+the timestamps' scale).
 """
 
 from __future__ import annotations
@@ -43,6 +51,9 @@ import can
 from .sil import Frame, SilLibraryError, SilRunner
 
 
+CHANNELS = ("pcwsim", "sil")
+
+
 class PcwSimBus(can.BusABC):
     """A python-can bus whose other end is the simulated robot (see the module docstring)."""
 
@@ -50,9 +61,15 @@ class PcwSimBus(can.BusABC):
                  realtime_factor: float = 1.0, drive_traffic: bool = False,
                  receive_own_messages: bool = False, mu: float | None = None,
                  payload_kg: float | None = None, sil_lib: str | None = None,
-                 timestamps: str = "wall", rx_queue_size: int = 100000, **kwargs):
+                 timestamps: str = "wall", rx_queue_size: int = 100000,
+                 max_lag_s: float | None = None, **kwargs):
         from .plant.params import PlantParams
 
+        if channel in (None, ""):
+            channel = CHANNELS[0]
+        if channel not in CHANNELS:
+            raise can.CanInitializationError(
+                f"pcwsim has one channel, {CHANNELS[0]!r} (or {CHANNELS[1]!r}), not {channel!r}")
         factor = float(realtime_factor)
         if not (factor >= 0.0):
             raise ValueError(f"realtime_factor must be >= 0 (0 = as fast as possible), got {factor}")
@@ -84,7 +101,10 @@ class PcwSimBus(can.BusABC):
         self._error: BaseException | None = None
         self._t0_wall = time.time()
         self._t0_mono = time.monotonic()
+        self._pace_mono = self._t0_mono  # the pacing's anchor: moves when a lag is given up
+        self.max_lag_s = None if max_lag_s is None else float(max_lag_s)
         self.lag_s = 0.0
+        self.lag_resets = 0
         self.rx_dropped = 0
         self.filtered_out = 0   # extended / remote / error frames the controller never sees
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)
@@ -147,6 +167,19 @@ class PcwSimBus(can.BusABC):
         return self._runner.t
 
     @property
+    def behind_s(self) -> float:
+        """Wall-clock seconds the robot's clock is behind real time since the bus opened (0 when
+        it keeps up; grows with every lag given up under max_lag_s)."""
+        f = self.realtime_factor
+        if not (f > 0.0 and math.isfinite(f)):
+            return 0.0
+        return max(0.0, time.monotonic() - self._t0_mono - self._runner.t / f)
+
+    def bus_time(self) -> float:
+        """The robot's clock now, on the scale of the frames' timestamps."""
+        return self._stamp(self._runner.t)
+
+    @property
     def plant(self):
         """The plant (ground truth). Read it only for inspection: the thread keeps stepping it."""
         return self._runner.plant
@@ -162,10 +195,15 @@ class PcwSimBus(can.BusABC):
                     r.send_raw(can_id, data)
                 r.cycle()
                 if self.realtime_factor > 0.0 and math.isfinite(self.realtime_factor):
-                    target = self._t0_mono + r.t / self.realtime_factor
+                    target = self._pace_mono + r.t / self.realtime_factor
                     ahead = target - time.monotonic()
                     if ahead > 0:
                         self._stop.wait(ahead)
+                        self.lag_s = 0.0
+                    elif self.max_lag_s is not None and -ahead > self.max_lag_s:
+                        # give the lag up rather than run fast to catch it up
+                        self._pace_mono -= ahead
+                        self.lag_resets += 1
                         self.lag_s = 0.0
                     else:
                         self.lag_s = -ahead

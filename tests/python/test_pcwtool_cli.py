@@ -55,7 +55,7 @@ def test_heartbeat_is_sent_every_50ms_with_valid_counters(channel):
 def test_enable_rejected_exits_nonzero_with_reason(channel, capsys):
     with FakeCtrl(channel) as ctrl:
         ctrl.state, ctrl.fault = "ESTOP", "ESTOP"
-        assert run(channel, "enable") == 2
+        assert run(channel, "enable") == 1
         assert ctrl.state == "ESTOP"
     err = capsys.readouterr().err
     assert "ENABLE rejected by the controller in state ESTOP" in err
@@ -69,10 +69,10 @@ def test_disable_estop_clear(channel, capsys):
         assert ctrl.state == "IDLE"
         assert run(channel, "estop") == 0
         assert ctrl.state == "ESTOP" and ctrl.real_commands.count("ESTOP") >= 1
-        assert run(channel, "status") == 2  # ESTOP: non-zero status
+        assert run(channel, "status") == 1  # ESTOP: non-zero status
         assert run(channel, "clear") == 0
         assert ctrl.state == "IDLE"
-        assert run(channel, "clear") == 2  # nothing to clear: rejected
+        assert run(channel, "clear") == 1  # nothing to clear: rejected
     out = capsys.readouterr().out
     assert "DISABLE: state IDLE" in out and "ESTOP: state ESTOP" in out
     assert "CLEAR_FAULT: state IDLE" in out
@@ -98,7 +98,7 @@ def test_newer_firmware_refused_before_any_command(channel, capsys):
 
 
 def test_no_controller_is_a_clear_timeout(channel, capsys):
-    assert run(channel, "enable", "--info-timeout", "0.2") == 3
+    assert run(channel, "enable", "--info-timeout", "0.2") == 1
     assert "no CtrlInfo from the controller" in capsys.readouterr().err
 
 
@@ -109,26 +109,28 @@ def test_move_done_with_progress_and_disable(channel, capsys):
         assert ctrl.real_commands == ["ENABLE", "DISABLE"]
     captured = capsys.readouterr()
     assert "done: X +1.0000 m  Y +0.5000 m  theta +0.2500 rad" in captured.out
-    assert "100/100 %" in captured.err  # the progress bar reached the end
+    # the progress bar is drawn on a terminal only: test_pcwtool_signals.py
 
 
 def test_move_rejected_by_planner(channel, capsys):
     with FakeCtrl(channel) as ctrl:
-        assert run(channel, "move", "8", "0", "0") == 2
+        assert run(channel, "move", "8", "0", "0") == 1
         assert ctrl.goal_status == "REJECTED_UNSAFE"
     assert "goal rejected: REJECTED_UNSAFE" in capsys.readouterr().err
 
 
 def test_move_fault_reports_fault_code(channel, capsys):
     with FakeCtrl(channel, fault_during_move=True):
-        assert run(channel, "move", "1", "0", "0", "-q") == 2
+        assert run(channel, "move", "1", "0", "0", "-q") == 1
     assert "move failed: goal ABORTED, state FAULT, fault DRIVE_TIMEOUT" in capsys.readouterr().err
 
 
 def test_move_goal_out_of_protocol_range(channel, capsys):
     with FakeCtrl(channel) as ctrl:
-        assert run(channel, "move", "20", "0", "0") == 1
-        assert ctrl.goal_status == "NONE"
+        with pytest.raises(SystemExit) as exc:     # a usage error, found before any frame
+            run(channel, "move", "20", "0", "0")
+        assert exc.value.code == 2
+        assert ctrl.goal_status == "NONE" and ctrl.commands == []
     assert "HostMoveGoal.X: 20 m is outside [-16.384, 16.383] m" in capsys.readouterr().err
 
 
@@ -148,15 +150,15 @@ def test_param_list_get_set(channel, capsys, monkeypatch):
         assert run(channel, "param", "set", "kp_x", "250") == 0
         assert ctrl.params[2].value == 250.0
         assert run(channel, "param", "get", "2") == 0
-        assert run(channel, "param", "set", "kp_x", "5000") == 2   # outside the range
+        assert run(channel, "param", "set", "kp_x", "5000") == 1   # outside the range
         ctrl.state = "ENABLED"
-        assert run(channel, "param", "set", "r", "0.06") == 2      # not in IDLE
+        assert run(channel, "param", "set", "r", "0.06") == 1      # not in IDLE
         assert ctrl.params[0].value == 0.055
-        assert run(channel, "param", "get", "nosuch") == 1
+        assert run(channel, "param", "get", "nosuch") == 2         # no such name: usage
     captured = capsys.readouterr()
     lines = [ln for ln in captured.out.splitlines() if ln.strip().startswith(("0 ", "1 ", "2 "))]
     assert len(lines) == 3 and "kp_x" in lines[2] and "1000" in lines[2]
-    assert "b = 0.0199999996 m" in captured.out or "b = 0.02 m" in captured.out
+    assert "b = 0.02 m" in captured.out      # the single's shortest decimal
     assert "kp_x = 250 1/s^2" in captured.out
     assert "refused: BAD_VALUE" in captured.err and "refused: REJECTED_STATE" in captured.err
 
@@ -165,9 +167,9 @@ def test_param_without_names_uses_indices(channel, capsys, monkeypatch):
     monkeypatch.setattr(param_cmd, "host_descriptors", lambda: None)
     with FakeCtrl(channel):
         assert run(channel, "param", "get", "0") == 0
-        assert run(channel, "param", "get", "r") == 1
+        assert run(channel, "param", "get", "r") == 2
     captured = capsys.readouterr()
-    assert "#0 = 0.0549999997" in captured.out
+    assert "#0 = 0.055" in captured.out
     assert "use an index" in captured.err
 
 
@@ -212,7 +214,7 @@ def test_reset_pose(channel, capsys):
         assert run(channel, "reset-pose") == 0
         assert ctrl.pose == [0.0, 0.0, 0.0]
         ctrl.state = "ENABLED"
-        assert run(channel, "reset-pose") == 2
+        assert run(channel, "reset-pose") == 1
     assert "RESET_POSE rejected by the controller in state ENABLED" in capsys.readouterr().err
 
 
@@ -233,7 +235,7 @@ def test_enable_hold_exits_nonzero_when_the_controller_faults(channel, capsys):
         t = threading.Thread(target=fault_later)
         t.start()
         t0 = time.monotonic()
-        assert run(channel, "enable", "--hold") == 2
+        assert run(channel, "enable", "--hold") == 1
         t.join()
         assert time.monotonic() - t0 >= 0.6
         assert len(ctrl.heartbeats) >= 0.6 / 0.05 - 2  # the heartbeat ran while holding

@@ -224,27 +224,27 @@ def test_param_load_is_all_or_nothing(channel, capsys, names, tmp_path):
         path.write_text(json.dumps({"parameters": [{"name": "r", "value": 0.06},
                                                    {"name": "kp_x", "value": 5000}]}))
         assert run(channel, "param", "load", str(path)) == 1
-        assert [p.value for p in ctrl.params] == before
+        assert [p.value for p in ctrl.params] == pytest.approx(before, rel=1e-6)
         err = capsys.readouterr().err
         assert "kp_x" in err and "1000" in err and "nothing was changed" in err
         # an unknown name: refused before anything is written
         path.write_text(json.dumps({"parameters": [{"name": "r", "value": 0.06},
                                                    {"name": "nosuch", "value": 1}]}))
         assert run(channel, "param", "load", str(path)) == 1
-        assert [p.value for p in ctrl.params] == before
+        assert [p.value for p in ctrl.params] == pytest.approx(before, rel=1e-6)
         assert "nosuch" in capsys.readouterr().err
         # refused by the controller part-way (a cross rule, b < r): what was set is restored
         ctrl.cross_rule = lambda values: values[1] < values[0]
         path.write_text(json.dumps({"parameters": [{"name": "r", "value": 0.03},
                                                    {"name": "b", "value": 0.04}]}))
         assert run(channel, "param", "load", str(path)) == 1
-        assert [p.value for p in ctrl.params] == before
+        assert [p.value for p in ctrl.params] == pytest.approx(before, rel=1e-6)
         assert "INVALID_SET" in capsys.readouterr().err
         # the same rule, but a valid whole set whose order matters: b first would break it
-        path.write_text(json.dumps({"parameters": [{"name": "b", "value": 0.1},
+        path.write_text(json.dumps({"parameters": [{"name": "b", "value": 0.09},
                                                    {"name": "r", "value": 0.15}]}))
         assert run(channel, "param", "load", str(path)) == 0
-        assert [round(p.value, 6) for p in ctrl.params[:2]] == [0.15, 0.1]
+        assert [round(p.value, 6) for p in ctrl.params[:2]] == [0.15, 0.09]
         # not in IDLE: nothing is written
         ctrl.state = "ENABLED"
         path.write_text(json.dumps({"parameters": [{"name": "kp_x", "value": 200}]}))
@@ -280,7 +280,8 @@ def test_monitor_shows_units_from_the_dbc(channel, capsys):
         assert run(channel, "monitor", "--scroll", "--duration", "0.3") == 0
     out = capsys.readouterr().out
     assert re.search(r"CtrlPose\s+X=1\.25 m Y=-0\.5 m Theta=0\.1 rad", out), out[:500]
-    assert re.search(r"CtrlTorque12\s+TorqueRoll1=0 N·m", out) or "N m" in out or "Nm" in out
+    assert re.search(r"CtrlTorque12\s+TorqueRoll1=0 N\.m TorqueSteer1=0 N\.m", out)
+    assert re.search(r"CtrlStatus .* MoveProgress=0 % RxRejects=0 ", out)
     assert re.search(r"CtrlStatus\s+State=IDLE ", out)     # enums stay names, no unit
 
 

@@ -49,7 +49,9 @@ def test_log_captured_the_move_and_heartbeat(recorded):
 
 
 def test_log_rejects_unknown_format(tmp_path, capsys):
-    assert main(["log", str(tmp_path / "x.xyz"), "--interface", "virtual", "--channel", "x"]) == 1
+    with pytest.raises(SystemExit) as exc:         # a usage error
+        main(["log", str(tmp_path / "x.xyz"), "--interface", "virtual", "--channel", "x"])
+    assert exc.value.code == 2
     assert "unknown log format" in capsys.readouterr().err
 
 

@@ -39,13 +39,14 @@ def test_move_on_the_sil_firmware(capsys):
 
 
 def test_rejected_command_on_the_sil_firmware(capsys):
-    assert main(["clear", *SIM]) == 2  # nothing to clear in IDLE
+    assert main(["clear", *SIM]) == 1  # nothing to clear in IDLE
     assert "CLEAR_FAULT rejected by the controller in state IDLE" in capsys.readouterr().err
 
 
 def test_param_service_of_the_sil_firmware(capsys):
     assert main(["param", "get", "app_host_timeout", *SIM]) == 0
-    assert main(["param", "set", "app_host_timeout", "5", *SIM]) == 2
+    assert main(["param", "set", "app_host_timeout", "5", *SIM]) == 1
     captured = capsys.readouterr()
     assert "app_host_timeout = 250 ms" in captured.out
-    assert re.search(r"app_host_timeout: SET of parameter \d+ refused: BAD_VALUE", captured.err)
+    assert re.search(r"app_host_timeout = 5 ms refused: BAD_VALUE \(the controller allows 10 to "
+                     r"10000 ms\)", captured.err)

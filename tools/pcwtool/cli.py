@@ -1,24 +1,70 @@
-"""pcwtool command line: one subcommand per module of pcwtool.subcommands."""
+"""pcwtool command line: one subcommand per module of pcwtool.subcommands.
+
+What every subcommand gets from here: --version, --debug anywhere on the line, errors as one line
+with a hint (exit status in pcwtool.errors), Ctrl-C and SIGTERM raised as pcwtool.errors.
+Interrupted (commands that enable the robot send DISABLE before they exit), shell completion.
+"""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 
 from pcwtool import subcommands
-from pcwtool.errors import ToolError
+from pcwtool.args import PcwArgumentParser, finish_interface_args
+from pcwtool.errors import EXIT_FAILED, EXIT_USAGE, Interrupted, ToolError, UsageError
+
+EPILOG = """exit status:
+  0    done
+  1    the bus or the robot refused or failed: rejected, faulted, no answer in time,
+       no such interface (`status`: the robot is in FAULT or ESTOP)
+  2    usage error: unknown option or value, a value outside the protocol's range
+  130  interrupted by Ctrl-C (143: SIGTERM); a command that had the robot enabled sent
+       DISABLE first. monitor, log and status --watch run until Ctrl-C and exit 0.
+
+Add --debug anywhere for a traceback. Shell completion: eval "$(pcwtool completion bash)"."""
+
+
+def version_text() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    import pcwproto
+
+    try:
+        ours = version("pcw")
+    except PackageNotFoundError:  # run from a source tree without installing
+        ours = "unknown"
+    return f"pcwtool {ours} (protocol version {pcwproto.PROTOCOL_VERSION}, protocol/pcw.dbc)"
+
+
+class _Version(argparse.Action):
+    """--version, computed when asked (the protocol version needs the DBC)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="print pcwtool's version and protocol version, then exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = PcwArgumentParser(
         prog="pcwtool",
         description="Bench tools for the pcw four-caster robot: talk to the controller board "
         "(or its simulation) over any python-can interface, decode and log its CAN traffic, "
         "and evaluate the firmware's control core offline.",
+        epilog=EPILOG,
     )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--version", action=_Version)
+    parser.add_argument("--debug", action="store_true",
+                        help="show tracebacks on errors (accepted anywhere on the line)")
     sub = parser.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
     sub.required = True
     # Lazy: a module is imported to register its parser, its heavy imports happen in its func.
@@ -30,26 +76,100 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _take_debug(argv: list[str]) -> bool:
+    """Remove --debug wherever it is (before a `--`), so it works after the subcommand too."""
+    end = argv.index("--") if "--" in argv else len(argv)
+    found = "--debug" in argv[:end]
+    argv[:end] = [a for a in argv[:end] if a != "--debug"]
+    return found
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _interrupts():
+    """SIGINT and SIGTERM raise Interrupted in the main thread while a command runs (handlers
+    can be set only there: an in-process caller on another thread keeps its own)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        return 130
-    except BrokenPipeError:
-        # `pcwtool dbc --signals | head`: the reader left. Point stdout at /dev/null so the
-        # interpreter's final flush does not fail again (the recipe of the Python docs).
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 141
-    except ToolError as exc:
-        if args.debug:
-            raise
-        print(f"pcwtool {args.subcommand}: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except Exception as exc:  # noqa: BLE001 - a CLI reports, --debug shows the traceback
-        if args.debug:
-            raise
-        print(f"pcwtool {args.subcommand}: error: {exc}", file=sys.stderr)
-        return 1
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def _autocomplete(parser: argparse.ArgumentParser) -> None:
+    """argcomplete's hook: completes and exits when the shell asks (_ARGCOMPLETE set)."""
+    if "_ARGCOMPLETE" not in os.environ:
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(parser)
+
+
+def _report(args: argparse.Namespace | None, exc: BaseException, usage: bool = False) -> None:
+    name = f"pcwtool {args.subcommand}" if args is not None and args.subcommand else "pcwtool"
+    text = str(exc) or type(exc).__name__
+    label = "error: " if usage or not isinstance(exc, ToolError) else ""
+    print(f"{name}: {label}{text}", file=sys.stderr)
+    hint = getattr(exc, "hint", None)
+    if hint is None and args is not None and hasattr(args, "interface"):
+        from pcwtool.interfaces import open_error_hint
+
+        hint = open_error_hint(args, text)
+    if usage and hint is None:
+        hint = f"`{name} --help` explains the arguments"
+    if hint:
+        print(f"{name}: hint: {hint}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = _take_debug(argv)
+    parser = build_parser()
+    _autocomplete(parser)
+    args = None
+    with _interrupts():
+        try:
+            args = parser.parse_args(argv)
+            args.debug = debug or args.debug
+            finish_interface_args(args)
+            if hasattr(args, "interface"):
+                from pcwtool.interfaces import check_reachable
+
+                check_reachable(args)
+            return int(args.func(args) or 0)
+        except Interrupted as exc:
+            if debug:
+                raise
+            return exc.exit_code
+        except KeyboardInterrupt:  # a Ctrl-C on another thread's handler, or before ours
+            return 128 + signal.SIGINT
+        except BrokenPipeError:
+            # `pcwtool dbc --signals | head`: the reader left. Point stdout at /dev/null so the
+            # interpreter's final flush does not fail again (the recipe of the Python docs).
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return 128 + signal.SIGPIPE
+        except UsageError as exc:
+            if debug:
+                raise
+            _report(args, exc, usage=True)
+            return EXIT_USAGE
+        except ToolError as exc:
+            if debug:
+                raise
+            _report(args, exc)
+            return exc.exit_code
+        except Exception as exc:  # noqa: BLE001 - a CLI reports, --debug shows the traceback
+            if debug:
+                raise
+            _report(args, exc)
+            return EXIT_FAILED

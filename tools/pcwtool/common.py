@@ -53,18 +53,6 @@ def choice_name(value: Any) -> str:
     return str(getattr(value, "name", value))
 
 
-def format_signals(frame: pcwproto.Frame, skip: tuple[str, ...] = ("CRC",)) -> str:
-    parts = []
-    for key, value in frame.signals.items():
-        if key in skip:
-            continue
-        if isinstance(value, float):
-            parts.append(f"{key}={value:.4g}")
-        else:
-            parts.append(f"{key}={choice_name(value)}")
-    return " ".join(parts)
-
-
 class Session:
     """A commanding session with the controller over one bus. Use as a context manager."""
 

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from pcwtool.args import add_json_arg
+
 
 def _table(bl) -> list[str]:
     lines = [f"{'ID':>5}  {'message':<18} {'sender':<6} {'len':>3} {'kind':<8} {'period':>9} "
@@ -17,29 +19,46 @@ def _table(bl) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import json
+
     import pcwproto
 
     kw = {"include_sim": args.include_sim}
     bl = pcwproto.bus_load(args.control_rate, args.bitrate, fd=args.fd,
                            data_bitrate=args.data_bitrate if args.fd else None, **kw)
-    mode = (f"CAN FD {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s" if args.fd
-            else f"classic CAN {args.bitrate / 1e6:g} Mbit/s")
-    print(f"worst-case bus load, {mode}, control rate {args.control_rate:g} Hz "
-          f"(bit stuffing worst case, event messages at their minimum gap)")
-    print("\n".join(_table(bl)))
     classic = pcwproto.max_control_rate(args.bitrate, budget=args.budget, **kw)
     classic_full = pcwproto.max_control_rate(args.bitrate, budget=1.0, **kw)
     fd = pcwproto.max_control_rate(args.bitrate, budget=args.budget, fd=True,
                                    data_bitrate=args.data_bitrate, **kw)
     fd_full = pcwproto.max_control_rate(args.bitrate, budget=1.0, fd=True,
                                         data_bitrate=args.data_bitrate, **kw)
+    over = bl.total > args.budget
+    if args.json:
+        print(json.dumps({
+            "bitrate": args.bitrate, "fd": bool(args.fd),
+            "data_bitrate": args.data_bitrate if args.fd else None,
+            "control_rate_hz": args.control_rate, "include_sim": bool(args.include_sim),
+            "messages": [{"id": r.frame_id, "name": r.name, "sender": r.sender,
+                          "length": r.length, "kind": r.kind, "period_s": r.period_s,
+                          "frame_time_s": r.frame_time_s, "load": r.load} for r in bl.rows],
+            "control_cycle": bl.by_kind("control") + bl.by_kind("sim"),
+            "total": bl.total, "budget": args.budget, "within_budget": not over,
+            "max_control_rate_hz": {"classic": classic, "classic_full_load": classic_full,
+                                    "fd": fd, "fd_full_load": fd_full},
+        }))
+        return 1 if args.check and over else 0
+    mode = (f"CAN FD {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s" if args.fd
+            else f"classic CAN {args.bitrate / 1e6:g} Mbit/s")
+    print(f"worst-case bus load, {mode}, control rate {args.control_rate:g} Hz "
+          f"(bit stuffing worst case, event messages at their minimum gap)")
+    print("\n".join(_table(bl)))
     print(f"highest control rate, classic CAN {args.bitrate / 1e6:g} Mbit/s: {classic:.0f} Hz at "
           f"{args.budget * 100:.0f}% load ({classic_full:.0f} Hz at 100%)")
     print(f"highest control rate, CAN FD {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s: "
           f"{fd:.0f} Hz at {args.budget * 100:.0f}% load ({fd_full:.0f} Hz at 100%)")
-    verdict = "within" if bl.total <= args.budget else "OVER"
+    verdict = "OVER" if over else "within"
     print(f"total {bl.total * 100:.2f}% is {verdict} the {args.budget * 100:.0f}% budget")
-    return 1 if args.check and bl.total > args.budget else 0
+    return 1 if args.check and over else 0
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -61,4 +80,5 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=float, default=0.5,
                    help="load ceiling as a fraction, for the verdict and the highest rate (default: 0.5)")
     p.add_argument("--check", action="store_true", help="exit 1 when the total exceeds the budget")
+    add_json_arg(p, "the table, the total and the highest control rates")
     p.set_defaults(func=_run)

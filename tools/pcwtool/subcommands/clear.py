@@ -16,6 +16,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "clear", help="clear a fault or an emergency stop (CLEAR_FAULT), wait for IDLE",
         description="Send CLEAR_FAULT and wait until CtrlStatus says IDLE. The controller refuses "
-        "while the cause persists (e.g. a drive still in FAULT): then this exits non-zero (2).")
+        "while the cause persists (e.g. a drive still in FAULT): then this exits 1.")
     add_session_args(p)
     p.set_defaults(func=_run)

@@ -16,6 +16,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "disable", help="disable the controller (DISABLE) and wait for IDLE",
         description="Send DISABLE (a moving robot stops within its non-slip limits first) and wait "
-        "until CtrlStatus says IDLE. Exits non-zero (2) on rejection or fault.")
+        "until CtrlStatus says IDLE. Exits 1 on rejection or fault.")
     add_session_args(p)
     p.set_defaults(func=_run)

@@ -16,6 +16,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "reset-pose", help="set the odometry pose to zero (RESET_POSE, controller IDLE)",
         description="Send RESET_POSE: the controller's odometry pose (and integral state) go to "
-        "zero. Accepted only in IDLE; otherwise rejected and this exits non-zero (2).")
+        "zero. Accepted only in IDLE; otherwise rejected and this exits 1.")
     add_session_args(p)
     p.set_defaults(func=_run)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcwtool.args import add_interface_args
+from pcwtool.args import add_interface_args, add_json_arg
 
 
 def _bits(mask: int, n: int, names: list[str]) -> str:
@@ -54,39 +54,78 @@ def render(session) -> list[str]:
     return lines
 
 
+def snapshot(session) -> dict:
+    """The latest of each controller message as JSON-ready signals, by DBC name (CtrlDiag by
+    page); enum values by name, without Counter and CRC."""
+    from pcwtool.common import choice_name
+
+    def signals(frame) -> dict:
+        out = {}
+        for key, value in frame.signals.items():
+            if key in ("Counter", "CRC", "Page"):
+                continue
+            out[key] = choice_name(value) if hasattr(value, "name") else value
+        return out
+
+    doc: dict = {}
+    latest = session.wait_for(lambda: dict(session.latest), 0.0) or {}  # copied under its lock
+    for key, frame in sorted(latest.items()):
+        if key.startswith("CtrlDiag."):
+            doc.setdefault("CtrlDiag", {})[key.split(".", 1)[1]] = signals(frame)
+        elif key.startswith("Ctrl"):
+            doc[key] = signals(frame)
+    return doc
+
+
 def _run(args: argparse.Namespace) -> int:
+    import json
+    import sys
     import time
 
     from pcwtool.common import Session, choice_name, open_bus
 
+    redraw = args.watch and sys.stdout.isatty()
     with open_bus(args) as bus, Session(bus, heartbeat=False) as session:
         session.status(args.timeout)
         # Let the slower messages (CtrlInfo once a second, the diagnostic pages) come in.
         session.wait_for(lambda: "CtrlInfo" in session.latest, args.info_timeout)
         session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= 7, 0.3)
-        while True:
-            lines = render(session)
-            if args.watch:
-                print("\x1b[H\x1b[J", end="")
-            print("\n".join(lines), flush=True)
+        try:
+            while True:
+                if args.json:
+                    print(json.dumps(snapshot(session)), flush=True)
+                else:
+                    lines = render(session)
+                    if redraw:
+                        print("\x1b[H\x1b[J", end="")   # redraw in place on a terminal only
+                    elif args.watch:
+                        lines.append("")                 # snapshots apart in a pipe or file
+                    print("\n".join(lines), flush=True)
+                if not args.watch:
+                    break
+                time.sleep(args.watch)
+        except KeyboardInterrupt:
             if not args.watch:
-                break
-            time.sleep(args.watch)
+                raise
+            # --watch runs until Ctrl-C: that is its normal end
         state = choice_name(session.get("CtrlStatus")["State"])
-    return 2 if state in ("FAULT", "ESTOP") else 0
+    return 1 if state in ("FAULT", "ESTOP") else 0
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "status", help="show the controller's state, pose, firmware and diagnostics",
         description="Listen (no heartbeat, no commands) and print CtrlStatus, CtrlPose, CtrlInfo "
-        "and CtrlDiag. Exit status 0, or 2 when the controller is in FAULT or ESTOP, 3 when it "
-        "does not answer.")
+        "and CtrlDiag. Exit status 0, or 1 when the controller is in FAULT or ESTOP or does not "
+        "answer.")
     p.add_argument("--watch", type=float, nargs="?", const=0.5, default=0.0, metavar="S",
-                   help="refresh every S seconds (default 0.5) until Ctrl-C")
+                   help="refresh every S seconds (default 0.5) until Ctrl-C; redrawn in place on "
+                   "a terminal, one snapshot after the other into a pipe or a file")
     p.add_argument("--timeout", type=float, default=1.0,
                    help="seconds to wait for CtrlStatus (default: 1)")
     p.add_argument("--info-timeout", type=float, default=1.2,
                    help="seconds to wait for CtrlInfo, sent once a second (default: 1.2)")
+    add_json_arg(p, "the latest frame of each controller message (signals by DBC name; "
+                 "CtrlDiag by page)")
     add_interface_args(p)
     p.set_defaults(func=_run)
