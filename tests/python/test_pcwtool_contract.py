@@ -354,3 +354,22 @@ def test_completion_completes(line, expected, tmp_path):
                    capture_output=True)
     words = set(out.read_text().split()) if out.exists() else set()
     assert expected <= words, words
+
+
+# -- the documentation says the same -----------------------------------------------------------
+
+def test_readme_exit_status_table_matches_the_tool():
+    from pathlib import Path
+
+    from pcwtool import cli, errors
+
+    readme = (Path(__file__).resolve().parents[2] / "tools" / "pcwtool" / "README.md").read_text()
+    section = readme.split("## Exit status", 1)[1].split("\n## ", 1)[0]
+    table = {int(m.group(1)) for m in re.finditer(r"^\|\s*(\d+)\s*\|", section, re.M)}
+    epilog = {int(m.group(1)) for m in re.finditer(r"^\s+(\d+)\s", cli.EPILOG, re.M)}
+    epilog |= {int(n) for n in re.findall(r"\((\d+): SIGTERM\)", cli.EPILOG)}
+    assert table == {errors.EXIT_OK, errors.EXIT_FAILED, errors.EXIT_USAGE, 130, 143, 141}
+    assert epilog == table - {141}, epilog
+    import signal
+    assert errors.Interrupted(signal.SIGINT).exit_code == 130
+    assert errors.Interrupted(signal.SIGTERM).exit_code == 143
