@@ -130,9 +130,23 @@ def _report(args: argparse.Namespace | None, exc: BaseException, usage: bool = F
         print(f"{name}: hint: {hint}", file=sys.stderr)
 
 
+def _logging(debug: bool) -> None:
+    """python-can's warnings in pcwtool's one-line style; its socketcand client's note on a frame
+    split across two TCP reads (normal on a stream, handled) only with --debug."""
+    import logging
+
+    if not logging.getLogger().handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("pcwtool: %(name)s: %(message)s"))
+        logging.getLogger().addHandler(handler)
+    logging.getLogger("can").setLevel(logging.WARNING)
+    logging.getLogger("can.interfaces.socketcand").setLevel(logging.WARNING if debug else logging.ERROR)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = _take_debug(argv)
+    _logging(debug)
     parser = build_parser()
     _autocomplete(parser)
     args = None

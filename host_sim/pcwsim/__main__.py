@@ -1,0 +1,3 @@
+from pcwsim.cli import main
+
+raise SystemExit(main())
