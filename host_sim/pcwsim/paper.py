@@ -206,7 +206,8 @@ def run_all(specs: list[MoveSpec], jobs: int, desc: str) -> dict[str, tuple[Move
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     q = ctx.Queue()
     out = {}
-    with tqdm(total=est, desc=desc, unit="cyc", leave=True, dynamic_ncols=True) as bar, \
+    with tqdm(total=est, desc=desc, unit="cyc", leave=True, dynamic_ncols=True,
+              disable=None) as bar, \
             cf.ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
                                    initargs=(q,)) as ex:
         futs = {ex.submit(_run_one, s): s.name for s in specs}

@@ -200,7 +200,8 @@ def main(argv=None) -> int:
                     duration=args.duration, settle_s=args.settle, fw_params=fw,
                     plant_params=plant)
     from tqdm import tqdm
-    with tqdm(total=int((spec.duration or 3.0) / 0.002), unit="cyc", desc="SIL") as bar:
+    with tqdm(total=int((spec.duration or 3.0) / 0.002), unit="cyc", desc="SIL",
+              disable=None) as bar:  # no bar into a pipe or a log file
         r = make_runner(spec)
         run = run_move(spec, progress=bar.update, runner=r)
     from .paper import metrics

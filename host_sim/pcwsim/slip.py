@@ -177,8 +177,8 @@ def run_and_analyse(progress_desc: str | None = "slip scenario", goal=(2.0, 1.0,
     from tqdm import tqdm
     t0 = time.process_time()
     runs = {}
-    with tqdm(total=2 * 2000, desc=progress_desc, unit="cyc", disable=progress_desc is None,
-              dynamic_ncols=True) as bar:
+    with tqdm(total=2 * 2000, desc=progress_desc, unit="cyc", dynamic_ncols=True,
+              disable=True if progress_desc is None else None) as bar:  # None: no bar into a pipe
         for key, spec in specs(goal).items():
             runs[key] = run_move(spec, progress=bar.update)
         bar.total = bar.n
