@@ -439,22 +439,15 @@ class LagReport:
 
 
 def _option(text: str) -> tuple[str, Any]:
+    """KEY=VALUE, the value converted as python-can converts its own --bus-kwargs."""
     import argparse
+
+    from can.util import cast_from_string
 
     key, sep, raw = text.partition("=")
     if not sep or not key.isidentifier():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    value: Any = raw
-    if raw.lower() in ("true", "false"):
-        value = raw.lower() == "true"
-    else:
-        for conv in (int, float):
-            try:
-                value = conv(raw)
-                break
-            except ValueError:
-                pass
-    return key, value
+    return key, cast_from_string(raw)
 
 
 def add_subparser(subparsers) -> None:

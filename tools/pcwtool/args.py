@@ -65,20 +65,13 @@ def dbc_value(message: str, signal: str):
 
 
 def _bus_option(text: str) -> tuple[str, object]:
+    """KEY=VALUE, the value converted as python-can converts its own --bus-kwargs."""
     key, sep, raw = text.partition("=")
     if not sep or not key.isidentifier():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    value: object = raw
-    if raw.lower() in ("true", "false"):
-        value = raw.lower() == "true"
-    else:
-        for conv in (int, float):
-            try:
-                value = conv(raw)
-                break
-            except ValueError:
-                pass
-    return key, value
+    from can.util import cast_from_string
+
+    return key, cast_from_string(raw)
 
 
 def _interfaces(**_kw) -> list[str]:

@@ -7,17 +7,16 @@ Interrupted (commands that enable the robot send DISABLE before they exit), shel
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import os
 import pkgutil
 import signal
 import sys
-import threading
 
 from pcwtool import subcommands
 from pcwtool.args import PcwArgumentParser, finish_interface_args
 from pcwtool.errors import EXIT_FAILED, EXIT_USAGE, Interrupted, ToolError, UsageError
+from pcwtool.safety import signals_to
 
 EPILOG = """exit status:
   0    done
@@ -88,21 +87,6 @@ def _raise_interrupted(signum, frame):
     raise Interrupted(signum)
 
 
-@contextlib.contextmanager
-def _interrupts():
-    """SIGINT and SIGTERM raise Interrupted in the main thread while a command runs (handlers
-    can be set only there: an in-process caller on another thread keeps its own)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
-
-
 def _autocomplete(parser: argparse.ArgumentParser) -> None:
     """argcomplete's hook: completes and exits when the shell asks (_ARGCOMPLETE set)."""
     if "_ARGCOMPLETE" not in os.environ:
@@ -150,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     _autocomplete(parser)
     args = None
-    with _interrupts():
+    # SIGINT and SIGTERM raise Interrupted while a command runs
+    with signals_to(_raise_interrupted):
         try:
             args = parser.parse_args(argv)
             args.debug = debug or args.debug

@@ -20,12 +20,25 @@ STOP_TIMEOUT_S = 5.0
 
 
 @contextlib.contextmanager
-def _second_signal_abandons() -> Iterator[None]:
-    """While the robot is being stopped, one more Ctrl-C only says what is happening; a third
-    leaves without waiting for the confirmation."""
+def signals_to(handler) -> Iterator[None]:
+    """SIGINT and SIGTERM go to ``handler`` while the block runs. Handlers can be set in the main
+    thread only; elsewhere (pcwtool called in-process by a test's thread) the block runs with the
+    process's own."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def _second_signal_abandons() -> Iterator[None]:
+    """While the robot is being stopped, one more Ctrl-C only says what is happening; a third
+    leaves without waiting for the confirmation."""
     seen = 0
 
     def handler(signum, frame):
@@ -36,12 +49,8 @@ def _second_signal_abandons() -> Iterator[None]:
         print("pcwtool: stopping the robot (DISABLE sent); interrupt again to leave without "
               "waiting", file=sys.stderr)
 
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signals_to(handler):
         yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def disable(session, why: str, timeout: float = STOP_TIMEOUT_S) -> None:
