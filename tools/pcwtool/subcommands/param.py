@@ -22,8 +22,6 @@ import time
 
 from pcwtool.args import add_json_arg, add_session_args
 
-REQUEST_GAP_S = 0.02  # HostParamRequest's GenMsgDelayTime
-
 
 @dataclasses.dataclass(frozen=True)
 class Descriptor:
@@ -95,7 +93,8 @@ class Refused(Exception):
 
 
 class ParamClient:
-    """Request/response over a Session, one request in flight, paced at REQUEST_GAP_S."""
+    """Request/response over a Session, one request in flight, paced at HostParamRequest's
+    minimum gap (the DBC's GenMsgDelayTime)."""
 
     def __init__(self, session, timeout: float) -> None:
         self.session = session
@@ -103,10 +102,11 @@ class ParamClient:
         self._last = 0.0
 
     def request(self, op: str, index: int = 0, field: str = "VALUE", value: float = 0.0):
+        import pcwproto
         from pcwtool.common import choice_name
         from pcwtool.errors import NoResponse
 
-        gap = self._last + REQUEST_GAP_S - time.monotonic()
+        gap = self._last + pcwproto.min_gap_s("HostParamRequest") - time.monotonic()
         if gap > 0:
             time.sleep(gap)
         s = self.session
