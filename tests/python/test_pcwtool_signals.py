@@ -39,6 +39,29 @@ def wait_line(proc: subprocess.Popen, text: str, timeout: float = 30.0) -> None:
     raise AssertionError(f"no {text!r} from the child (exit {proc.poll()})")
 
 
+def on_terminal(tmp_path: Path, options: dict, *argv: str) -> tuple[int, str]:
+    """Run the command with a 100-column pseudo-terminal as stdout and stderr: (status, text)."""
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    proc, _ = start(tmp_path, options, *argv, stdout=slave, stderr=slave)
+    os.close(slave)
+    chunks = []
+    try:
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:      # EIO: the child closed the terminal
+                break
+            if not data:
+                break
+            chunks.append(data)
+        proc.wait(timeout=30)
+    finally:
+        os.close(master)
+        proc.kill()
+    return proc.returncode, b"".join(chunks).decode(errors="replace")
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_during_a_move_sends_disable(tmp_path, sig, code):
     proc, report = start(tmp_path, {"move_duration": 30.0}, "move", "1", "0", "0",
@@ -85,25 +108,27 @@ def test_sigterm_closes_the_log_file(tmp_path):
 
 
 def test_progress_bar_on_a_terminal_only(tmp_path):
-    master, slave = pty.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns
-    proc, report = start(tmp_path, {"move_duration": 0.5}, "move", "1", "0", "0",
-                         stdout=slave, stderr=slave)
-    os.close(slave)
-    chunks = []
-    try:
-        while True:
-            try:
-                data = os.read(master, 4096)
-            except OSError:      # EIO: the child closed the terminal
-                break
-            if not data:
-                break
-            chunks.append(data)
-        proc.wait(timeout=30)
-    finally:
-        os.close(master)
-        proc.kill()
-    text = b"".join(chunks).decode(errors="replace")
-    assert proc.returncode == 0, text
+    rc, text = on_terminal(tmp_path, {"move_duration": 0.5}, "move", "1", "0", "0")
+    assert rc == 0, text
     assert "100/100 %" in text and "\r" in text       # the bar, redrawn in place
+
+
+def test_status_watch_into_a_pipe_ends_on_ctrl_c(tmp_path):
+    proc, report = start(tmp_path, {}, "status", "--watch", "0.1",
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert "\x1b" not in out
+    snapshots = [s for s in out.split("\n\n") if "state      IDLE" in s]
+    assert len(snapshots) >= 2, out
+
+
+def test_monitor_redraws_in_place_on_a_terminal(tmp_path):
+    rc, text = on_terminal(tmp_path, {}, "monitor", "--duration", "0.6", "--refresh", "0.1")
+    assert rc == 0, text
+    assert text.count("\x1b[H\x1b[J") >= 3 and "Ctrl-C to stop" in text
