@@ -202,7 +202,7 @@ def finish_interface_args(args: argparse.Namespace) -> None:
     if known is not None:
         unknown = sorted(set(options) - known)
         if unknown:
-            takes = ", ".join(sorted(known - {"channel", "can_filters", "timing"}))
+            takes = ", ".join(sorted(known - GENERIC_BUS_OPTIONS - {"channel"}))
             parser.error(f"-O {unknown[0]}: the {args.interface} interface takes no option "
                          f"{unknown[0]!r} (it takes: {takes})")
     if args.interface == "socketcand":

@@ -64,6 +64,4 @@ def open_error_hint(args: argparse.Namespace, message: str) -> str | None:
     """A hint for an error raised while opening the bus, by interface."""
     if args.interface == "socketcand" and "could not open bus" in message:
         return "`pcwsim serve` offers the channel pcw0 (-c pcw0, the default)"
-    if args.interface == "pcwsim" and "libpcw_sil" in message:
-        return "`make build/host/libpcw_sil.so` builds the firmware library"
     return None
