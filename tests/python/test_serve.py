@@ -181,9 +181,14 @@ class Served:
     def bus_kwargs(self) -> dict:
         return dict(interface="socketcand", host="127.0.0.1", port=self.port, channel="pcw0")
 
+    def args(self) -> list[str]:
+        # On a loaded machine the Python plant runs below real time (the server says so): give
+        # the wall-clock timeouts room (CtrlInfo comes once a second of the robot's time).
+        return ["-i", "socketcand", "-O", f"port={self.port}", "--timeout", "10",
+                "--info-timeout", "10"]
+
     def pcwtool(self, *argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "pcwtool", *argv, "-i", "socketcand",
-                               "-O", f"port={self.port}"],
+        return subprocess.run([sys.executable, "-m", "pcwtool", *argv, *self.args()],
                               capture_output=True, text=True, timeout=timeout)
 
 
@@ -287,7 +292,7 @@ def test_several_clients_cause_no_rejects(robot):
 def test_ctrl_c_during_a_move_stops_the_robot(robot):
     with can.Bus(**robot.bus_kwargs) as watch:
         mover = subprocess.Popen([sys.executable, "-m", "pcwtool", "move", "2", "0", "0",
-                                  "--duration", "8", "-i", "socketcand", "-O", f"port={robot.port}"],
+                                  "--duration", "8", *robot.args()],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             states = []

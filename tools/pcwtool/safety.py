@@ -72,15 +72,12 @@ def disable(session, why: str, timeout: float = STOP_TIMEOUT_S) -> None:
 
 
 @contextlib.contextmanager
-def stops_robot(session, *, on_failure: bool = False) -> Iterator[None]:
-    """DISABLE when the block is interrupted (SIGINT/SIGTERM), then re-raise; with on_failure,
-    also when it fails with a ToolError (a move that this command enabled for)."""
+def stops_robot(session, timeout: float = STOP_TIMEOUT_S) -> Iterator[None]:
+    """DISABLE when the block is interrupted (SIGINT/SIGTERM), then re-raise; ``timeout`` is how
+    long to wait for IDLE (at least STOP_TIMEOUT_S)."""
     try:
         yield
     except KeyboardInterrupt as exc:  # Interrupted (SIGINT/SIGTERM) is one
-        disable(session, f"interrupted ({getattr(exc, 'name', 'SIGINT')})")
-        raise
-    except ToolError:
-        if on_failure:
-            disable(session, "the command failed")
+        disable(session, f"interrupted ({getattr(exc, 'name', 'SIGINT')})",
+                max(timeout, STOP_TIMEOUT_S))
         raise

@@ -20,7 +20,7 @@ def _run(args: argparse.Namespace) -> int:
     with open_bus(args) as bus, Session(bus) as session:
         session.check_version(args.info_timeout)
         # Interrupted while enabling or holding: DISABLE, then exit 130 (143 on SIGTERM).
-        with stops_robot(session):
+        with stops_robot(session, args.timeout):
             st = session.command("ENABLE", ("ENABLED", "MOVING"), args.timeout, extra)
             print(f"ENABLE: state {choice_name(st['State'])}, scheme {choice_name(st['Scheme'])}, "
                   f"compensation {choice_name(st['Compensation'])}, "

@@ -116,12 +116,12 @@ def _run(args: argparse.Namespace) -> int:
     from pcwtool.common import Session, choice_name, open_bus
     from pcwtool.errors import CommandFailed, ToolError
     from pcwtool.recording import recorded
-    from pcwtool.safety import disable, stops_robot
+    from pcwtool.safety import STOP_TIMEOUT_S, disable, stops_robot
 
     goal = {"X": args.x, "Y": args.y, "Theta": args.theta, "Duration": args.duration}
     with open_bus(args) as bus, recorded(bus, args.log) as tap, Session(bus) as session:
         session.check_version(args.info_timeout)
-        with stops_robot(session):
+        with stops_robot(session, args.timeout):
             st = session.status(args.timeout)
             enabled_here = False
             if choice_name(st["State"]) == "IDLE" and not args.no_enable:
@@ -140,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
                 moved = _follow(session, args, counter, int(st["RxRejects"]))
             except ToolError:
                 if enabled_here:  # do not leave it to the host watchdog when this command exits
-                    disable(session, "the move failed")
+                    disable(session, "the move failed", max(args.timeout, STOP_TIMEOUT_S))
                 raise
             pose = session.get("CtrlPose")
             took = f"  (moved {moved:.1f} s)" if moved else ""
