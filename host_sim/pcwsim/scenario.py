@@ -202,7 +202,7 @@ def main(argv=None) -> int:
     import pcwproto
     from tqdm import tqdm
     with tqdm(total=int((spec.duration or 3.0) / pcwproto.control_period_s()), unit="cyc",
-              desc="SIL") as bar:
+              desc="SIL", disable=None) as bar:  # no bar into a pipe or a log file
         r = make_runner(spec)
         run = run_move(spec, progress=bar.update, runner=r)
     from .paper import metrics

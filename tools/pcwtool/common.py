@@ -39,18 +39,6 @@ def open_bus(args: argparse.Namespace) -> can.BusABC:
         raise ToolError(f"cannot open {args.interface} channel {args.channel}: {exc}") from None
 
 
-def format_signals(frame: pcwproto.Frame, skip: tuple[str, ...] = ("CRC",)) -> str:
-    parts = []
-    for key, value in frame.signals.items():
-        if key in skip:
-            continue
-        if isinstance(value, float):
-            parts.append(f"{key}={value:.4g}")
-        else:
-            parts.append(f"{key}={choice_name(value)}")
-    return " ".join(parts)
-
-
 class Session(HostNode):
     """A commanding session with the controller over one bus (pcwproto.node.HostNode), raising
     pcwtool's errors. Use as a context manager."""
