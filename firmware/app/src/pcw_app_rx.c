@@ -113,14 +113,15 @@ static bool same_key(const pcw_fresh_key_t *a, const pcw_fresh_key_t *b)
 
 /* Follow the state machine's session: a new one starts every host stream at FV 0 and its own
  * supervision; the previous one is kept for a grace period to tell its late frames (stale) from
- * garbage. */
+ * garbage. A session that ended without a successor keeps that grace when the next one opens
+ * (closed by the host timeout, then reopened at once by the same host). */
 static void sync_session(pcw_app_rx_t *rx, const pcw_app_rx_view_t *v)
 {
     if (rx->session_open == v->session_open && (!v->session_open || same_key(&rx->key, &v->key))) {
         return;
     }
-    rx->have_prev = rx->session_open;
     if (rx->session_open) {
+        rx->have_prev = true;
         rx->prev_key = rx->key;
         memcpy(rx->prev_fresh, rx->fresh, sizeof rx->prev_fresh);
         rx->prev_until_us = v->now_us + PREV_SESSION_GRACE_US;

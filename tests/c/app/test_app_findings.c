@@ -175,6 +175,35 @@ static void test_finding_previous_session_frames_stale(void **state)
                      before.rejects[PCW_APP_REJ_NO_SESSION] + 1u);
 }
 
+/* The host went silent, the host timeout closed its session, and the host came back at once: a
+ * frame it had in flight for the old session is stale (NO_SESSION), not a failed frame of the
+ * new one (BAD_CRC, counted by its supervision). Found on pcw-fw over the HIL rig. */
+static void test_finding_closed_then_reopened_session_frames_stale(void **state)
+{
+    tu_fx_t *fx = *state;
+    rec_t nop;
+    nop.len = tu_build_command(fx, nop.data, PCW_APP_CMD_NOP, 1, 1, 1);
+    fx->hb_on = false;
+    const uint16_t seq = tu_info(fx).session.seq;
+    for (uint32_t i = 0; i < 400u && tu_info(fx).session.open; i++) {
+        tu_cycle(fx);
+    }
+    assert_false(tu_info(fx).session.open);
+    tu_drop_session(fx);
+    tu_open_session(fx);
+    fx->hb_on = true;
+    tu_cycle(fx);
+    assert_true(tu_info(fx).session.open);
+    assert_int_equal(tu_info(fx).session.seq, seq + 1u);
+    const pcw_app_counters_t before = tu_counters(fx);
+    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, nop.data, nop.len);
+    tu_cycle(fx);
+    assert_int_equal(tu_counters(fx).rejects[PCW_APP_REJ_NO_SESSION],
+                     before.rejects[PCW_APP_REJ_NO_SESSION] + 1u);
+    assert_int_equal(tu_counters(fx).rejects[PCW_APP_REJ_BAD_CRC],
+                     before.rejects[PCW_APP_REJ_BAD_CRC]);
+}
+
 /* Replays while a legitimate host has a session: each replayed frame is one more failed frame of
  * the session; after PCW_APP_SUP_MAX_ERR_VALID + 1 of them within the window the session is
  * closed (its host opens a new one), so a replayer never gets more than that many tries at the
@@ -612,6 +641,8 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(test_finding_session_open_of_another_boot_rejected, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(test_finding_closed_then_reopened_session_frames_stale,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(test_finding_replays_into_a_live_session_get_three_tries,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(test_finding_masquerading_drive_faults, setup, teardown),

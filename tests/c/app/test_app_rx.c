@@ -252,8 +252,15 @@ static void test_app_rx_restarted_sender(void **state)
     assert_int_equal(tu_counters(fx).rx_rejects, before.rx_rejects);
     assert_true(tu_info(fx).session.open);
     assert_int_equal(tu_info(fx).session.seq, 2);
-    /* ... and the old run's frame is not taken for one of this session's: its CRC fails (a failed
-     * frame of the session, counted by its supervision) */
+    /* ... and the old run's frame is not taken for one of this session's: within two heartbeat
+     * periods of the old session's end it is told apart as stale (NO_SESSION), after that its
+     * CRC fails (a failed frame of the session, counted by its supervision) */
+    before = tu_counters(fx);
+    tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
+    tu_step(fx);
+    assert_one_reject(fx, &before, PCW_APP_REJ_NO_SESSION);
+    fx->now_us += 2u * PCW_WIRE_HOST_HEARTBEAT_PERIOD_US + 1000u;
+    tu_step(fx);
     before = tu_counters(fx);
     tu_push_raw(fx, PCW_CAN_HOST_COMMAND_FRAME_ID, b, PCW_CAN_HOST_COMMAND_LENGTH);
     tu_step(fx);
