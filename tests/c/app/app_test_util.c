@@ -436,3 +436,14 @@ void tu_torque_limits(const tu_fx_t *fx, float t_lim[8])
     pcw_app_get_params(&fx->app, &p);
     pcw_params_torque_limits(&p, t_lim);
 }
+
+uint32_t tu_param_index(const char *name)
+{
+    for (uint32_t i = 0; i < pcw_app_param_count(); i++) {
+        if (strcmp(pcw_app_param_name(i), name) == 0) {
+            return i;
+        }
+    }
+    fail_msg("no parameter %s", name);
+    return 0;
+}

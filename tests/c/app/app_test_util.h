@@ -105,6 +105,8 @@ void tu_goal(tu_fx_t *fx, float x, float y, float theta, float dur);
 void tu_param(tu_fx_t *fx, uint8_t op, uint8_t field, uint8_t index, float value);
 /* Cycle until the DBC's minimum gap since the last tu_param() has passed. */
 void tu_param_gap(tu_fx_t *fx);
+/* The parameter service's index of a name (fails the test if there is none). */
+uint32_t tu_param_index(const char *name);
 void tu_drive_states(tu_fx_t *fx);
 void tu_simtick(tu_fx_t *fx);
 

@@ -38,17 +38,6 @@ static int teardown(void **state)
     return 0;
 }
 
-static uint32_t index_of(const char *name)
-{
-    for (uint32_t i = 0; i < pcw_app_param_count(); i++) {
-        if (strcmp(pcw_app_param_name(i), name) == 0) {
-            return i;
-        }
-    }
-    fail_msg("no parameter %s", name);
-    return 0;
-}
-
 typedef struct {
     uint8_t data[8];
     uint8_t len;
@@ -83,7 +72,7 @@ static void test_finding_replay_after_silence_rejected(void **state)
     tu_command(fx, PCW_APP_CMD_DISABLE, 0, 0, 0);
     tu_cycle(fx);
     assert_int_equal(tu_state(fx), PCW_APP_STATE_IDLE);
-    const uint32_t i_settle = index_of("app_stop_settle");
+    const uint32_t i_settle = tu_param_index("app_stop_settle");
     tu_param_gap(fx);
     set.len = tu_build_param(fx, set.data, PCW_APP_PARAM_OP_SET, 0, (uint8_t)i_settle, 300.0f);
     tu_push_raw(fx, PCW_CAN_HOST_PARAM_REQUEST_FRAME_ID, set.data, set.len);
@@ -423,7 +412,7 @@ static void test_finding_acceleration_beyond_model_implausible(void **state)
 static void test_finding_param_flood_busy_and_counted(void **state)
 {
     tu_fx_t *fx = *state;
-    const uint32_t i_settle = index_of("app_stop_settle");
+    const uint32_t i_settle = tu_param_index("app_stop_settle");
     tu_param_gap(fx);
     const uint32_t resp0 = fx->param_resp_count;
     const pcw_app_counters_t c0 = tu_counters(fx);
@@ -465,7 +454,7 @@ static struct pcw_can_ctrl_param_response_t set(tu_fx_t *fx, const char *name, f
 {
     tu_param_gap(fx);
     const uint32_t n0 = fx->param_resp_count;
-    tu_param(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of(name), value);
+    tu_param(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index(name), value);
     tu_cycle(fx);
     assert_int_equal(fx->param_resp_count, n0 + 1u);
     return fx->param_resp;
@@ -497,7 +486,7 @@ static void test_finding_unsafe_sets_refused_with_a_reason(void **state)
         if (cases[k].result != PCW_APP_PARAM_OK) {
             const pcw_app_info_t info = tu_info(fx);
             assert_int_equal(info.refusal, cases[k].why);
-            assert_int_equal(info.refusal_index, index_of(cases[k].name));
+            assert_int_equal(info.refusal_index, tu_param_index(cases[k].name));
             assert_non_null(info.refusal_text);
             print_message("%s = %g refused: %s\n", cases[k].name, cases[k].value,
                           info.refusal_text);
@@ -508,7 +497,7 @@ static void test_finding_unsafe_sets_refused_with_a_reason(void **state)
     assert_int_equal(fx->diag[PCW_CAN_CTRL_DIAG_PAGE_PARAM_CHOICE].param_refusal,
                      PCW_APP_REFUSE_CORE_RULE);
     assert_int_equal(fx->diag[PCW_CAN_CTRL_DIAG_PAGE_PARAM_CHOICE].param_refusal_index,
-                     index_of("ki_y"));
+                     tu_param_index("ki_y"));
 }
 
 /* --------------------------------------------------------------- the new limits --------- */
@@ -542,7 +531,7 @@ static void test_torque_rate_limited(void **state)
     fx->hb_on = true;
     tu_cycles(fx, 5);
     tu_step(fx);
-    assert_int_equal(pcw_app_param_set(&fx->app, index_of("app_torque_rate_max"), 50.0f),
+    assert_int_equal(pcw_app_param_set(&fx->app, tu_param_index("app_torque_rate_max"), 50.0f),
                      PCW_APP_PARAM_OK);
     tu_enable(fx);
     tu_goal(fx, 0.3f, 0.0f, 0.0f, 0.0f);

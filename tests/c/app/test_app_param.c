@@ -23,17 +23,6 @@ static int teardown(void **state)
     return 0;
 }
 
-static uint32_t index_of(const char *name)
-{
-    for (uint32_t i = 0; i < pcw_app_param_count(); i++) {
-        if (strcmp(pcw_app_param_name(i), name) == 0) {
-            return i;
-        }
-    }
-    fail_msg("no parameter %s", name);
-    return 0;
-}
-
 /* One request over CAN; returns the response (asserting exactly one arrived and echoes). The
  * host keeps the DBC's minimum gap between requests (control cycles run meanwhile). */
 static struct pcw_can_ctrl_param_response_t request(tu_fx_t *fx, uint8_t op, uint8_t field,
@@ -112,7 +101,7 @@ static void test_app_param_get_describe_defaults(void **state)
 static void test_app_param_set_valid_applied(void **state)
 {
     tu_fx_t *fx = *state;
-    const uint32_t i_mu = index_of("mu");
+    const uint32_t i_mu = tu_param_index("mu");
     struct pcw_can_ctrl_param_response_t r = request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)i_mu, 0.5f);
     assert_int_equal(r.result, PCW_APP_PARAM_OK);
     assert_true(r.value == 0.5f);
@@ -120,7 +109,7 @@ static void test_app_param_set_valid_applied(void **state)
     pcw_app_get_params(&fx->app, &p);
     assert_true(p.mu == 0.5f);
     /* An application entry: the host timeout, in ms. */
-    const uint32_t i_to = index_of("app_host_timeout");
+    const uint32_t i_to = tu_param_index("app_host_timeout");
     r = request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)i_to, 400.0f);
     assert_int_equal(r.result, PCW_APP_PARAM_OK);
     pcw_app_cfg_t cfg;
@@ -139,7 +128,7 @@ static void test_app_param_set_outside_idle_refused(void **state)
     snapshot(fx, v);
     const pcw_app_counters_t before = tu_counters(fx);
     const struct pcw_can_ctrl_param_response_t r =
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("mu"), 0.5f);
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("mu"), 0.5f);
     assert_int_equal(r.result, PCW_APP_PARAM_REJECTED_STATE);
     assert_true(r.value == 0.6f); /* echoes the value in force */
     assert_unchanged(fx, v);
@@ -151,7 +140,7 @@ static void test_app_param_set_outside_idle_refused(void **state)
     /* In FAULT too: refused. */
     tu_command(fx, PCW_APP_CMD_ESTOP, 0, 0, 0);
     tu_step(fx);
-    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("mu"), 0.5f).result,
+    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("mu"), 0.5f).result,
                      PCW_APP_PARAM_REJECTED_STATE);
     assert_unchanged(fx, v);
 }
@@ -186,7 +175,7 @@ static void test_app_param_non_integral_refused(void **state)
     float v[256];
     snapshot(fx, v);
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_drive_timeout"), 2.5f).result,
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("app_drive_timeout"), 2.5f).result,
         PCW_APP_PARAM_BAD_VALUE);
     assert_unchanged(fx, v);
 }
@@ -198,26 +187,26 @@ static void test_app_param_whole_set_validation(void **state)
     float v[256];
     snapshot(fx, v);
     /* stop_decel 1.0 m/s^2 needs plan_margin * mu * g >= 1: mu = 0.1 gives 0.78. */
-    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("mu"), 0.1f).result,
+    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("mu"), 0.1f).result,
                      PCW_APP_PARAM_INVALID_SET);
     assert_unchanged(fx, v);
     /* A 50 ms period with the 250 ms host timeout is fine... */
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_control_period"), 50000.0f)
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("app_control_period"), 50000.0f)
             .result,
         PCW_APP_PARAM_OK);
     snapshot(fx, v);
     /* ...but then 10 drive-timeout cycles would let a drive be silent for 500 ms. */
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_drive_timeout"), 10.0f).result,
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("app_drive_timeout"), 10.0f).result,
         PCW_APP_PARAM_INVALID_SET);
     assert_int_equal(tu_info(fx).refusal, PCW_APP_REFUSE_DRIVE_TIMEOUT);
     assert_unchanged(fx, v);
     /* Lowering stop_decel first makes the low mu acceptable: order matters, never half-applied. */
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_stop_decel"), 0.5f).result,
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("app_stop_decel"), 0.5f).result,
         PCW_APP_PARAM_OK);
-    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("mu"), 0.1f).result,
+    assert_int_equal(request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("mu"), 0.1f).result,
                      PCW_APP_PARAM_OK);
 }
 
@@ -226,7 +215,7 @@ static void test_app_param_period_change_applies(void **state)
 {
     tu_fx_t *fx = *state;
     assert_int_equal(
-        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)index_of("app_control_period"), 4000.0f)
+        request(fx, PCW_APP_PARAM_OP_SET, 0, (uint8_t)tu_param_index("app_control_period"), 4000.0f)
             .result,
         PCW_APP_PARAM_OK);
     const uint32_t t0 = tu_counters(fx).ticks;
