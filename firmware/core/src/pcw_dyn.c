@@ -187,53 +187,87 @@ pcw_status_t pcw_dyn_bodies(const pcw_params_t *p, const pcw_kin_t *k,
     return PCW_OK;
 }
 
-static float dot3(const float a[3], const float b[3])
+void pcw_dyn_consts_init(pcw_dyn_consts_t *c, const pcw_params_t *p, const float ps[4][2])
 {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    const float b = p->b, r = p->r;
+    /* fork: rod with its centre at d = b / 2; wheel: disc with its centre at d = b (MATH.md §3) */
+    const float m1 = p->m_fork * 0.5f * b + p->m_wheel * b;
+    const float i_yaw = p->m_fork * b * b / 12.0f + p->m_wheel * r * r / 4.0f;
+    const float i_spin = p->m_wheel * r * r / 2.0f;
+    /* K / b^2 - 2 M1 / b = sum m ((d / b - 1)^2 - 1) + I_yaw / b^2, written without cancellation:
+     * -3/4 m_fork - m_wheel + I_yaw / b^2 */
+    c->ib = 1.0f / b;
+    c->m1 = m1;
+    c->kappa = i_yaw / (b * b) - 0.75f * p->m_fork - p->m_wheel;
+    /* K / b - M1 = b (kappa + M1 / b) */
+    c->k_b_m1 = b * (c->kappa + m1 / b);
+    c->ispin_r2 = i_spin / (r * r);
+    c->ispin_br2 = i_spin * b / (r * r);
+    /* fixed in B: four base links (rods from the centre to p_S, centre at p_S / 2), fork and
+     * wheel masses at p_S (their zeroth moment), the payload at the centre */
+    const float m_line = p->m_fork + p->m_wheel;
+    const float i_base = p->m_base * p->h * p->h / 12.0f;
+    float m0 = p->payload_mass, s0x = 0.0f, s0y = 0.0f, i0 = p->payload_izz;
+    for (size_t i = 0; i < PCW_NUM_WHEELS; i++) {
+        const float x = ps[i][0], y = ps[i][1];
+        const float r2 = x * x + y * y;
+        m0 += p->m_base + m_line;
+        s0x += (0.5f * p->m_base + m_line) * x;
+        s0y += (0.5f * p->m_base + m_line) * y;
+        i0 += (0.25f * p->m_base + m_line) * r2 + i_base;
+    }
+    c->m0 = m0;
+    c->s0[0] = s0x;
+    c->s0[1] = s0y;
+    c->i0 = i0;
 }
 
-/* Adds one translating point body to Lambda* (upper triangle) and mu*: mass m at pos in B,
- * moving with the caster of its wheel as pos(phi) with dpos/dphi = r1, d2pos/dphi2 = r2 (both
- * zero for bodies fixed in B). Its velocity Jacobian is jv = E'(pos) + r1 jphi^T with
- * E'(pos) = [[1, 0, -pos_y], [0, 1, pos_x]]; the velocity part of its base-frame acceleration is
- * phid (djv/dphi) xdot + w x v. This is pcw_dyn_bodies()' body sum, expanded (tests compare). */
-static void add_point(float m, const float pos[2], const float r1[2], const float r2[2],
-                      const float jphi[3], float phid, float dphid, const float x[3],
-                      float lam[3][3], float mu[3])
+void pcw_dyn_model_c(const pcw_dyn_consts_t *c, const pcw_kin_t *k, const pcw_vec3_t *xdot,
+                     pcw_mat3_t *lambda, pcw_vec3_t *mu)
 {
-    const float w = x[2];
-    const float v0 = x[0] - w * pos[1] + r1[0] * phid;
-    const float v1 = x[1] + w * pos[0] + r1[1] * phid;
-    const float dj0 = r2[0] * phid + r1[0] * dphid - r1[1] * w; /* (djv/dphi xdot)_x */
-    const float dj1 = r2[1] * phid + r1[1] * dphid + r1[0] * w;
-    const float a0 = phid * dj0 - w * v1;
-    const float a1 = phid * dj1 + w * v0;
-    const float ra = r1[0] * a0 + r1[1] * a1;
-    mu[0] += m * (a0 + jphi[0] * ra);
-    mu[1] += m * (a1 + jphi[1] * ra);
-    mu[2] += m * (-pos[1] * a0 + pos[0] * a1 + jphi[2] * ra);
-    /* jv^T jv = E'^T E' + c jphi^T + jphi c^T + |r1|^2 jphi jphi^T, c = E'^T r1 */
-    const float e[3][3] = {{1.0f, 0.0f, -pos[1]},
-                           {0.0f, 1.0f, pos[0]},
-                           {-pos[1], pos[0], pos[0] * pos[0] + pos[1] * pos[1]}};
-    const float c[3] = {r1[0], r1[1], -pos[1] * r1[0] + pos[0] * r1[1]};
-    const float rr = r1[0] * r1[0] + r1[1] * r1[1];
-    for (size_t i = 0; i < 3; i++) {
-        for (size_t j = i; j < 3; j++) {
-            lam[i][j] += m * (e[i][j] + c[i] * jphi[j] + jphi[i] * c[j] + rr * jphi[i] * jphi[j]);
-        }
+    const float vx = xdot->v[0], vy = xdot->v[1], w = xdot->v[2];
+    const float ib = c->ib, m1 = c->m1, kappa = c->kappa, kbm = c->k_b_m1;
+    const float isr2 = c->ispin_r2, isbr2 = c->ispin_br2;
+    float l00 = c->m0, l01 = 0.0f, l02 = -c->s0[1], l11 = c->m0, l12 = c->s0[0], l22 = c->i0;
+    float mu0 = -w * (c->m0 * vy + w * c->s0[0]);
+    float mu1 = w * (c->m0 * vx - w * c->s0[1]);
+    float mu2 = w * (vx * c->s0[0] + vy * c->s0[1]);
+    for (size_t i = 0; i < PCW_NUM_WHEELS; i++) {
+        const float ux = k->u[i][0], uy = k->u[i][1];
+        const float px = k->ps[i][0], py = k->ps[i][1];
+        /* e = [u, p_S x u], c = [n, p_S . u], n = [-uy, ux] */
+        const float e2 = px * uy - py * ux;
+        const float c2 = px * ux + py * uy;
+        const float rho_v = ux * vx + uy * vy + e2 * w;  /* e . xdot = r rho_dot */
+        const float s = -(ux * vy - uy * vx + c2 * w) * ib; /* -c . xdot / b = w - phi_dot */
+        const float phid = w - s;
+        const float fe = s * (isbr2 * phid - m1 * s);
+        const float fc = rho_v * ib * (kbm * phid - m1 * w);
+        mu0 += fe * ux - fc * uy;
+        mu1 += fe * uy + fc * ux;
+        mu2 += fe * e2 + fc * c2;
+        /* kappa c c^T + (I_spin / r^2) e e^T */
+        const float kc0 = -kappa * uy, kc1 = kappa * ux, kc2 = kappa * c2;
+        const float ie0 = isr2 * ux, ie1 = isr2 * uy, ie2 = isr2 * e2;
+        l00 += -kc0 * uy + ie0 * ux;
+        l01 += kc0 * ux + ie0 * uy;
+        l02 += kc0 * c2 + ie0 * e2;
+        l11 += kc1 * ux + ie1 * uy;
+        l12 += kc1 * c2 + ie1 * e2;
+        l22 += kc2 * c2 + ie2 * e2;
     }
-}
-
-/* Adds a yaw (or spin) inertia I with rate jr . xdot and rate derivative ar (velocity part). */
-static void add_rotor(float inertia, const float jr[3], float ar, float lam[3][3], float mu[3])
-{
-    for (size_t i = 0; i < 3; i++) {
-        mu[i] += inertia * jr[i] * ar;
-        for (size_t j = i; j < 3; j++) {
-            lam[i][j] += inertia * jr[i] * jr[j];
-        }
-    }
+    lambda->m[0][0] = l00;
+    lambda->m[0][1] = l01;
+    lambda->m[0][2] = l02;
+    lambda->m[1][0] = l01;
+    lambda->m[1][1] = l11;
+    lambda->m[1][2] = l12;
+    lambda->m[2][0] = l02;
+    lambda->m[2][1] = l12;
+    lambda->m[2][2] = l22;
+    mu->v[0] = mu0;
+    mu->v[1] = mu1;
+    mu->v[2] = mu2;
 }
 
 pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_vec3_t *xdot,
@@ -245,64 +279,16 @@ pcw_status_t pcw_dyn_model(const pcw_params_t *p, const pcw_kin_t *k, const pcw_
     if (!pcw_isfinite_n(xdot->v, 3)) {
         return PCW_ERR_NONFINITE;
     }
-    const float *x = xdot->v;
-    float lam[3][3] = {{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}};
-    float m[3] = {0.0f, 0.0f, 0.0f};
-    const float ib = 1.0f / p->b, ir = 1.0f / p->r;
-    const float zero2[2] = {0.0f, 0.0f};
-    const float zero3[3] = {0.0f, 0.0f, 0.0f};
-    const float e3[3] = {0.0f, 0.0f, 1.0f};
-    const float i_base = p->m_base * p->h * p->h / 12.0f;
-    /* fork and wheel yaw together: they share the rate w - phi_dot_i */
-    const float i_yaw = p->m_fork * p->b * p->b / 12.0f + p->m_wheel * p->r * p->r / 4.0f;
-    const float i_spin = p->m_wheel * p->r * p->r / 2.0f;
-    for (size_t i = 0; i < 4; i++) {
-        const float *u = k->u[i], *n = k->n[i], *ps = k->ps[i];
-        const float *jphi = k->J_I.m[2 * i + 1], *jrho = k->J_I.m[2 * i];
-        const float phid = dot3(jphi, x);
-        /* (d J_I,phi / dphi) xdot and (d J_I,rho / dphi) xdot */
-        const float dphid = (u[0] * x[0] + u[1] * x[1] + (ps[0] * u[1] - ps[1] * u[0]) * x[2]) * ib;
-        const float drhod = -(n[0] * x[0] + n[1] * x[1] + (ps[0] * n[1] - ps[1] * n[0]) * x[2]) * ir;
-        /* base link: rod from the steering axis to the centre, fixed in B */
-        {
-            const float bx = 0.5f * ps[0], by = 0.5f * ps[1];
-            const float v0 = x[0] - x[2] * by, v1 = x[1] + x[2] * bx;
-            const float a0 = -x[2] * v1, a1 = x[2] * v0; /* w x v only: no relative motion */
-            m[0] += p->m_base * a0;
-            m[1] += p->m_base * a1;
-            m[2] += p->m_base * (-by * a0 + bx * a1);
-            lam[0][0] += p->m_base;
-            lam[1][1] += p->m_base;
-            lam[0][2] -= p->m_base * by;
-            lam[1][2] += p->m_base * bx;
-            lam[2][2] += p->m_base * (bx * bx + by * by) + i_base;
-        }
-        /* fork (centre at b/2 along u) and wheel (centre above the contact, b along u) */
-        const float hb = 0.5f * p->b;
-        const float pf[2] = {ps[0] + hb * u[0], ps[1] + hb * u[1]};
-        const float f1[2] = {-hb * n[0], -hb * n[1]}, f2[2] = {-hb * u[0], -hb * u[1]};
-        add_point(p->m_fork, pf, f1, f2, jphi, phid, dphid, x, lam, m);
-        const float w1[2] = {-p->b * n[0], -p->b * n[1]}, w2[2] = {-p->b * u[0], -p->b * u[1]};
-        add_point(p->m_wheel, k->pc[i], w1, w2, jphi, phid, dphid, x, lam, m);
-        const float jw[3] = {-jphi[0], -jphi[1], 1.0f - jphi[2]};
-        add_rotor(i_yaw, jw, -phid * dphid, lam, m);
-        add_rotor(i_spin, jrho, phid * drhod, lam, m);
-    }
-    if (p->payload_mass != 0.0f || p->payload_izz != 0.0f) {
-        add_point(p->payload_mass, zero2, zero2, zero2, zero3, 0.0f, 0.0f, x, lam, m);
-        add_rotor(p->payload_izz, e3, 0.0f, lam, m);
-    }
+    pcw_dyn_consts_t c;
+    pcw_dyn_consts_init(&c, p, k->ps);
+    pcw_mat3_t l;
+    pcw_vec3_t m;
+    pcw_dyn_model_c(&c, k, xdot, &l, &m);
     if (lambda != NULL) {
-        for (size_t r = 0; r < 3; r++) {
-            for (size_t c = 0; c < 3; c++) {
-                lambda->m[r][c] = (c >= r) ? lam[r][c] : lam[c][r];
-            }
-        }
+        *lambda = l;
     }
     if (mu != NULL) {
-        mu->v[0] = m[0];
-        mu->v[1] = m[1];
-        mu->v[2] = m[2];
+        *mu = m;
     }
     return PCW_OK;
 }
@@ -317,7 +303,10 @@ pcw_status_t pcw_dyn_actuated_mass(const pcw_params_t *p, const float phi[4], pc
     }
     for (size_t i = 0; i < 4; i++) {
         pcw_mat3_t m;
-        (void)pcw_dyn_chain_mass(p, phi[i], &m);
+        const pcw_status_t st = pcw_dyn_chain_mass(p, phi[i], &m);
+        if (st != PCW_OK) {
+            return st;
+        }
         ma->b[i][0][0] = m.m[1][1];
         ma->b[i][0][1] = m.m[1][2];
         ma->b[i][1][0] = m.m[2][1];

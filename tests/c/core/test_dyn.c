@@ -214,8 +214,14 @@ static void test_dyn_energy_identity(void **state)
     }
 }
 
-/* pcw_dyn_model's expanded per-wheel sums against the generic body sum over pcw_dyn_bodies():
- * Lambda* = sum J^T m J + ..., mu* = sum J^T m (phi_dot dJ xdot + w x v) + ... */
+/* pcw_dyn_model's closed form per wheel against the generic body sum over pcw_dyn_bodies():
+ * Lambda* = sum J^T m J + ..., mu* = sum J^T m (phi_dot dJ xdot + w x v) + ...
+ * mu* is checked relative to the scale of its operands, sum_k |body term k| per component
+ * (core_test_util.h's rule): a swivelling caster's fork and wheel carry centripetal terms of
+ * hundreds of N (M1 (w - phi_dot)^2 at phi_dot ~ 60 rad/s) that cancel across the wheels, and
+ * a component of the sum can be 0.1 N. Measured: 2.3e-7 to 2.9e-7 of that scale (the former
+ * body-by-body code: 2.0e-7 to 3.3e-7, 8 seeds); relative to the component itself both reach
+ * 6e-5 on some seeds, so that is no measure of the implementation. */
 static void test_dyn_model_matches_generic_body_sum(void **state)
 {
     (void)state;
@@ -231,7 +237,7 @@ static void test_dyn_model_matches_generic_body_sum(void **state)
         const pcw_vec3_t x = rng_vec3(&r, 1.5, 1.5, 2.0);
         pcw_dyn_body_t b[PCW_DYN_NUM_BODIES];
         pcw_dyn_bodies(&p, &k, b);
-        double lam[3][3] = {{0}}, mu[3] = {0};
+        double lam[3][3] = {{0}}, mu[3] = {0}, mu_scale[3] = {0};
         for (int j = 0; j < PCW_DYN_NUM_BODIES; j++) {
             const double phid = b[j].wheel >= 0 ? (double)k.J_I.m[2 * b[j].wheel + 1][0] * x.v[0] +
                                                       (double)k.J_I.m[2 * b[j].wheel + 1][1] * x.v[1] +
@@ -251,8 +257,10 @@ static void test_dyn_model_matches_generic_body_sum(void **state)
             }
             const double a0 = phid * dv[0] - x.v[2] * v[1], a1 = phid * dv[1] + x.v[2] * v[0];
             for (int i = 0; i < 3; i++) {
-                mu[i] += b[j].mass * (b[j].jv[0][i] * a0 + b[j].jv[1][i] * a1) + b[j].izz * b[j].jw[i] * phid * dw +
-                         b[j].ispin * b[j].js[i] * phid * ds;
+                const double tm = b[j].mass * (b[j].jv[0][i] * a0 + b[j].jv[1][i] * a1);
+                const double tr = b[j].izz * b[j].jw[i] * phid * dw + b[j].ispin * b[j].js[i] * phid * ds;
+                mu[i] += tm + tr;
+                mu_scale[i] += fabs(tm) + fabs(tr);
                 for (int c = 0; c < 3; c++)
                     lam[i][c] += b[j].mass * ((double)b[j].jv[0][i] * b[j].jv[0][c] + (double)b[j].jv[1][i] * b[j].jv[1][c]) +
                                  b[j].izz * (double)b[j].jw[i] * b[j].jw[c] + b[j].ispin * (double)b[j].js[i] * b[j].js[c];
@@ -262,9 +270,9 @@ static void test_dyn_model_matches_generic_body_sum(void **state)
         pcw_vec3_t m;
         pcw_dyn_model(&p, &k, &x, &l, &m);
         for (int i = 0; i < 3; i++) {
-            assert_near(m.v[i], mu[i], 2e-5, 1 + fabs(mu[i]), "mu*: expanded vs generic body sum");
+            assert_near(m.v[i], mu[i], 2e-6, 1 + mu_scale[i], "mu*: closed form vs generic body sum");
             for (int c = 0; c < 3; c++)
-                assert_near(l.m[i][c], lam[i][c], 2e-5, 200, "Lambda*: expanded vs generic body sum");
+                assert_near(l.m[i][c], lam[i][c], 2e-5, 200, "Lambda*: closed form vs generic body sum");
         }
     }
 }

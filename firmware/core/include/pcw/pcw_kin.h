@@ -40,8 +40,25 @@ pcw_status_t pcw_kin_wheel_jacobian(const pcw_params_t *p, size_t wheel, float p
 pcw_status_t pcw_kin_contact_point(const pcw_params_t *p, size_t wheel, float phi, float pc[2]);
 
 /* A, B, J_I, J_F at phi[4]. PCW_ERR_NONFINITE on a NaN/inf angle (*k untouched);
- * PCW_ERR_SINGULAR if A^T A is singular, impossible with validated parameters (*k zeroed). */
+ * PCW_ERR_SINGULAR if A^T A is singular, impossible with validated parameters (*k zeroed).
+ * Computes the constants of p first (pcw_kin_geom_init); the control step keeps them. */
 pcw_status_t pcw_kin_update(pcw_kin_t *k, const pcw_params_t *p, const float phi[4]);
+
+/* The constants of a (validated) parameter set the kinematics needs: computed once per set. */
+typedef struct {
+    float r, b;     /* wheel radius, caster offset */
+    float ir, ib;   /* 1 / r, 1 / b */
+    float beta[4];  /* steering-axis angles */
+    float sb[4];    /* sin beta_i */
+    float cb[4];    /* cos beta_i */
+    float ps[4][2]; /* steering axes p_S,i = h [cos beta_i, sin beta_i], B */
+} pcw_kin_geom_t;
+
+void pcw_kin_geom_init(pcw_kin_geom_t *g, const pcw_params_t *p);
+
+/* pcw_kin_update with the constants of g and without the input check: phi must be finite (the
+ * control step checks its inputs once, at its boundary). PCW_ERR_SINGULAR as pcw_kin_update. */
+pcw_status_t pcw_kin_update_geom(pcw_kin_t *k, const pcw_kin_geom_t *g, const float phi[4]);
 
 /* qa_dot = J_I xdot and sigma_dot_i = w - phi_dot_i (either output may be NULL). */
 pcw_status_t pcw_kin_joint_rates(const pcw_kin_t *k, const pcw_vec3_t *xdot, float qa_dot[8],
@@ -59,16 +76,21 @@ pcw_status_t pcw_kin_slip_residual(const pcw_kin_t *k, const float qa_dot[8], fl
  * theta is wrapped to (-pi, pi]. dt must be finite and >= 0. */
 pcw_status_t pcw_kin_odom_step(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float dt);
 
+/* The unchecked cores of the control step (inputs finite, checked once at its boundary):
+ * xdot = J_F qa_dot and, when e / slip are not NULL, the residual and its per-wheel magnitude;
+ * the odometry step of pcw_kin_odom_step (dt >= 0). */
+void pcw_kin_twist_slip(const pcw_kin_t *k, const float qa_dot[8], pcw_vec3_t *xdot, float e[8],
+                        float slip[4]);
+void pcw_kin_odom_advance(pcw_vec3_t *pose, const pcw_vec3_t *xdot, float dt);
+
 /* Wraps an angle to (-pi, pi]. */
 float pcw_kin_wrap_angle(float a);
 
 /* *s = sin x, *c = cos x with one argument reduction for both (the control step's angles):
- * x = k pi/2 + r, |r| <~ pi/4, pi/2 in three parts (Cody-Waite) so that k times the first two is
- * exact for |k| < 2^7, then sinf/cosf of r, which need no reduction of their own. For
- * |x| > 64 or a non-finite x it is sinf(x), cosf(x). Agrees with sinf/cosf to within 1 ulp
- * (tests/c/core/test_kin.c measures it). On the Cortex-M4 it saves one of the two reductions:
- * the control step's trigonometry went from about 1.6k to 1.4k instructions (the four betas
- * sit on odd multiples of pi/4, where r lands a few ulp outside newlib's no-reduction range). */
+ * x = k pi/2 + r, |r| <~ pi/4, pi/2 in three parts (Cody-Waite), then minimax polynomials of
+ * degree 7 (sin) and 8 (cos) on r. For |x| > 64 or a non-finite x it is sinf(x), cosf(x).
+ * Within 1.2e-7 (1 ulp of 1.0) of the exact values, measured over [-70, 70] in test_kin. About 35
+ * instructions on the Cortex-M4 (newlib's sinf + cosf: about 135). */
 void pcw_kin_sincos(float x, float *s, float *c);
 
 #ifdef __cplusplus
