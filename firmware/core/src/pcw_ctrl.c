@@ -16,6 +16,53 @@ pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s)
     return PCW_OK;
 }
 
+/* The fields of the parameter set the constants are computed from. Only these are compared on
+ * every step (about 4 instructions each); test_ctrl proves the list complete: for every field,
+ * a state configured before the field changed steps exactly like one configured after. */
+#define CONST_FIELDS(X)                                                                            \
+    X(r) X(b) X(h) X(beta[0]) X(beta[1]) X(beta[2]) X(beta[3]) X(m_wheel) X(m_fork) X(m_base)      \
+    X(payload_mass) X(payload_izz) X(g) X(f_o) X(mu_o) X(patch_a) X(patch_b) X(eps_roll)          \
+    X(eps_twist)
+
+static uint32_t word_of(const float *x)
+{
+    uint32_t w;
+    memcpy(&w, x, sizeof(w));
+    return w;
+}
+
+#define DIFF_FIELD(f) | (word_of(&a->f) ^ word_of(&b->f))
+
+/* bitwise equality of the fields the constants depend on */
+static bool same_const_fields(const pcw_params_t *a, const pcw_params_t *b)
+{
+    return (0u CONST_FIELDS(DIFF_FIELD)) == 0u;
+}
+
+/* p valid */
+static void make_consts(pcw_ctrl_consts_t *c, const pcw_params_t *p)
+{
+    c->src = *p;
+    pcw_kin_geom_init(&c->geom, p);
+    pcw_dyn_consts_init(&c->dyn, p, (const float(*)[2])c->geom.ps);
+    (void)pcw_ground_coeffs(p, &c->ground); /* cannot fail on a valid set */
+    c->inv_eps_roll = pcw_ground_inv_eps(p->eps_roll);
+    c->inv_eps_twist = pcw_ground_inv_eps(p->eps_twist);
+    c->valid = true;
+}
+
+pcw_status_t pcw_ctrl_configure(pcw_ctrl_state_t *s, const pcw_params_t *p)
+{
+    if (s == NULL || p == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (pcw_params_validate(p, NULL) != PCW_OK) {
+        return PCW_ERR_INVALID_PARAMS;
+    }
+    make_consts(&s->consts, p);
+    return PCW_OK;
+}
+
 pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s)
 {
     if (s == NULL) {
@@ -84,6 +131,19 @@ pcw_status_t pcw_ctrl_inverse_dynamics(const pcw_params_t *p, const pcw_kin_t *k
     return PCW_OK;
 }
 
+/* eight explicit stores: GCC turns a zeroing loop into a memset call, a byte loop in newlib-nano */
+static void zero8(float x[8])
+{
+    x[0] = 0.0f;
+    x[1] = 0.0f;
+    x[2] = 0.0f;
+    x[3] = 0.0f;
+    x[4] = 0.0f;
+    x[5] = 0.0f;
+    x[6] = 0.0f;
+    x[7] = 0.0f;
+}
+
 static bool mode_ok(const pcw_ctrl_mode_t *m)
 {
     return m->scheme == PCW_DIST_SCHEME_MTN || m->scheme == PCW_DIST_SCHEME_MIFDC ||
@@ -103,14 +163,12 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (out == NULL) {
         return PCW_ERR_ARG;
     }
-    /* only gamma is defined on error; the rest is written on success (no memset: newlib-nano's
-     * is byte by byte, and this runs every cycle) */
-    for (size_t j = 0; j < 8; j++) {
-        out->gamma[j] = 0.0f;
-    }
+    /* only gamma is defined on error; the rest is written on success */
+    zero8(out->gamma);
     if (s == NULL || p == NULL || js == NULL || ref == NULL || mode == NULL || !mode_ok(mode)) {
         return PCW_ERR_ARG;
     }
+    /* the one finiteness check of the inputs: the kernels below do not check again */
     if (!pcw_isfinite_n(js->q, 8) || !pcw_isfinite_n(js->qd, 8) || !pcw_isfinite_n(ref->x.v, 3) ||
         !pcw_isfinite_n(ref->xd.v, 3) || !pcw_isfinite_n(ref->xdd.v, 3) || !pcw_isfinite_n(&dt, 1)) {
         return PCW_ERR_NONFINITE;
@@ -118,23 +176,23 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (!(dt > 0.0f && dt <= PCW_CTRL_DT_MAX)) {
         return PCW_ERR_RANGE;
     }
+    pcw_ctrl_consts_t *c = &s->consts;
+    if (!c->valid || !same_const_fields(&c->src, p)) {
+        make_consts(c, p);
+    }
     /* 1. kinematics, estimate, slip */
     const float phi[4] = {js->q[1], js->q[3], js->q[5], js->q[7]};
     pcw_kin_t kin;
-    pcw_status_t st = pcw_kin_update(&kin, p, phi);
+    pcw_status_t st = pcw_kin_update_geom(&kin, &c->geom, phi);
     if (st != PCW_OK) {
         return st;
     }
     pcw_vec3_t xh;
-    (void)pcw_kin_twist(&kin, js->qd, &xh);
     float e[8], slip[4];
-    (void)pcw_kin_slip_residual(&kin, js->qd, e, slip);
+    pcw_kin_twist_slip(&kin, js->qd, &xh, e, slip);
     /* 2. odometry */
     pcw_vec3_t pose = s->pose;
-    st = pcw_kin_odom_step(&pose, &xh, dt);
-    if (st != PCW_OK) {
-        return st;
-    }
+    pcw_kin_odom_advance(&pose, &xh, dt);
     /* 3. world-frame errors and the clamped integral */
     float ct, sn;
     pcw_kin_sincos(pose.v[2], &sn, &ct);
@@ -159,25 +217,21 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     /* 5. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
     pcw_mat3_t lam;
     pcw_vec3_t mu, fstar, fcomp = {{0.0f, 0.0f, 0.0f}};
-    st = pcw_dyn_model(p, &kin, &xh, &lam, &mu);
-    if (st != PCW_OK) {
-        return st;
-    }
+    pcw_dyn_model_c(&c->dyn, &kin, &xh, &lam, &mu);
     pcw_mat3_mulv(&lam, &xdd_b, &fstar);
     if (mode->compensation) {
         float sd[4];
         for (size_t i = 0; i < 4; i++) {
             sd[i] = xh.v[2] - js->qd[2 * i + 1];
         }
-        st = pcw_ground_compensation(p, &kin, js->qd, sd, &fcomp);
-        if (st != PCW_OK) {
-            return st;
-        }
+        pcw_ground_compensation_c(&c->ground, c->inv_eps_roll, c->inv_eps_twist, &kin, js->qd, sd,
+                                  &fcomp);
     }
     for (size_t j = 0; j < 3; j++) {
         fstar.v[j] += mu.v[j] + fcomp.v[j];
     }
-    if (!pcw_isfinite_n(fstar.v, 3)) {
+    /* finite inputs can still overflow: F* and the pose are checked before they are used */
+    if (!pcw_isfinite_n(fstar.v, 3) || !pcw_isfinite_n(pose.v, 3)) {
         return PCW_ERR_NONFINITE;
     }
     /* 6. distribution */
@@ -205,12 +259,14 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (st != PCW_OK) {
         return st; /* d.gamma is not copied: out->gamma stays zero */
     }
+    if (!pcw_isfinite_n(d.gamma, 8)) {
+        return PCW_ERR_NONFINITE;
+    }
     /* commit */
     s->pose = pose;
     s->integral = integ;
     s->last_scaled = (d.flags & PCW_DIST_FLAG_SCALED) != 0u;
     s->steps++;
-    s->kin = kin;
 
     memcpy(out->gamma, d.gamma, sizeof(out->gamma));
     out->limited = d.limited;

@@ -42,12 +42,61 @@ pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out)
     return PCW_OK;
 }
 
+/* tanh(x) within 1.02e-7 (1.7 ulp) of the exact value, measured over [0, 10] in float32
+ * (scripts/fit_core_kernels.py; test_ground checks it): an odd polynomial of degree 11 below
+ * 0.55, above it 1 - 2e / (1 + e) with e = exp(-2|x|) = 2^(k + f), |f| <= 1/2, 2^f a polynomial
+ * of degree 6 and 2^k put into the exponent bits; 1 from 9 on (tanh(9) rounds to 1). About 30
+ * instructions on the Cortex-M4 (newlib's tanhf: about 60). NaN stays NaN. */
+static float tanh_kernel(float x)
+{
+    const float a = fabsf(x);
+    float t;
+    if (a < 0.55f) {
+        const float a2 = a * a;
+        t = a + a * a2 *
+                    (-0x1.555554p-2f +
+                     a2 * (0x1.110fecp-3f + a2 * (-0x1.b9a072p-5f + a2 * (0x1.5d23acp-6f + a2 * -0x1.b13fp-8f))));
+    } else if (a < 9.0f) {
+        const float shifter = 0x1.8p+23f;
+        const float y = a * -0x1.715476p+1f; /* -2 / ln 2: e = 2^y */
+        const float kf = (y + shifter) - shifter;
+        const float f = y - kf; /* exact (Sterbenz): |y| > 1.5 */
+        const float p2f = 1.0f + f * (0x1.62e43p-1f +
+                                      f * (0x1.ebfbep-3f +
+                                           f * (0x1.c6aedp-5f +
+                                                f * (0x1.3b29aep-7f + f * (0x1.5f47c8p-10f + f * 0x1.448d98p-13f)))));
+        uint32_t bits;
+        memcpy(&bits, &p2f, sizeof(bits));
+        bits += (uint32_t)(int32_t)kf << 23; /* times 2^k, k in [-26, -2]: stays normal */
+        float e;
+        memcpy(&e, &bits, sizeof(e));
+        t = 1.0f - (e + e) / (1.0f + e);
+    } else {
+        t = a >= 9.0f ? 1.0f : a; /* a NaN falls through to here */
+    }
+    return x < 0.0f ? -t : t;
+}
+
+/* sgn with a precomputed 1 / eps; inv_eps = 0 means eps = 0, the exact sign (0 at 0) */
+static float sgn_inv(float v, float inv_eps)
+{
+    if (inv_eps > 0.0f) {
+        return tanh_kernel(v * inv_eps);
+    }
+    return (v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f);
+}
+
 float pcw_ground_smooth_sign(float v, float eps)
 {
     if (eps > 0.0f) {
-        return tanhf(v / eps);
+        return tanh_kernel(v / eps);
     }
-    return (v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f);
+    return sgn_inv(v, 0.0f);
+}
+
+float pcw_ground_inv_eps(float eps)
+{
+    return eps > 0.0f ? 1.0f / eps : 0.0f;
 }
 
 static pcw_status_t check_rates(const float qa_dot[8], const float sigma_dot[4], float eps_roll,
@@ -89,7 +138,33 @@ pcw_status_t pcw_ground_joint_resistance(const pcw_params_t *p, const float qa_d
     return PCW_OK;
 }
 
-/* shared body of F_res and the Eq. 11 form: virtual_work selects the turning term */
+/* F_res (virtual_work) or the Eq. 11 form, unchecked: M_R, M_T of c, 1 / eps as sgn_inv */
+static void fres_core(const pcw_ground_coeffs_t *c, float inv_eps_roll, float inv_eps_twist,
+                      const pcw_kin_t *k, const float qa_dot[8], const float sigma_dot[4],
+                      bool virtual_work, pcw_vec3_t *f_res)
+{
+    float f0 = 0.0f, f1 = 0.0f, f2 = 0.0f;
+    for (size_t i = 0; i < 4; i++) {
+        const float sr = c->m_r * sgn_inv(qa_dot[2 * i], inv_eps_roll);
+        const float st_ = c->m_t * sgn_inv(sigma_dot[i], inv_eps_twist);
+        const float *jr = k->J_I.m[2 * i], *jp = k->J_I.m[2 * i + 1];
+        f0 -= sr * jr[0];
+        f1 -= sr * jr[1];
+        f2 -= sr * jr[2];
+        if (virtual_work) {
+            /* the twist sigma_i = theta - phi_i: its rate row is e3 - J_I,phi_i */
+            f0 += st_ * jp[0];
+            f1 += st_ * jp[1];
+            f2 -= st_ * (1.0f - jp[2]);
+        } else {
+            f2 -= st_;
+        }
+    }
+    f_res->v[0] = f0;
+    f_res->v[1] = f1;
+    f_res->v[2] = f2;
+}
+
 static pcw_status_t fres_impl(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],
                               const float sigma_dot[4], float eps_roll, float eps_twist,
                               bool virtual_work, pcw_vec3_t *f_res)
@@ -106,24 +181,20 @@ static pcw_status_t fres_impl(const pcw_params_t *p, const pcw_kin_t *k, const f
     if (st != PCW_OK) {
         return st;
     }
-    pcw_vec3_t f = {{0.0f, 0.0f, 0.0f}};
-    for (size_t i = 0; i < 4; i++) {
-        const float sr = c.m_r * pcw_ground_smooth_sign(qa_dot[2 * i], eps_roll);
-        const float st_ = c.m_t * pcw_ground_smooth_sign(sigma_dot[i], eps_twist);
-        for (size_t j = 0; j < 3; j++) {
-            f.v[j] -= sr * k->J_I.m[2 * i][j];
-        }
-        if (virtual_work) {
-            /* the twist sigma_i = theta - phi_i: its rate row is e3 - J_I,phi_i */
-            f.v[0] -= st_ * (0.0f - k->J_I.m[2 * i + 1][0]);
-            f.v[1] -= st_ * (0.0f - k->J_I.m[2 * i + 1][1]);
-            f.v[2] -= st_ * (1.0f - k->J_I.m[2 * i + 1][2]);
-        } else {
-            f.v[2] -= st_;
-        }
-    }
-    *f_res = f;
+    fres_core(&c, pcw_ground_inv_eps(eps_roll), pcw_ground_inv_eps(eps_twist), k, qa_dot,
+              sigma_dot, virtual_work, f_res);
     return PCW_OK;
+}
+
+void pcw_ground_compensation_c(const pcw_ground_coeffs_t *c, float inv_eps_roll,
+                               float inv_eps_twist, const pcw_kin_t *k, const float qa_dot[8],
+                               const float sigma_dot[4], pcw_vec3_t *f_comp)
+{
+    pcw_vec3_t f;
+    fres_core(c, inv_eps_roll, inv_eps_twist, k, qa_dot, sigma_dot, true, &f);
+    f_comp->v[0] = -f.v[0];
+    f_comp->v[1] = -f.v[1];
+    f_comp->v[2] = -f.v[2];
 }
 
 pcw_status_t pcw_ground_fres_eps(const pcw_params_t *p, const pcw_kin_t *k, const float qa_dot[8],

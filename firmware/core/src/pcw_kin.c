@@ -46,11 +46,16 @@ static void sincos_kernel(float r, float *s, float *c)
 
 void pcw_kin_sincos(float x, float *s, float *c)
 {
-    if (!(fabsf(x) <= 64.0f)) { /* large or not finite: libm's own reduction */
-        *s = sinf(x);
-        *c = cosf(x);
+    if (fabsf(x) <= 64.0f) {
+        pcw_kin_sincos_reduced(x, s, c);
         return;
     }
+    *s = sinf(x); /* large or not finite: libm's own reduction */
+    *c = cosf(x);
+}
+
+void pcw_kin_sincos_reduced(float x, float *s, float *c)
+{
     /* x = k pi/2 + r. pi/2 = P1 + P2 + P3 (P1 12 significant bits, P2 17, P3 11; P1 + P2 + P3 is
      * pi/2 to double precision). |k| <= 41 here, so k P1 and k P2 are exact and x - k P1 is exact
      * (Sterbenz); k = 0 gives r = x exactly. k is x 2/pi rounded to nearest by the 1.5 * 2^23

@@ -4,22 +4,6 @@
 #include <math.h>
 #include <string.h>
 
-bool pcw_isfinite_n(const float *x, size_t n)
-{
-    if (x == NULL) {
-        return false;
-    }
-    /* x * 0 is +-0 for every finite x and NaN for an infinity or a NaN, and a NaN stays NaN in
-     * the sum: one multiply-accumulate per element and one compare at the end, instead of
-     * isfinite(), which newlib turns into a __fpclassifyf call per element. Exact (no overflow:
-     * the terms are all zero or NaN). */
-    float acc = 0.0f;
-    for (size_t i = 0; i < n; i++) {
-        acc += x[i] * 0.0f;
-    }
-    return acc == 0.0f;
-}
-
 /* max of two finite floats (fmaxf is a library call on the Cortex-M4, with NaN handling the
  * callers never need: their inputs are checked finite) */
 static float maxf(float a, float b)

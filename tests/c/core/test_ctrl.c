@@ -301,6 +301,84 @@ static void test_ctrl_closed_loop_tracking(void **state)
     assert_true(r[2].th_rms < r[3].th_rms);
 }
 
+/* The constants kept in the state (pcw_ctrl_consts_t) never go stale: for every parameter, a
+ * state configured with the default set and then stepped with the set where that parameter
+ * changed gives bit for bit the outputs of a state configured with the changed set. A field
+ * missing from the compared list of pcw_ctrl.c would fail here. Also: configure rejects an
+ * invalid set, and a step without configure computes the constants itself. */
+static void step_moving(pcw_ctrl_state_t *s, const pcw_params_t *p, pcw_ctrl_out_t *o)
+{
+    const float phi[4] = {0.4f, -0.9f, 1.7f, 2.6f};
+    pcw_ctrl_joints_t js = rest_joints(phi);
+    pcw_kin_t k;
+    assert_int_equal(pcw_kin_update(&k, p, phi), PCW_OK);
+    const pcw_vec3_t x = {{0.4f, -0.3f, 0.5f}};
+    float sd[4];
+    assert_int_equal(pcw_kin_joint_rates(&k, &x, js.qd, sd), PCW_OK);
+    js.qd[1] += 0.02f; /* a little inconsistency: slip residual, twist rates off zero */
+    pcw_ctrl_ref_t ref;
+    memset(&ref, 0, sizeof(ref));
+    ref.x.v[0] = 0.01f;
+    ref.xd = x;
+    ref.xdd.v[1] = 0.2f;
+    const pcw_ctrl_mode_t mode = {PCW_DIST_SCHEME_MIFDC, true, true};
+    assert_int_equal(pcw_ctrl_step(s, p, &js, &ref, &mode, 0.002f, o), PCW_OK);
+}
+
+static void test_ctrl_constants_follow_every_parameter(void **state)
+{
+    (void)state;
+    const pcw_params_t p0 = default_params();
+    int changed = 0;
+    for (size_t i = 0; i < pcw_params_count(); i++) {
+        pcw_param_desc_t d;
+        assert_int_equal(pcw_params_describe(i, &d), PCW_OK);
+        float v0;
+        pcw_params_get(&p0, i, &v0);
+        /* a valid value other than the default: towards the middle of the range, then the ends */
+        const float cand[4] = {0.5f * (v0 + d.max), 0.5f * (v0 + d.min), 0.9f * v0 + 0.1f * d.max,
+                               1.01f * v0};
+        pcw_params_t p1 = p0;
+        bool ok = false;
+        for (int c = 0; c < 4 && !ok; c++) {
+            p1 = p0;
+            ok = cand[c] != v0 && pcw_params_set(&p1, i, cand[c]) == PCW_OK &&
+                 pcw_params_validate(&p1, NULL) == PCW_OK;
+        }
+        if (!ok)
+            continue;
+        changed++;
+        pcw_ctrl_state_t a, b;
+        pcw_ctrl_init(&a);
+        pcw_ctrl_init(&b);
+        assert_int_equal(pcw_ctrl_configure(&a, &p0), PCW_OK);
+        assert_int_equal(pcw_ctrl_configure(&b, &p1), PCW_OK);
+        pcw_ctrl_out_t oa, ob;
+        step_moving(&a, &p1, &oa);
+        step_moving(&b, &p1, &ob);
+        if (memcmp(&oa.gamma, &ob.gamma, sizeof(oa.gamma)) != 0 ||
+            memcmp(&oa.f_star, &ob.f_star, sizeof(oa.f_star)) != 0 ||
+            memcmp(&oa.pose, &ob.pose, sizeof(oa.pose)) != 0)
+            fail_msg("parameter %s: a step after the change used stale constants", d.name);
+    }
+    assert_true(changed >= (int)pcw_params_count() - 2);
+    pcw_ctrl_state_t s;
+    pcw_ctrl_init(&s);
+    pcw_params_t bad = p0;
+    bad.b = 0.15f; /* in range, but >= h / 2 */
+    assert_int_equal(pcw_ctrl_configure(&s, &bad), PCW_ERR_INVALID_PARAMS);
+    assert_false(s.consts.valid);
+    assert_int_equal(pcw_ctrl_configure(NULL, &p0), PCW_ERR_ARG);
+    pcw_ctrl_out_t o1, o2;
+    step_moving(&s, &p0, &o1); /* no configure: the step computes them */
+    assert_true(s.consts.valid);
+    pcw_ctrl_state_t t;
+    pcw_ctrl_init(&t);
+    pcw_ctrl_configure(&t, &p0);
+    step_moving(&t, &p0, &o2);
+    assert_memory_equal(o1.gamma, o2.gamma, sizeof(o1.gamma));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -311,6 +389,7 @@ int main(void)
         cmocka_unit_test(test_ctrl_rejects_invalid_inputs),
         cmocka_unit_test(test_ctrl_inverse_dynamics_is_the_model),
         cmocka_unit_test(test_ctrl_closed_loop_tracking),
+        cmocka_unit_test(test_ctrl_constants_follow_every_parameter),
     };
     return cmocka_run_group_tests_name("ctrl", tests, NULL, NULL);
 }

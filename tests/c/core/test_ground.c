@@ -22,6 +22,43 @@ static void test_ground_table_i_numbers(void **state)
     assert_near(pcw_ground_smooth_sign(0.5f, 0.5f), tanh(1.0), 1e-6, 1, "smooth sign");
 }
 
+/* The smooth sign's tanh against double-precision tanh over a dense sweep of [-12, 12] and the
+ * edges of its three ranges (0.55, 9). */
+static void test_ground_smooth_sign_matches_tanh(void **state)
+{
+    (void)state;
+    double worst = 0.0, worst_ulp = 0.0;
+    const int n = 600000;
+    const float edges[] = {0.55f, 9.0f, -0.55f, -9.0f};
+    for (int i = 0; i <= n + 4 * 64; i++) {
+        float x;
+        if (i <= n) {
+            x = -12.0f + 24.0f * (float)i / (float)n;
+        } else { /* 32 floats either side of each edge */
+            const int j = i - n - 1;
+            x = edges[j / 64];
+            for (int s = 0; s < j % 64 - 32; s++)
+                x = nextafterf(x, 100.0f);
+            for (int s = 0; s > j % 64 - 32; s--)
+                x = nextafterf(x, -100.0f);
+        }
+        const double t = tanh((double)x);
+        const double err = fabs((double)pcw_ground_smooth_sign(x, 1.0f) - t);
+        worst = fmax(worst, err);
+        const float ft = (float)fabs(t);
+        if (ft > 0.0f)
+            worst_ulp = fmax(worst_ulp, err / ((double)nextafterf(ft, INFINITY) - (double)ft));
+    }
+    print_message("smooth sign: worst abs error %.2e vs double tanh (%.2f ulp)\n", worst, worst_ulp);
+    /* 1 ulp of 1.0 in float32 (1.2e-7), as pcw_kin_sincos: measured 1.02e-7, 1.7 ulp */
+    assert_true(worst <= 1.2e-7);
+    assert_true(isnan(pcw_ground_smooth_sign(NAN, 1.0f)));
+    assert_true(pcw_ground_smooth_sign(INFINITY, 1.0f) == 1.0f);
+    assert_true(pcw_ground_smooth_sign(-INFINITY, 1.0f) == -1.0f);
+    assert_true(pcw_ground_smooth_sign(0.0f, 1.0f) == 0.0f);
+    assert_true(pcw_ground_smooth_sign(1e-30f, 1.0f) == 1e-30f); /* tanh x = x to float precision */
+}
+
 /* F_res . xdot equals the power of the joint resistances: -sum M_R sgn(rho_dot) rho_dot
  * - sum M_T sgn(sigma_dot) sigma_dot (virtual work), with any epsilons. */
 static void test_ground_fres_power_balance(void **state)
@@ -116,6 +153,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ground_table_i_numbers),
+        cmocka_unit_test(test_ground_smooth_sign_matches_tanh),
         cmocka_unit_test(test_ground_fres_power_balance),
         cmocka_unit_test(test_ground_eq11_loses_lateral_force),
         cmocka_unit_test(test_ground_rejects_invalid),

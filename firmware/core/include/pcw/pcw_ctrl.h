@@ -25,6 +25,7 @@
 
 #include "pcw/pcw_dist.h"
 #include "pcw/pcw_dyn.h"
+#include "pcw/pcw_ground.h"
 #include "pcw/pcw_kin.h"
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_types.h"
@@ -58,12 +59,27 @@ typedef struct {
     pcw_vec3_t xdd; /* desired world acceleration */
 } pcw_ctrl_ref_t;
 
+/* The constants of the parameter set the step needs (trigonometry of the layout, mass moments,
+ * resistance coefficients, 1 / eps), kept in the state. They are computed by
+ * pcw_ctrl_configure() when a set is loaded or changed, and a step whose set differs from the
+ * copy they were made from in a field they depend on (19 fields compared bitwise, about 80
+ * instructions on the M4) computes them again first, so a changed set never runs with stale
+ * constants. */
+typedef struct {
+    pcw_params_t src; /* the set they were computed from */
+    bool valid;
+    pcw_kin_geom_t geom;
+    pcw_dyn_consts_t dyn;
+    pcw_ground_coeffs_t ground;
+    float inv_eps_roll, inv_eps_twist;
+} pcw_ctrl_consts_t;
+
 typedef struct {
     pcw_vec3_t pose;     /* odometry pose, world */
     pcw_vec3_t integral; /* integral of the world position error, clamped */
     bool last_scaled;    /* previous step's output was scaled (freezes the integral) */
     uint32_t steps;      /* steps since init */
-    pcw_kin_t kin;       /* kinematics of the last step (telemetry / diagnostics) */
+    pcw_ctrl_consts_t consts;
 } pcw_ctrl_state_t;
 
 typedef struct {
@@ -82,15 +98,22 @@ typedef struct {
     uint8_t slip_mask;        /* bit i = wheel i above slip_threshold */
 } pcw_ctrl_out_t;
 
-/* Zero pose, zero integral. */
+/* Zero pose, zero integral, no constants yet (the first step computes them). */
 pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s);
+/* Computes the constants of p for the steps that follow (call it on load and on SET, so that no
+ * control step pays for them). PCW_ERR_INVALID_PARAMS if p fails pcw_params_validate() (the
+ * state is then unchanged). */
+pcw_status_t pcw_ctrl_configure(pcw_ctrl_state_t *s, const pcw_params_t *p);
 pcw_status_t pcw_ctrl_reset_odometry(pcw_ctrl_state_t *s);
 pcw_status_t pcw_ctrl_set_pose(pcw_ctrl_state_t *s, const pcw_vec3_t *pose);
 pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s);
 
 /* One step. p must have passed pcw_params_validate() (re-checking costs more than the step;
- * a NULL or non-finite input is still rejected). dt in (0, PCW_CTRL_DT_MAX]. On error the
- * state is unchanged and out->gamma is zero (the rest of *out unspecified). */
+ * a NULL or non-finite input is still rejected). dt in (0, PCW_CTRL_DT_MAX]. Every input is
+ * checked for finiteness once, here, and the kernels below run unchecked; the outputs (F*, the
+ * pose, the torques) are checked before they are committed, since finite inputs can still
+ * overflow. On error the state is unchanged (except s->consts, recomputed for a changed p) and
+ * out->gamma is zero (the rest of *out unspecified). */
 pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw_ctrl_joints_t *js,
                            const pcw_ctrl_ref_t *ref, const pcw_ctrl_mode_t *mode, float dt,
                            pcw_ctrl_out_t *out);

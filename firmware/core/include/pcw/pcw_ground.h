@@ -35,8 +35,12 @@ pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out);
 /* Patch radius p = [2D + (a^2/b) ln((b + D)/a) + (b^2/a) ln((a + D)/b)] / 12, D = sqrt(a^2+b^2). */
 pcw_status_t pcw_ground_patch_radius(float a, float b, float *p);
 
-/* tanh(v / eps) for eps > 0, the exact sign (0 at 0) for eps == 0. */
+/* tanh(v / eps) for eps > 0 (a tanh kernel within 1.02e-7 of the exact value), the exact sign
+ * (0 at 0) for eps == 0. */
 float pcw_ground_smooth_sign(float v, float eps);
+
+/* 1 / eps for eps > 0, 0 for eps == 0 (the exact sign), as pcw_ground_compensation_c takes it. */
+float pcw_ground_inv_eps(float eps);
 
 /* Per-joint resistance torques opposing the motion, qa order: tau_res[2i] = -M_R sgn(rho_dot_i),
  * tau_res[2i+1] = -M_T sgn(sigma_dot_i) (the turning resistance acts on the passive twist). */
@@ -63,6 +67,13 @@ pcw_status_t pcw_ground_fres_eq11(const pcw_params_t *p, const pcw_kin_t *k, con
 pcw_status_t pcw_ground_compensation(const pcw_params_t *p, const pcw_kin_t *k,
                                      const float qa_dot[8], const float sigma_dot[4],
                                      pcw_vec3_t *f_comp);
+
+/* F_comp = -F_res with the coefficients c of the parameter set (pcw_ground_coeffs, computed once
+ * per set) and the smooth signs' 1 / eps (pcw_ground_inv_eps), without the input checks: the
+ * rates must be finite (the control step checks its inputs once). */
+void pcw_ground_compensation_c(const pcw_ground_coeffs_t *c, float inv_eps_roll,
+                               float inv_eps_twist, const pcw_kin_t *k, const float qa_dot[8],
+                               const float sigma_dot[4], pcw_vec3_t *f_comp);
 
 #ifdef __cplusplus
 }

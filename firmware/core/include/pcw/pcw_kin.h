@@ -92,6 +92,8 @@ float pcw_kin_wrap_angle(float a);
  * Within 1.2e-7 (1 ulp of 1.0) of the exact values, measured over [-70, 70] in test_kin. About 35
  * instructions on the Cortex-M4 (newlib's sinf + cosf: about 135). */
 void pcw_kin_sincos(float x, float *s, float *c);
+/* The same for |x| <= 64 only (unchecked: the control step's own angles, whose range it knows). */
+void pcw_kin_sincos_reduced(float x, float *s, float *c);
 
 #ifdef __cplusplus
 }

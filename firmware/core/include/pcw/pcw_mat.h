@@ -24,8 +24,22 @@ extern "C" {
 /* Relative determinant tolerance of pcw_mat3_inv (Hadamard-normalised determinant). */
 #define PCW_MAT_INV_RTOL 1.0e-6f
 
-/* true when every element is finite. */
-bool pcw_isfinite_n(const float *x, size_t n);
+/* true when every element is finite (false for NULL). x * 0 is +-0 for every finite x and NaN
+ * for an infinity or a NaN, and a NaN stays NaN in the sum: one multiply-add per element and one
+ * compare at the end, instead of isfinite(), which newlib turns into a __fpclassifyf call per
+ * element. Exact (no overflow: the terms are all zero or NaN). Inline, so that a check of a
+ * fixed-size array unrolls: about 3 instructions per element on the Cortex-M4. */
+static inline bool pcw_isfinite_n(const float *x, size_t n)
+{
+    if (x == NULL) {
+        return false;
+    }
+    float acc = 0.0f;
+    for (size_t i = 0; i < n; i++) {
+        acc += x[i] * 0.0f;
+    }
+    return acc == 0.0f;
+}
 
 void pcw_mat3_identity(pcw_mat3_t *out);
 void pcw_mat3_transpose(const pcw_mat3_t *a, pcw_mat3_t *out);
