@@ -8,8 +8,10 @@
 #                   (Cortex-M4F, semihosting): the core on MATH.md values, identities and the numpy
 #                   golden vectors, and the application through a planned move
 # make bench-m4     instructions per pcw_ctrl_step and per pcw_app_step in QEMU (-icount shift=0),
-#                   cycle estimate from the instruction mix -> out/bench.json
-# make profile-m4   flat instruction profile of the control step from QEMU's trace
+#                   cycle estimate from the instruction mix, image size; the core at -O2 and -O3
+#                   -> out/bench.json
+# make profile-m4   instructions per function (inclusive, exclusive) of one control step, from
+#                   QEMU's trace (PROFILE_SCENARIOS=1 nominal, 2 limited, 4 MTN)
 
 STM_DIR    := firmware/ports/stm32f405
 STM_OUT    := $(BUILD)/stm32f405
@@ -25,8 +27,14 @@ STM_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 STM_CFG    ?=
 # -fno-tree-switch-conversion: GCC would turn a switch of calls into a table of function pointers
 # (an indirect call), which the stack analysis cannot bound; a jump table keeps every edge direct.
-STM_CFLAGS := $(CWARN) $(STM_ARCH) -O2 -g -ffunction-sections -fdata-sections -fno-common \
+STM_CFLAGS := $(CWARN) $(STM_ARCH) -g -ffunction-sections -fdata-sections -fno-common \
               -fno-tree-switch-conversion -fstack-usage -fcallgraph-info=su $(STM_CFG)
+# Optimisation: the application, ports and protocol code at -O2; the control core (the per-cycle
+# math) at STM_CORE_OPT. `make bench` builds the core at both -O2 and -O3 and prints the control
+# step's instructions and the image size of each: the evidence for the choice
+# (firmware/core/README.md, "Cost").
+STM_OPT      := -O2
+STM_CORE_OPT ?= -O3
 STM_INC    := -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/port -Ifirmware/core/include \
               -Ifirmware/app/include -Iprotocol/c -I$(BUILD)/gen
 STM_LDFLAGS := $(STM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections \
@@ -61,17 +69,22 @@ STM_FLAGS_FILE := $(STM_OUT)/cflags.txt
 .PHONY: stm-flags-check
 stm-flags-check:
 	@mkdir -p $(STM_OUT)
-	@echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' | cmp -s - $(STM_FLAGS_FILE) || \
-	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' > $(STM_FLAGS_FILE)
+	@echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC) opt $(STM_OPT) core $(STM_CORE_OPT)' | cmp -s - $(STM_FLAGS_FILE) || \
+	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC) opt $(STM_OPT) core $(STM_CORE_OPT)' > $(STM_FLAGS_FILE)
 $(STM_FLAGS_FILE): stm-flags-check
 
 $(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h
 	@mkdir -p $(@D)
-	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
+	$(STM_CC) $(STM_CFLAGS) $(STM_OPT) $(STM_INC) -MMD -MP -c $< -o $@
+
+# the control core at its own level (the more specific pattern wins)
+$(STM_OUT)/obj/firmware/core/src/%.o: firmware/core/src/%.c $(STM_FLAGS_FILE)
+	@mkdir -p $(@D)
+	$(STM_CC) $(STM_CFLAGS) $(STM_CORE_OPT) $(STM_INC) -MMD -MP -c $< -o $@
 
 $(STM_OUT)/obj/gen/%.o: $(BUILD)/gen/%.c $(BUILD)/gen/pcw_can.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
+	$(STM_CC) $(STM_CFLAGS) $(STM_OPT) $(STM_INC) -MMD -MP -c $< -o $@
 
 -include $(STM_OBJ:.o=.d)
 
@@ -140,26 +153,53 @@ $(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 
 .PHONY: bench-m4 test-target test-target-host test-target-qemu
 BENCH_STEPS += bench-m4
-bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_app_m4.elf
+# The core at the other optimisation level too (objects, bench images and a board image with it),
+# so that bench-m4 prints both: instructions, the cycle estimate and the image size.
+STM_ALT_OPT      := $(if $(filter -O3,$(STM_CORE_OPT)),-O2,-O3)
+TGT_ALT_OUT      := $(TGT_OUT)/core$(STM_ALT_OPT)
+STM_ALT_CORE_OBJ := $(patsubst firmware/core/src/%.c,$(TGT_ALT_OUT)/%.o,$(STM_CORE_SRC))
+$(TGT_ALT_OUT)/%.o: firmware/core/src/%.c $(STM_FLAGS_FILE)
+	@mkdir -p $(@D)
+	$(STM_CC) $(STM_CFLAGS) $(STM_ALT_OPT) $(STM_INC) -MMD -MP -c $< -o $@
+-include $(wildcard $(TGT_ALT_OUT)/*.d)
+$(TGT_OUT)/bench_m4_alt.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_ALT_CORE_OBJ)
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+$(TGT_OUT)/bench_m4_prof_alt.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_ALT_CORE_OBJ)
+	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
+$(STM_OUT)/pcw_fw_core_alt.elf: $(filter-out $(STM_CORE_OBJ),$(STM_OBJ)) $(STM_ALT_CORE_OBJ) $(STM_DIR)/stm32f405.ld
+	$(STM_CC) $(STM_LDFLAGS) -Wl,-Map=$(@:.elf=.map) -o $@ $(filter %.o,$^) $(STM_LIBS)
+TGT_PROF := python3 $(TGT_DIR)/profile_m4.py --nm $(STM_NM)
+
+bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_app_m4.elf \
+          $(TGT_OUT)/bench_m4_alt.elf $(TGT_OUT)/bench_m4_prof_alt.elf firmware $(STM_OUT)/pcw_fw_core_alt.elf
 	@mkdir -p $(OUT)
 	@$(QEMU_RUN) $< > $(TGT_OUT)/bench_m4.txt 2>&1 && rc=0 || rc=$$?; cat $(TGT_OUT)/bench_m4.txt; \
 	  if [ $$rc -ne 0 ]; then echo "FAIL: bench_m4 exited with $$rc"; exit 1; fi
 	@$(QEMU_RUN) $(TGT_OUT)/test_app_m4.elf > $(TGT_OUT)/test_app_m4.txt 2>&1 && rc=0 || rc=$$?; \
 	  grep '^BENCH\|^app:' $(TGT_OUT)/test_app_m4.txt; grep '^BENCH' $(TGT_OUT)/test_app_m4.txt >> $(TGT_OUT)/bench_m4.txt; \
 	  if [ $$rc -ne 0 ]; then echo "FAIL: test_app_m4 exited with $$rc"; exit 1; fi
-	@python3 $(TGT_DIR)/profile_m4.py --json $(TGT_OUT)/profile_m4.json \
+	@$(TGT_PROF) --json $(TGT_OUT)/profile_m4.json \
 	  $(filter-out -kernel,$(QEMU_RUN)) -- $(TGT_OUT)/bench_m4_prof.elf 30 > $(TGT_OUT)/profile_m4.txt
 	@tail -2 $(TGT_OUT)/profile_m4.txt
-	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(TGT_OUT)/profile_m4.json $(OUT)/bench.json
+	@$(QEMU_RUN) $(TGT_OUT)/bench_m4_alt.elf > $(TGT_OUT)/bench_m4_alt.txt 2>&1 || \
+	  { cat $(TGT_OUT)/bench_m4_alt.txt; echo "FAIL: bench_m4 with the core at $(STM_ALT_OPT)"; exit 1; }
+	@$(TGT_PROF) --json $(TGT_OUT)/profile_m4_alt.json \
+	  $(filter-out -kernel,$(QEMU_RUN)) -- $(TGT_OUT)/bench_m4_prof_alt.elf 30 > $(TGT_OUT)/profile_m4_alt.txt
+	@python3 $(TGT_DIR)/bench_merge.py $(TGT_OUT)/bench_m4.txt $(TGT_OUT)/profile_m4.json $(OUT)/bench.json \
+	  --core-opt=$(STM_CORE_OPT) --elf $(STM_ELF) --alt-opt=$(STM_ALT_OPT) \
+	  --alt-bench $(TGT_OUT)/bench_m4_alt.txt --alt-profile $(TGT_OUT)/profile_m4_alt.json \
+	  --alt-elf $(STM_OUT)/pcw_fw_core_alt.elf --size $(STM_SIZE)
 
-# Flat profile of the benchmark from QEMU's trace (also used by bench-m4 for the cycle estimate).
-# make profile-m4 PROFILE_SCENARIOS=2 profiles only the limited scenario (1 nominal, 4 MTN).
+# Per-function profile of the control step from QEMU's trace: instructions inclusive and
+# exclusive per call of pcw_ctrl_step, and of its heaviest call (also used by bench-m4 for the
+# cycle estimate). make profile-m4 profiles the nominal scenario; PROFILE_SCENARIOS=2 the limited
+# one (4: MTN, 7: all three).
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
 $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
-PROFILE_SCENARIOS ?= 7
+PROFILE_SCENARIOS ?= 1
 $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u \
 	  -c $< -o $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o
@@ -167,7 +207,7 @@ $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_
 	  $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)
 .PHONY: profile-m4
 profile-m4: $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf
-	@python3 $(TGT_DIR)/profile_m4.py $(filter-out -kernel,$(QEMU_RUN)) -- $< 30 | tee $(TGT_OUT)/profile_m4_s$(PROFILE_SCENARIOS).txt
+	@$(TGT_PROF) --worst $(filter-out -kernel,$(QEMU_RUN)) -- $< 40 | tee $(TGT_OUT)/profile_m4_s$(PROFILE_SCENARIOS).txt
 
 # ---- make test-target ---------------------------------------------------------------------------
 TEST_STEPS += test-target

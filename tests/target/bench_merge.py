@@ -1,31 +1,38 @@
 #!/usr/bin/env python3
 """Merge the Cortex-M4 benchmark (lines "BENCH <key> <value>" from bench_m4 in QEMU) into
-out/bench.json, keeping every other key. Adds m4_step_instructions: the worst single pcw_ctrl_step
-with MIFDC and limits on, over a nominal run and a run whose error ramps through every regime of the
-limits (a control loop is budgeted by its worst step); m4_step_instructions_nominal is the mean of
-the nominal run (limits on, not binding) and the estimated time at
-168 MHz under the stated assumption.
+out/bench.json, keeping every other key, and print the summary `make bench` shows.
 
-usage: bench_merge.py BENCH_OUTPUT.txt PROFILE.json out/bench.json
+Keys: m4_step_instructions (the worst single pcw_ctrl_step with MIFDC and limits on, over a
+nominal run and a run whose error ramps through every regime of the limits: a control loop is
+budgeted by its worst step), m4_step_instructions_nominal (the mean of the nominal run, limits on
+and not binding), their estimated time at 168 MHz, the image size and the core's share of it; and
+the same for the core built at the other optimisation level (m4_core_opt_compare), the evidence
+for the level the firmware uses.
+
+usage: bench_merge.py BENCH.txt PROFILE.json out/bench.json --core-opt=-O2 --elf FW.elf
+         [--alt-opt=-O3 --alt-bench B.txt --alt-profile P.json --alt-elf FW2.elf] [--size SIZE]
 """
+import argparse
 import json
 import os
+import re
+import subprocess
 import sys
 
 # Conversion to time: QEMU counts instructions, not cycles. The cycles per instruction come from
-# profile_m4.py: the executed instruction mix priced with the Cortex-M4 TRM timings, as a range from
-# zero wait states ("low") to flash at 5 wait states with every taken branch missing the ART
-# accelerator ("high"). An estimate, not a measurement on hardware.
+# profile_m4.py: the control step's executed instruction mix priced with the Cortex-M4 TRM timings,
+# as a range from zero wait states ("low") to flash at 5 wait states with every taken branch
+# missing the ART accelerator ("high"). An estimate, not a measurement on hardware: the board's
+# DWT cycle counter (make bench-board) is the real figure once hardware exists.
 F_CPU_HZ = 168e6
-TARGET = 20000
+TARGET_NOMINAL = 5000  # issue 12
+TARGET_WORST = 8000
+CORE_OBJ_RE = re.compile(r"/(firmware/core/src|core-O[0-3s])/[^/]+\.o$|/core-O[0-3s]/")
 
 
-def main(argv):
-    if len(argv) != 4:
-        sys.stderr.write(__doc__)
-        return 2
+def read_bench(path):
     vals = {}
-    with open(argv[1], encoding="utf-8") as f:
+    with open(path, encoding="utf-8") as f:
         for line in f:
             parts = line.split()
             if len(parts) == 3 and parts[0] == "BENCH":
@@ -33,24 +40,97 @@ def main(argv):
     need = ("mifdc_nominal_mean", "mifdc_nominal_max", "mifdc_limited_max", "mtn_nominal_mean")
     missing = [k for k in need if k not in vals]
     if missing:
-        print(f"bench_merge: missing {missing} in {argv[1]}")
-        return 1
+        raise SystemExit(f"bench_merge: missing {missing} in {path}")
+    return vals
+
+
+def image_text(size_tool, elf):
+    out = subprocess.run([size_tool, elf], capture_output=True, text=True, check=True).stdout
+    return int(out.splitlines()[1].split()[0])
+
+
+def core_text(map_path):
+    """Bytes of code the core's objects put into the image (the linker map's memory map part)."""
+    total, in_map, pending = 0, False, None
+    with open(map_path, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            if line.startswith("Linker script and memory map"):
+                in_map = True
+                continue
+            if not in_map:
+                continue
+            m = re.match(r"^ (\.text\S*)(?:\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S+))?\s*$", line)
+            if m and m.group(2) is None:
+                pending = m.group(1)
+                continue
+            if m:
+                size, obj = int(m.group(3), 16), m.group(4)
+            elif pending:
+                m2 = re.match(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S+)\s*$", line)
+                pending = None
+                if not m2:
+                    continue
+                size, obj = int(m2.group(2), 16), m2.group(3)
+            else:
+                continue
+            if CORE_OBJ_RE.search(obj):
+                total += size
+    return total
+
+
+def summary(vals, prof, elf, size_tool):
     step = int(round(max(vals["mifdc_nominal_max"], vals["mifdc_limited_max"])))
     nominal = int(round(vals["mifdc_nominal_mean"]))
-    data = {}
-    with open(argv[2], encoding="utf-8") as f:
+    cpi = (prof["cpi_low"], prof["cpi_high"])
+    out = {
+        "step_instructions_worst": step,
+        "step_instructions_nominal": nominal,
+        "step_instructions_mtn_nominal": int(round(vals["mtn_nominal_mean"])),
+        "cycles_per_instruction_est": list(cpi),
+        "step_us_at_168mhz_est_nominal": [round(nominal * c / F_CPU_HZ * 1e6, 1) for c in cpi],
+        "step_us_at_168mhz_est_worst": [round(step * c / F_CPU_HZ * 1e6, 1) for c in cpi],
+        "image_text_bytes": image_text(size_tool, elf),
+    }
+    map_path = os.path.splitext(elf)[0] + ".map"
+    if os.path.exists(map_path):
+        out["core_text_bytes"] = core_text(map_path)
+    if "app_step_max" in vals:
+        out["app_step_instructions_max"] = int(vals["app_step_max"])
+    return out
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("bench")
+    ap.add_argument("profile")
+    ap.add_argument("out")
+    ap.add_argument("--core-opt", required=True, help="optimisation level of the core, e.g. -O2")
+    ap.add_argument("--elf", required=True, help="the firmware image built with it")
+    ap.add_argument("--alt-opt", help="the other level the benchmark was also run with")
+    ap.add_argument("--alt-bench", help="its BENCH lines")
+    ap.add_argument("--alt-profile", help="its profile (cycle estimate)")
+    ap.add_argument("--alt-elf", help="the firmware image with the core at that level")
+    ap.add_argument("--size", default="arm-none-eabi-size")
+    a = ap.parse_args(argv[1:])
+    vals = read_bench(a.bench)
+    with open(a.profile, encoding="utf-8") as f:
         prof = json.load(f)
-    out_path = argv[3]
-    if os.path.exists(out_path):
-        with open(out_path, encoding="utf-8") as f:
+    opt, elf = a.core_opt, a.elf
+    main_sum = summary(vals, prof, elf, a.size)
+    data = {}
+    if os.path.exists(a.out):
+        with open(a.out, encoding="utf-8") as f:
             data = json.load(f)
-    cpi_lo, cpi_hi = prof["cpi_low"], prof["cpi_high"]
-    us_lo = step * cpi_lo / F_CPU_HZ * 1e6
-    us_hi = step * cpi_hi / F_CPU_HZ * 1e6
+    step, nominal = main_sum["step_instructions_worst"], main_sum["step_instructions_nominal"]
+    cpi_lo, cpi_hi = main_sum["cycles_per_instruction_est"]
     data["m4_step_instructions"] = step
     data["m4_step_instructions_nominal"] = nominal
     data["m4_step_instructions_detail"] = {k: int(v) if float(v).is_integer() else v
                                            for k, v in sorted(vals.items())}
+    data["m4_core_opt"] = opt
+    data["m4_image_text_bytes"] = main_sum["image_text_bytes"]
+    if "core_text_bytes" in main_sum:
+        data["m4_core_text_bytes"] = main_sum["core_text_bytes"]
     if "app_step_max" in vals:
         # The whole pcw_app_step() of the firmware (frames in, control, planner, frames out).
         data["m4_app_step_instructions_max"] = int(vals["app_step_max"])
@@ -58,25 +138,43 @@ def main(argv):
         data["m4_app_step_us_at_168mhz_est_max"] = [
             round(vals["app_step_max"] * c / F_CPU_HZ * 1e6, 1) for c in (cpi_lo, cpi_hi)]
     data["m4_cycles_per_instruction_est"] = [cpi_lo, cpi_hi]
-    data["m4_step_us_at_168mhz_est"] = [round(us_lo, 1), round(us_hi, 1)]
+    data["m4_step_us_at_168mhz_est"] = main_sum["step_us_at_168mhz_est_worst"]
+    data["m4_step_us_at_168mhz_est_nominal"] = main_sum["step_us_at_168mhz_est_nominal"]
     data["m4_step_time_assumption"] = (
         "QEMU -icount shift=0 instruction count (not cycles); time = instructions x cycles per "
-        "instruction / 168 MHz, the CPI range from the executed instruction mix priced with the "
-        "Cortex-M4 TRM timings: zero wait states .. flash 5 WS with every taken branch missing "
-        "the ART accelerator; not measured on hardware")
-    os.makedirs(os.path.dirname(out_path) or ".", exist_ok=True)
-    with open(out_path, "w", encoding="utf-8") as f:
+        "instruction / 168 MHz, the CPI range from the control step's executed instruction mix "
+        "priced with the Cortex-M4 TRM timings: zero wait states .. flash 5 WS with every taken "
+        "branch missing the ART accelerator; not measured on hardware (the board's DWT cycle "
+        "counter, make bench-board, is the real figure)")
+    compare = {opt: main_sum}
+    if a.alt_opt:
+        with open(a.alt_profile, encoding="utf-8") as f:
+            aprof = json.load(f)
+        compare[a.alt_opt] = summary(read_bench(a.alt_bench), aprof, a.alt_elf, a.size)
+    data["m4_core_opt_compare"] = compare
+    os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
+    with open(a.out, "w", encoding="utf-8") as f:
         json.dump(data, f, indent=2, sort_keys=True)
         f.write("\n")
     if "app_step_max" in vals:
-        a = vals["app_step_max"]
-        print(f"m4_app_step_instructions_max = {int(a)} (planner running), est. "
-              f"{a * cpi_lo / F_CPU_HZ * 1e6:.0f}..{a * cpi_hi / F_CPU_HZ * 1e6:.0f} us")
-    verdict = "within" if step <= TARGET else "ABOVE"
-    print(f"m4_step_instructions = {step} worst case, {nominal} nominal "
-          f"({verdict} the {TARGET} target), "
-          f"est. {us_lo:.0f}..{us_hi:.0f} us at 168 MHz ({cpi_lo:.2f}..{cpi_hi:.2f} cycles per "
-          f"instruction), {100 * us_hi / 2000:.1f} % of the 2 ms cycle at most")
+        s = vals["app_step_max"]
+        print(f"m4_app_step_instructions_max = {int(s)} (planner running), est. "
+              f"{s * cpi_lo / F_CPU_HZ * 1e6:.0f}..{s * cpi_hi / F_CPU_HZ * 1e6:.0f} us")
+    ok_n = "within" if nominal <= TARGET_NOMINAL else "ABOVE"
+    ok_w = "within" if step <= TARGET_WORST else "ABOVE"
+    lo_n, hi_n = main_sum["step_us_at_168mhz_est_nominal"]
+    lo_w, hi_w = main_sum["step_us_at_168mhz_est_worst"]
+    print(f"m4_step_instructions = {nominal} nominal ({ok_n} {TARGET_NOMINAL}), {step} worst case "
+          f"({ok_w} {TARGET_WORST}); est. {lo_n:.0f}..{hi_n:.0f} us nominal, {lo_w:.0f}..{hi_w:.0f} us "
+          f"worst at 168 MHz ({cpi_lo:.2f}..{cpi_hi:.2f} cycles per instruction), "
+          f"{100 * hi_w / 2000:.1f} % of the 2 ms cycle at most")
+    print("core optimisation  step nominal  step worst  MTN nominal  CPI est.    image text  core text")
+    for o, sm in sorted(compare.items()):
+        mark = " (used)" if o == opt else ""
+        c0, c1 = sm["cycles_per_instruction_est"]
+        print(f"{o + mark:<18} {sm['step_instructions_nominal']:>12} {sm['step_instructions_worst']:>11} "
+              f"{sm['step_instructions_mtn_nominal']:>12}  {c0:.2f}..{c1:.2f}  {sm['image_text_bytes']:>10} "
+              f"{sm.get('core_text_bytes', 0):>10}")
     return 0
 
 
