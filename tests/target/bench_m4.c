@@ -76,7 +76,8 @@ static int run(const char *name, const pcw_params_t *p, pcw_dist_scheme_t scheme
                float pos_err_max, bench_result_t *r)
 {
     pcw_ctrl_state_t s;
-    if (pcw_ctrl_init(&s) != PCW_OK) {
+    /* the constants of the set are computed at load, as the application does (pcw_ctrl.h) */
+    if (pcw_ctrl_init(&s) != PCW_OK || pcw_ctrl_configure(&s, p) != PCW_OK) {
         return 1;
     }
     /* Wheels steered to 20, -10, 35, 5 degrees, the base moving at 0.5 m/s in x and turning. */

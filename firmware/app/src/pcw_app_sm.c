@@ -107,6 +107,7 @@ void pcw_app_sm_init(pcw_app_sm_t *sm, const pcw_app_cfg_t *cfg, const pcw_param
     sm->state = PCW_APP_STATE_BOOT;
     sm->fault = PCW_APP_FAULT_NONE;
     (void)pcw_ctrl_init(&sm->ctrl);
+    (void)pcw_ctrl_configure(&sm->ctrl, &sm->params); /* the set's constants, once (pcw_ctrl.h) */
     sm->mode.scheme = PCW_DIST_SCHEME_MIFDC;
     sm->mode.compensation = true;
     sm->mode.torque_limits = true;
@@ -438,9 +439,15 @@ pcw_app_reject_t pcw_app_sm_apply(pcw_app_sm_t *sm, const pcw_app_event_t *ev, u
         return apply_command(sm, ev, now_us);
     case PCW_APP_EV_GOAL:
         return apply_goal(sm, ev);
-    case PCW_APP_EV_PARAM:
-        return pcw_app_param_request(sm, ev->u.param.op, ev->u.param.field, ev->u.param.index,
-                                     ev->u.param.value);
+    case PCW_APP_EV_PARAM: {
+        const pcw_app_reject_t rej = pcw_app_param_request(sm, ev->u.param.op, ev->u.param.field,
+                                                           ev->u.param.index, ev->u.param.value);
+        if (ev->u.param.op == (uint8_t)PCW_APP_PARAM_OP_SET && rej == PCW_APP_REJ_NONE) {
+            /* the new set's constants now, not in the next control step (pcw_ctrl.h) */
+            (void)pcw_ctrl_configure(&sm->ctrl, &sm->params);
+        }
+        return rej;
+    }
     case PCW_APP_EV_SIMTICK:
         /* The glue runs the tick; a SimTick outside lockstep is refused. */
         return sm->cfg.lockstep ? PCW_APP_REJ_NONE : PCW_APP_REJ_NOT_ALLOWED;
