@@ -10,6 +10,9 @@
 # make bench-m4     instructions per pcw_ctrl_step and per pcw_app_step in QEMU (-icount shift=0),
 #                   cycle estimate from the instruction mix, image size; the core at -O2 and -O3
 #                   -> out/bench.json
+# make bench-board  the board's bench image (pcw_bench.bin): pcw_ctrl_step in DWT cycles, reported
+#                   over CAN (CtrlDiag page STEP_CYCLES); built and checked here, flashed with
+#                   make flash-bench
 # make profile-m4   instructions per function (inclusive, exclusive) of one control step, from
 #                   QEMU's trace (PROFILE_SCENARIOS=1 nominal, 2 limited, 4 MTN)
 
@@ -91,6 +94,18 @@ $(STM_OUT)/obj/gen/%.o: $(BUILD)/gen/%.c $(BUILD)/gen/pcw_can.h $(STM_FLAGS_FILE
 
 firmware-objs: $(STM_OBJ)
 
+# The checks every board image passes: no heap symbol, the vector table and memory map
+# (check_image.py), the worst-case stack against the budget (stack_report.py).
+# $(call stm_image_checks,ELF,OBJECTS,STACK_REPORT)
+define stm_image_checks
+@heap=$$($(STM_NM) $(1) | awk '{print $$NF}' | grep -xE '$(STM_HEAP_RE)' || true); \
+	  if [ -n "$$heap" ]; then echo "FAIL: heap symbols linked into $(1): $$heap"; exit 1; fi; \
+	  echo "heap check: no allocator symbol linked"
+	@python3 $(STM_DIR)/tools/check_image.py --objdump $(STM_OBJDUMP) $(1)
+	@python3 $(STM_DIR)/tools/stack_report.py --elf $(1) --objdump $(STM_OBJDUMP) \
+	  --budget $(STM_STACK_BUDGET) --out $(3) $(2:.o=.ci)
+endef
+
 ifneq ($(STM_HAVE_APP),)
 $(STM_ELF): $(STM_OBJ) $(STM_DIR)/stm32f405.ld
 	$(STM_CC) $(STM_LDFLAGS) -Wl,-Map=$(STM_OUT)/pcw_fw.map -o $@ $(STM_OBJ) $(STM_LIBS)
@@ -103,12 +118,7 @@ $(STM_OUT)/pcw_fw.hex: $(STM_ELF)
 firmware: $(STM_ELF) $(STM_OUT)/pcw_fw.bin $(STM_OUT)/pcw_fw.hex
 	@$(STM_SIZE) -A -x $(STM_ELF) | grep -E '^(section|\.isr_vector|\.text|\.ARM|\.data|\.bss|\.stack|\.ccm_bss)' > $(STM_OUT)/size.txt
 	@$(STM_SIZE) $(STM_ELF) | tee -a $(STM_OUT)/size.txt
-	@heap=$$($(STM_NM) $(STM_ELF) | awk '{print $$NF}' | grep -xE '$(STM_HEAP_RE)' || true); \
-	  if [ -n "$$heap" ]; then echo "FAIL: heap symbols linked into $(STM_ELF): $$heap"; exit 1; fi; \
-	  echo "heap check: no allocator symbol linked"
-	@python3 $(STM_DIR)/tools/check_image.py --objdump $(STM_OBJDUMP) $(STM_ELF)
-	@python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
-	  --budget $(STM_STACK_BUDGET) --out $(STM_OUT)/stack.txt $(STM_OBJ:.o=.ci)
+	$(call stm_image_checks,$(STM_ELF),$(STM_OBJ),$(STM_OUT)/stack.txt)
 else
 firmware: firmware-objs
 	@echo "firmware: firmware/app/include/pcw/pcw_app.h not there yet: objects built, elf not linked"
@@ -149,7 +159,8 @@ $(TGT_OUT)/obj/%.o: $(TGT_DIR)/%.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -MMD -MP -c $< -o $@
 -include $(wildcard $(TGT_OUT)/obj/*.d)
 
-$(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
+$(TGT_OUT)/bench_m4.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_CORE_OBJ) \
+                         $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 
 .PHONY: bench-m4 test-target test-target-host test-target-qemu
@@ -163,9 +174,10 @@ $(TGT_ALT_OUT)/%.o: firmware/core/src/%.c $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_ALT_OPT) $(STM_INC) -MMD -MP -c $< -o $@
 -include $(wildcard $(TGT_ALT_OUT)/*.d)
-$(TGT_OUT)/bench_m4_alt.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_RT_OBJ) $(STM_ALT_CORE_OBJ)
+$(TGT_OUT)/bench_m4_alt.elf: $(TGT_OUT)/obj/bench_m4.o $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_ALT_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
-$(TGT_OUT)/bench_m4_prof_alt.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_ALT_CORE_OBJ)
+$(TGT_OUT)/bench_m4_prof_alt.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) \
+                                  $(STM_ALT_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 $(STM_OUT)/pcw_fw_core_alt.elf: $(filter-out $(STM_CORE_OBJ),$(STM_OBJ)) $(STM_ALT_CORE_OBJ) $(STM_DIR)/stm32f405.ld
 	$(STM_CC) $(STM_LDFLAGS) -Wl,-Map=$(@:.elf=.map) -o $@ $(filter %.o,$^) $(STM_LIBS)
@@ -198,14 +210,15 @@ bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_a
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
-$(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
+$(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 PROFILE_SCENARIOS ?= 1
-$(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_RT_OBJ) $(STM_CORE_OBJ)
+$(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) \
+                                                   $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u \
 	  -c $< -o $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o \
-	  $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)
+	  $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)
 .PHONY: profile-m4
 profile-m4: $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf
 	@$(TGT_PROF) --worst $(filter-out -kernel,$(QEMU_RUN)) -- $< 40 | tee $(TGT_OUT)/profile_m4_s$(PROFILE_SCENARIOS).txt
@@ -230,7 +243,7 @@ $(TGT_SELFTEST_ELF): $(TGT_DIR)/selftest/recursive.c $(TGT_RT_OBJ)
 # The bxCAN driver's pure parts on the host; the firmware checks must fail where they should:
 # the stack check on an exceeded budget, on recursion and on an indirect call, the image check on
 # an image that is not laid out for the STM32F405.
-test-target-host: $(TGT_HOST_BIN) firmware $(TGT_SELFTEST_ELF)
+test-target-host: $(TGT_HOST_BIN) firmware bench-board-image $(TGT_SELFTEST_ELF)
 	@$(TGT_HOST_BIN)
 	@if python3 $(STM_DIR)/tools/stack_report.py --elf $(STM_ELF) --objdump $(STM_OBJDUMP) \
 	     --budget 256 $(STM_OBJ:.o=.ci) > /dev/null; then \
@@ -278,3 +291,36 @@ test-target-qemu: $(patsubst %,$(TGT_OUT)/%.elf,$(TGT_QEMU_TESTS))
 	  grep -v '^BENCH ' $(TGT_OUT)/$$t.txt; \
 	  if [ $$rc -ne 0 ]; then echo "FAIL: $$t in QEMU exited with $$rc"; exit 1; fi; \
 	done
+
+# ---- The board's bench image: the control step in CPU cycles (DWT), over CAN --------------------
+# make bench-board   build/stm32f405/pcw_bench.{elf,bin,hex} (tests/target/bench_board.c with the
+#                    firmware's core, CAN driver and clock objects) and the firmware image's checks;
+#                    make flash-bench writes it. On the board it reports CtrlDiag page STEP_CYCLES.
+STM_BENCH_ELF := $(STM_OUT)/pcw_bench.elf
+STM_BENCH_OBJ := $(STM_OUT)/obj/$(TGT_DIR)/bench_board.o $(STM_OUT)/obj/$(TGT_DIR)/bench_step.o \
+                 $(filter-out $(STM_OUT)/obj/$(STM_DIR)/main.o,$(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_PORT_SRC))) \
+                 $(STM_CORE_OBJ) $(STM_OUT)/obj/gen/pcw_can.o $(STM_OUT)/obj/protocol/c/pcw_e2e.o
+$(STM_BENCH_ELF): $(STM_BENCH_OBJ) $(STM_DIR)/stm32f405.ld
+	$(STM_CC) $(STM_LDFLAGS) -Wl,-Map=$(@:.elf=.map) -o $@ $(STM_BENCH_OBJ) $(STM_LIBS)
+$(STM_OUT)/pcw_bench.bin: $(STM_BENCH_ELF)
+	$(STM_OBJCOPY) -O binary $< $@
+$(STM_OUT)/pcw_bench.hex: $(STM_BENCH_ELF)
+	$(STM_OBJCOPY) -O ihex $< $@
+
+.PHONY: bench-board-image bench-board flash-bench
+bench-board-image: $(STM_BENCH_ELF) $(STM_OUT)/pcw_bench.bin $(STM_OUT)/pcw_bench.hex
+	@$(STM_SIZE) $(STM_BENCH_ELF)
+	$(call stm_image_checks,$(STM_BENCH_ELF),$(STM_BENCH_OBJ),$(STM_OUT)/stack_bench.txt)
+BENCH_STEPS += bench-board
+bench-board: bench-board-image
+	@echo "bench-board: $(STM_OUT)/pcw_bench.bin is built and checked, not run (no board here)."
+	@echo "  On the board: make flash-bench, then read CtrlDiag page STEP_CYCLES"
+	@echo "  (StepCyclesNominal, StepCyclesWorst: DWT cycles of pcw_ctrl_step) with"
+	@echo "  .venv/bin/pcwtool monitor, or candump can0,1F0:7FF; flash the firmware back with make flash."
+flash-bench: bench-board-image
+ifeq ($(STM32_FLASH_TOOL),openocd)
+	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
+	  -c "program $(STM_BENCH_ELF) verify reset exit"
+else
+	st-flash --reset write $(STM_OUT)/pcw_bench.bin 0x08000000
+endif

@@ -4,19 +4,14 @@
  *
  * SysTick runs from the board's 25 MHz clock in QEMU; the instructions per SysTick count are
  * calibrated with a loop of known length instead of being assumed. QEMU is not cycle accurate:
- * these are instruction counts, not cycles (the README states the conversion to time).
- *
- * Scenarios (pcw_ctrl_step with MIFDC, compensation on, torque limits on):
- *   nominal  tracking a 0.5 m/s move with small errors: limits not binding
- *   limited  the position error ramps from 0 to 0.2 m: the request crosses T_lim, the
- *            redistribution runs with 1..8 passes, then scales (the worst case is reported)
- *   mtn      the nominal case with MTN, for comparison
+ * these are instruction counts, not cycles (the README states the conversion to time; the board's
+ * own figure comes from bench_board.c, the same scenarios timed by the DWT cycle counter).
+ * Scenarios: bench_step.h (nominal, limited, MTN).
  * Output lines "BENCH <key> <value>" are merged into out/bench.json by bench_merge.py.
  */
 #include <stdint.h>
 
-#include "pcw/pcw_ctrl.h"
-#include "pcw/pcw_kin.h"
+#include "bench_step.h"
 #include "pcw/pcw_params.h"
 #include "semihost.h"
 
@@ -29,7 +24,6 @@
 #ifndef BENCH_STEPS
 #define BENCH_STEPS 200u
 #endif
-#define STEPS BENCH_STEPS
 /* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn (the profile can pick one). */
 #ifndef BENCH_SCENARIOS
 #define BENCH_SCENARIOS 7u
@@ -46,12 +40,12 @@ static void systick_start(void)
     }
 }
 
-static inline uint32_t systick_now(void)
+uint32_t bench_clock_now(void)
 {
     return SYST_CVR;
 }
 
-static uint32_t elapsed(uint32_t t0, uint32_t t1)
+uint32_t bench_clock_elapsed(uint32_t t0, uint32_t t1)
 {
     return (t0 - t1) & SYST_MAX; /* down-counter */
 }
@@ -62,155 +56,69 @@ __attribute__((noinline)) static void spin(uint32_t n)
     __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
 }
 
-typedef struct {
-    uint32_t min_ticks, max_ticks;
-    uint64_t sum_ticks;
-    uint32_t flags_or;
-    uint8_t limited_or;
-    float min_delivered;
-} bench_result_t;
-
-/* pos_err_max > 0: the position error ramps from 0 to pos_err_max over the steps, so the step
- * passes through every regime of the limits (not binding, redistribution passes, scaled). */
-static int run(const char *name, const pcw_params_t *p, pcw_dist_scheme_t scheme,
-               float pos_err_max, bench_result_t *r)
+static void put_key(const char *key, const char *what, uint32_t v)
 {
-    pcw_ctrl_state_t s;
-    /* the constants of the set are computed at load, as the application does (pcw_ctrl.h) */
-    if (pcw_ctrl_init(&s) != PCW_OK || pcw_ctrl_configure(&s, p) != PCW_OK) {
-        return 1;
-    }
-    /* Wheels steered to 20, -10, 35, 5 degrees, the base moving at 0.5 m/s in x and turning. */
-    const float phi[4] = {0.349f, -0.175f, 0.611f, 0.087f};
-    pcw_kin_t k;
-    if (pcw_kin_update(&k, p, phi) != PCW_OK) {
-        return 1;
-    }
-    const pcw_vec3_t xdot = {{0.5f, 0.1f, 0.2f}};
-    pcw_ctrl_joints_t js;
-    if (pcw_kin_joint_rates(&k, &xdot, js.qd, NULL) != PCW_OK) {
-        return 1;
-    }
-    for (unsigned j = 0; j < 8u; ++j) {
-        js.q[j] = (j % 2u) != 0u ? phi[j / 2u] : 0.1f * (float)j;
-    }
-    const pcw_ctrl_mode_t mode = {scheme, true, true};
-    const float dt = 0.002f;
-    r->min_ticks = UINT32_MAX;
-    r->max_ticks = 0u;
-    r->sum_ticks = 0u;
-    r->flags_or = 0u;
-    r->limited_or = 0u;
-    r->min_delivered = 1.0f;
-    for (uint32_t i = 0; i < STEPS; ++i) {
-        const float t = dt * (float)i;
-        const float pos_err = pos_err_max * (float)i / (float)(STEPS - 1u);
-        pcw_ctrl_ref_t ref = {
-            .x = {{0.5f * t + pos_err, 0.1f * t + 0.5f * pos_err, 0.2f * t}},
-            .xd = {{0.5f, 0.1f, 0.2f}},
-            .xdd = {{0.3f, -0.1f, 0.05f}},
-        };
-        pcw_ctrl_out_t out;
-        const uint32_t t0 = systick_now();
-        const pcw_status_t rc = pcw_ctrl_step(&s, p, &js, &ref, &mode, dt, &out);
-        const uint32_t t1 = systick_now();
-        if (rc != PCW_OK) {
-            sh_puts("bench: pcw_ctrl_step failed in ");
-            sh_puts(name);
-            sh_puts(": ");
-            sh_puts(pcw_status_str(rc));
-            sh_puts("\n");
-            return 1;
-        }
-        const uint32_t d = elapsed(t0, t1);
-        r->min_ticks = d < r->min_ticks ? d : r->min_ticks;
-        r->max_ticks = d > r->max_ticks ? d : r->max_ticks;
-        r->sum_ticks += d;
-        r->flags_or |= out.flags;
-        r->limited_or |= out.limited;
-        r->min_delivered = out.delivered < r->min_delivered ? out.delivered : r->min_delivered;
-    }
-    return 0;
+    sh_puts("BENCH ");
+    sh_puts(key);
+    sh_puts(what);
+    sh_puts(" ");
+    sh_put_u32(v);
+    sh_puts("\n");
 }
 
 static void report(const char *key, const bench_result_t *r, float ipt, uint32_t overhead)
 {
-    const float mean = (float)r->sum_ticks / (float)STEPS * ipt - (float)overhead;
+    const float mean = (float)r->sum_ticks / (float)r->steps * ipt - (float)overhead;
     const float worst = (float)r->max_ticks * ipt - (float)overhead;
     const float best = (float)r->min_ticks * ipt - (float)overhead;
-    sh_puts("BENCH ");
-    sh_puts(key);
-    sh_puts("_mean ");
-    sh_put_u32((uint32_t)(mean + 0.5f));
-    sh_puts("\nBENCH ");
-    sh_puts(key);
-    sh_puts("_max ");
-    sh_put_u32((uint32_t)(worst + 0.5f));
-    sh_puts("\nBENCH ");
-    sh_puts(key);
-    sh_puts("_min ");
-    sh_put_u32((uint32_t)(best + 0.5f));
-    sh_puts("\nBENCH ");
-    sh_puts(key);
-    sh_puts("_limited_mask ");
-    sh_put_u32(r->limited_or);
-    sh_puts("\nBENCH ");
-    sh_puts(key);
-    sh_puts("_flags ");
-    sh_put_u32(r->flags_or);
-    sh_puts("\n");
+    put_key(key, "_mean", (uint32_t)(mean + 0.5f));
+    put_key(key, "_max", (uint32_t)(worst + 0.5f));
+    put_key(key, "_min", (uint32_t)(best + 0.5f));
+    put_key(key, "_limited_mask", r->limited_or);
+    put_key(key, "_flags", r->flags_or);
 }
 
 int main(void)
 {
     systick_start();
     /* Calibration: instructions per SysTick count, from a loop of 2 * CAL_ITER instructions. */
-    uint32_t t0 = systick_now();
+    uint32_t t0 = bench_clock_now();
     spin(CAL_ITER);
-    uint32_t t1 = systick_now();
-    const uint32_t cal = elapsed(t0, t1);
+    uint32_t t1 = bench_clock_now();
+    const uint32_t cal = bench_clock_elapsed(t0, t1);
     if (cal == 0u) {
         sh_puts("bench: SysTick does not advance (is QEMU run with -icount?)\n");
         return 2;
     }
     const float ipt = (float)(2u * CAL_ITER) / (float)cal;
     /* Cost of the two SysTick reads around an empty section. */
-    t0 = systick_now();
-    t1 = systick_now();
-    const uint32_t overhead = (uint32_t)((float)elapsed(t0, t1) * ipt + 0.5f);
+    t0 = bench_clock_now();
+    t1 = bench_clock_now();
+    const uint32_t overhead = (uint32_t)((float)bench_clock_elapsed(t0, t1) * ipt + 0.5f);
     sh_puts("BENCH instructions_per_systick ");
     sh_put_f32(ipt);
     sh_puts("\n");
 
     pcw_params_t p;
     pcw_params_default(&p);
-    const char *why = NULL;
-    if (pcw_params_validate(&p, &why) != PCW_OK) {
+    if (pcw_params_validate(&p, NULL) != PCW_OK) {
         sh_puts("bench: default parameters rejected\n");
         return 1;
     }
-    bench_result_t r;
-    if ((BENCH_SCENARIOS & 1u) != 0u) {
-        if (run("nominal", &p, PCW_DIST_SCHEME_MIFDC, 0.0f, &r) != 0) {
+    for (unsigned sc = 0; sc < 3u; sc++) {
+        if ((BENCH_SCENARIOS & (1u << sc)) == 0u) {
+            continue;
+        }
+        bench_result_t r;
+        if (bench_run((bench_scenario_t)sc, &p, BENCH_STEPS, &r) != 0) {
+            sh_puts("bench: ");
+            sh_puts(bench_scenario_name((bench_scenario_t)sc));
+            sh_puts(" failed: ");
+            sh_puts(pcw_status_str(r.status));
+            sh_puts("\n");
             return 1;
         }
-        report("mifdc_nominal", &r, ipt, overhead);
-    }
-    if ((BENCH_SCENARIOS & 2u) != 0u) {
-        if (run("limited", &p, PCW_DIST_SCHEME_MIFDC, 0.2f, &r) != 0) {
-            return 1;
-        }
-        report("mifdc_limited", &r, ipt, overhead);
-        if (r.limited_or == 0u) {
-            sh_puts("bench: the limited scenario did not engage the limits\n");
-            return 1;
-        }
-    }
-    if ((BENCH_SCENARIOS & 4u) != 0u) {
-        if (run("mtn", &p, PCW_DIST_SCHEME_MTN, 0.0f, &r) != 0) {
-            return 1;
-        }
-        report("mtn_nominal", &r, ipt, overhead);
+        report(bench_scenario_name((bench_scenario_t)sc), &r, ipt, overhead);
     }
     return 0;
 }

@@ -23,7 +23,7 @@ import sys
 # profile_m4.py: the control step's executed instruction mix priced with the Cortex-M4 TRM timings,
 # as a range from zero wait states ("low") to flash at 5 wait states with every taken branch
 # missing the ART accelerator ("high"). An estimate, not a measurement on hardware: the board's
-# DWT cycle counter is the real figure once hardware exists.
+# DWT cycle counter (make bench-board, tests/target/bench_board.c) is the real figure.
 F_CPU_HZ = 168e6
 TARGET_NOMINAL = 5000  # issue 12
 TARGET_WORST = 8000
@@ -145,7 +145,7 @@ def main(argv):
         "instruction / 168 MHz, the CPI range from the control step's executed instruction mix "
         "priced with the Cortex-M4 TRM timings: zero wait states .. flash 5 WS with every taken "
         "branch missing the ART accelerator; not measured on hardware (the board's DWT cycle "
-        "counter is the real figure)")
+        "counter, make bench-board, is the real figure)")
     compare = {opt: main_sum}
     if a.alt_opt:
         with open(a.alt_profile, encoding="utf-8") as f:

@@ -27,7 +27,7 @@ is known from the trace (the next block does or does not start right after the b
  - "high": plus flash at 5 wait states with the ART accelerator assumed to miss on every taken
    branch (6 cycles to fetch the target's 128-bit line), and sequential code limited to one
    128-bit line per 6 cycles (prefetch). The truth on the board lies in between; the board's
-   DWT cycle counter is the real figure.
+   DWT cycle counter (make bench-board) is the real figure.
 
 usage: profile_m4.py [--json OUT.json] [--root FN|--no-root] [--worst] [--nm NM]
                      QEMU_CMD... -- ELF [TOP]

@@ -226,6 +226,12 @@ static int pack_slip(const pcw_app_snapshot_t *s, uint8_t *buf)
     return pcw_can_ctrl_slip_pack(buf, &m, 8u);
 }
 
+/* The CtrlDiag pages the application fills, in turn: every page of the DBC but STEP_CYCLES, the
+ * last one, which only the board's bench image sends (tests/target/bench_board.c). */
+#define DIAG_PAGES_SENT (PCW_WIRE_CTRL_DIAG_PAGE_COUNT - 1u)
+_Static_assert(PCW_CAN_CTRL_DIAG_PAGE_STEP_CYCLES_CHOICE == DIAG_PAGES_SENT,
+               "STEP_CYCLES must be the last CtrlDiag page");
+
 static int pack_diag(const pcw_app_snapshot_t *s, uint8_t page, uint8_t *buf)
 {
     const pcw_app_counters_t *c = &s->cnt;
@@ -328,7 +334,7 @@ static int pack_tlm(pcw_app_tx_t *tx, const pcw_app_snapshot_t *s, pcw_app_tlm_t
         return pack_slip(s, buf);
     case PCW_APP_TLM_DIAG: {
         const uint8_t page = tx->diag_page;
-        tx->diag_page = (uint8_t)((page + 1u) % PCW_WIRE_CTRL_DIAG_PAGE_COUNT);
+        tx->diag_page = (uint8_t)((page + 1u) % DIAG_PAGES_SENT);
         return pack_diag(s, page, buf);
     }
     case PCW_APP_TLM_INFO:

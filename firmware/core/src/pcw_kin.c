@@ -35,13 +35,13 @@ float pcw_kin_wrap_angle(float a)
 }
 
 /* sin r and cos r for |r| <= pi/4 (plus a few ulp of the reduction): minimax polynomials of
- * degree 7 and 8 (coefficients from scripts/fit_core_kernels.py), within 4.3e-8 and 5.9e-8 of
+ * degree 7 and 8 (coefficients from scripts/fit_core_kernels.py), within 4.2e-8 and 5.9e-8 of
  * the exact values in float32 evaluation. */
 static void sincos_kernel(float r, float *s, float *c)
 {
     const float z = r * r;
-    *s = r + r * z * (-0x1.55554p-3f + z * (0x1.1105b4p-7f + z * -0x1.98da58p-13f));
-    *c = 1.0f - (0.5f * z - z * z * (0x1.55554ap-5f + z * (-0x1.6c0c8cp-10f + z * 0x1.9a024cp-16f)));
+    *s = r + r * z * (-0x1.55554p-3f + z * (0x1.1105b4p-7f + z * -0x1.98da5cp-13f));
+    *c = 1.0f - (0.5f * z - z * z * (0x1.55554ap-5f + z * (-0x1.6c0c8cp-10f + z * 0x1.9a025p-16f)));
 }
 
 void pcw_kin_sincos(float x, float *s, float *c)

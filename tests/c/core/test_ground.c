@@ -50,7 +50,8 @@ static void test_ground_smooth_sign_matches_tanh(void **state)
             worst_ulp = fmax(worst_ulp, err / ((double)nextafterf(ft, INFINITY) - (double)ft));
     }
     print_message("smooth sign: worst abs error %.2e vs double tanh (%.2f ulp)\n", worst, worst_ulp);
-    /* 1 ulp of 1.0 in float32 (1.2e-7), as pcw_kin_sincos: measured 1.02e-7, 1.7 ulp */
+    /* 1 ulp of 1.0 in float32 (1.2e-7), as pcw_kin_sincos: measured 9.3e-8 here, 1.00e-7 (1.7 ulp)
+     * over 4 M points in scripts/fit_core_kernels.py */
     assert_true(worst <= 1.2e-7);
     assert_true(isnan(pcw_ground_smooth_sign(NAN, 1.0f)));
     assert_true(pcw_ground_smooth_sign(INFINITY, 1.0f) == 1.0f);

@@ -35,7 +35,7 @@ pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out);
 /* Patch radius p = [2D + (a^2/b) ln((b + D)/a) + (b^2/a) ln((a + D)/b)] / 12, D = sqrt(a^2+b^2). */
 pcw_status_t pcw_ground_patch_radius(float a, float b, float *p);
 
-/* tanh(v / eps) for eps > 0 (a tanh kernel within 1.02e-7 of the exact value), the exact sign
+/* tanh(v / eps) for eps > 0 (a tanh kernel within 1.0e-7 of the exact value), the exact sign
  * (0 at 0) for eps == 0. */
 float pcw_ground_smooth_sign(float v, float eps);
 

@@ -89,8 +89,9 @@ float pcw_kin_wrap_angle(float a);
 /* *s = sin x, *c = cos x with one argument reduction for both (the control step's angles):
  * x = k pi/2 + r, |r| <~ pi/4, pi/2 in three parts (Cody-Waite), then minimax polynomials of
  * degree 7 (sin) and 8 (cos) on r. For |x| > 64 or a non-finite x it is sinf(x), cosf(x).
- * Within 1.2e-7 (1 ulp of 1.0) of the exact values, measured over [-70, 70] in test_kin. About 35
- * instructions on the Cortex-M4 (newlib's sinf + cosf: about 135). */
+ * Within 1.2e-7 (1 ulp of 1.0) of the exact values (7.7e-8 measured over [-70, 70] in test_kin;
+ * coefficients from scripts/fit_core_kernels.py). About 58 instructions for both on the
+ * Cortex-M4 (newlib's sinf + cosf: about 135). */
 void pcw_kin_sincos(float x, float *s, float *c);
 /* The same for |x| <= 64 only (unchecked: the control step's own angles, whose range it knows). */
 void pcw_kin_sincos_reduced(float x, float *s, float *c);
