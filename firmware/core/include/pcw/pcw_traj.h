@@ -39,8 +39,8 @@ extern "C" {
  * 2020s x86 host and about 1,900 instructions on the Cortex-M4F (about 20 sinf/cosf). Measured
  * in QEMU (tests/target/test_app_m4.c, -icount): with 64 a control cycle in which the planner
  * runs took 142k instructions (1.4..1.8 ms at 168 MHz, too close to the 2 ms cycle); with the
- * default 24 it takes about 68k (0.7..0.9 ms) and the paper's move plans in about 250 cycles
- * (0.5 s) instead of 109. The same default holds on every build (host, SIL, board), so planning
+ * default 24 it took about 68k (0.7..0.9 ms), 40k since the control step's rework (issue 12:
+ * 0.37..0.43 ms), and the paper's move plans in about 250 cycles (0.5 s) instead of 109. The same default holds on every build (host, SIL, board), so planning
  * latency measured in SIL is the board's; a port may still override it. */
 #ifndef PCW_CFG_TRAJ_BUDGET
 #define PCW_CFG_TRAJ_BUDGET 24
