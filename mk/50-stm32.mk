@@ -127,13 +127,14 @@ endif
 # Flashing (needs a board and a probe; cannot run here). st-flash from the Debian package
 # stlink-tools, or OpenOCD with an ST-LINK/V2.
 STM32_FLASH_TOOL ?= st-flash
-flash: firmware
+# $(call stm_flash,ELF,BIN)
 ifeq ($(STM32_FLASH_TOOL),openocd)
-	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
-	  -c "program $(STM_ELF) verify reset exit"
+stm_flash = openocd -f interface/stlink.cfg -f target/stm32f4x.cfg -c "program $(1) verify reset exit"
 else
-	st-flash --reset write $(STM_OUT)/pcw_fw.bin 0x08000000
+stm_flash = st-flash --reset write $(2) 0x08000000
 endif
+flash: firmware
+	$(call stm_flash,$(STM_ELF),$(STM_OUT)/pcw_fw.bin)
 
 # ---- Target verification in QEMU (tests/target) ------------------------------------------------
 # The core is linked from the very objects of the firmware build (same compiler and flags).
@@ -318,9 +319,4 @@ bench-board: bench-board-image
 	@echo "  (StepCyclesNominal, StepCyclesWorst: DWT cycles of pcw_ctrl_step) with"
 	@echo "  .venv/bin/pcwtool monitor, or candump can0,1F0:7FF; flash the firmware back with make flash."
 flash-bench: bench-board-image
-ifeq ($(STM32_FLASH_TOOL),openocd)
-	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
-	  -c "program $(STM_BENCH_ELF) verify reset exit"
-else
-	st-flash --reset write $(STM_OUT)/pcw_bench.bin 0x08000000
-endif
+	$(call stm_flash,$(STM_BENCH_ELF),$(STM_OUT)/pcw_bench.bin)
