@@ -597,9 +597,14 @@ class HostNode:
         return None if name == "NONE" else name
 
 
+# CtrlDiag pages the control firmware does not send (the DBC's comment on CtrlDiag: only the
+# board's bench image sends STEP_CYCLES).
+BENCH_ONLY_PAGES = ("STEP_CYCLES",)
+
+
 def diag_pages() -> dict[int, str]:
-    """The CtrlDiag pages of the DBC (how many a tool should wait for)."""
-    return mux_pages("CtrlDiag")
+    """The CtrlDiag pages the control firmware sends in turn (what a tool waits for)."""
+    return {k: v for k, v in mux_pages("CtrlDiag").items() if v not in BENCH_ONLY_PAGES}
 
 
 __all__ = ["HostNode", "HostProtocol", "NoAnswer", "NodeError", "PROTOCOL_VERSION", "REJECT_SIGNALS",

@@ -295,6 +295,8 @@ pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, fl
     }
     sm->params = p;
     sm->cfg = c;
+    /* the new set's constants now, not in the next control step (pcw_ctrl.h) */
+    (void)pcw_ctrl_configure(&sm->ctrl, &sm->params);
     return PCW_APP_PARAM_OK;
 }
 

@@ -183,6 +183,7 @@ void pcw_app_sm_init(pcw_app_sm_t *sm, const pcw_app_cfg_t *cfg, const pcw_param
     sm->state = PCW_APP_STATE_BOOT;
     sm->fault = PCW_APP_FAULT_NONE;
     (void)pcw_ctrl_init(&sm->ctrl);
+    (void)pcw_ctrl_configure(&sm->ctrl, &sm->params); /* the set's constants, once (pcw_ctrl.h) */
     sm->mode.scheme = PCW_DIST_SCHEME_MIFDC;
     sm->mode.compensation = true;
     sm->mode.torque_limits = true;

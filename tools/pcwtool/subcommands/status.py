@@ -112,6 +112,7 @@ def _run(args: argparse.Namespace) -> int:
     import time
 
     import pcwproto
+    from pcwproto.node import diag_pages
 
     from pcwtool.common import Session, choice_name, open_bus
 
@@ -122,7 +123,7 @@ def _run(args: argparse.Namespace) -> int:
         session.wait_for(lambda: "CtrlInfo" in session.latest, args.info_timeout)
         # The pages go in turn (one per CtrlDiag period); a loaded simulation runs slower than
         # real time, so leave several rounds' worth before showing what came.
-        pages = len(pcwproto.mux_pages("CtrlDiag"))
+        pages = len(diag_pages())
         session.wait_for(lambda: sum(k.startswith("CtrlDiag.") for k in session.latest) >= pages,
                          max(1.5, 5 * pages * pcwproto.cycle_s("CtrlDiag")))
         try:
