@@ -181,9 +181,12 @@ def test_monitor_scroll_decodes_and_counts_invalid(channel, capsys):
             time.sleep(0.1)
             # a plain-CRC frame with a flipped CRC bit (a session-bound frame's CRC covers the
             # session key, which a monitor does not have)
+            # (a few times: the monitor may still be starting on a loaded machine)
             good = pcwproto.encode("HostSession", {"HostNonce": 1, "BootNonce": 2}, counter=1)
-            other.send(can.Message(arbitration_id=good.arbitration_id, is_extended_id=False,
-                                   data=bytes(good.data[:-1]) + bytes([good.data[-1] ^ 1])))
+            for _ in range(5):
+                other.send(can.Message(arbitration_id=good.arbitration_id, is_extended_id=False,
+                                       data=bytes(good.data[:-1]) + bytes([good.data[-1] ^ 1])))
+                time.sleep(0.05)
         t = threading.Thread(target=inject)
         t.start()
         assert run(channel, "monitor", "--scroll", "--duration", "0.4") == 0
