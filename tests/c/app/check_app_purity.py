@@ -43,7 +43,9 @@ LAYERS = {
     "pcw_app_sup": re.compile(rf"^({MATH})$"),
     "pcw_app_sm": re.compile(rf"^(pcw_ctrl_\w+|pcw_traj_\w+|pcw_kin_\w+|pcw_params_\w+|pcw_dist_\w+|"
                              rf"pcw_app_param_request|pcw_app_validate_all|{MATH})$"),
-    "pcw_app_param": re.compile(rf"^(pcw_params_\w+|pcw_app_validate_all|{MATH})$"),
+    # the parameter service is part of the state machine: an applied set configures the control
+    # core's constants (pcw_ctrl_configure)
+    "pcw_app_param": re.compile(rf"^(pcw_params_\w+|pcw_app_validate_all|pcw_ctrl_configure|{MATH})$"),
     "pcw_app_tx": re.compile(rf"^(pcw_can_\w+_pack|pcw_e2e_tx_\w+|pcw_app_tx_queue_(put|free)|"
                              rf"pcw_kin_wrap_angle|{MATH})$"),
     "pcw_app_queue": re.compile(rf"^({MATH})$"),
