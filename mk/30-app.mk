@@ -17,6 +17,7 @@ APP_LIB      := $(BUILD)/host/libpcw_app.a
 APP_PROTO_OBJ := $(BUILD)/host/protocol/pcw_can.o $(BUILD)/host/protocol/pcw_e2e.o
 APP_CORE_LIB := $(BUILD)/host/libpcw_core.a
 APP_DEPS_H   := $(APP_HDR) $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h protocol/c/pcw_e2e.h \
+                $(CANOPEN_CFG_H) \
                 $(wildcard firmware/core/include/pcw/*.h) $(BASE_HDR)
 
 # The one port runner (firmware/port/pcw_runner.c), linked by pcw-fw and the SIL library alike

@@ -66,7 +66,7 @@ stm-flags-check:
 	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC)' > $(STM_FLAGS_FILE)
 $(STM_FLAGS_FILE): stm-flags-check
 
-$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
+$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h $(CANOPEN_CFG_H)
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_INC) -MMD -MP -c $< -o $@
 
@@ -225,7 +225,7 @@ $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) 
 # The application with the core and the protocol code: the firmware's objects minus the board.
 STM_APP_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_APP_SRC)) $(STM_OUT)/obj/gen/pcw_can.o \
                $(STM_OUT)/obj/protocol/c/pcw_e2e.o
-$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
+$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h $(CANOPEN_CFG_H)
 $(TGT_OUT)/test_app_m4.elf: $(TGT_OUT)/obj/test_app_m4.o $(TGT_OUT)/obj/tgt_check.o $(TGT_RT_OBJ) \
                             $(STM_APP_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)

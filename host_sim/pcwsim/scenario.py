@@ -41,6 +41,7 @@ class MoveSpec:
     fw_params: dict = dataclasses.field(default_factory=dict)     # name -> value, via CAN
     plant_params: dict = dataclasses.field(default_factory=dict)  # PlantParams overrides
     timeout_s: float = 30.0              # sim time for the move before giving up
+    drives: str = "native"               # "native" (pcw protocol) or "cia402" (CANopen drives)
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -83,12 +84,25 @@ def torque_limits(fw: dict) -> np.ndarray:
 
 def make_runner(spec: MoveSpec, **kw) -> SilRunner:
     from .plant.params import PlantParams
+    kw.setdefault("drives", spec.drives)
     return SilRunner(PlantParams(**spec.plant_params), **kw)
 
 
+def drive_summary(r: SilRunner) -> list[dict]:
+    """What the firmware knows of each drive: its CiA 402 adapter's view (cia402), or the native
+    protocol's DriveStatus."""
+    if r.drive_protocol == "cia402":
+        return [r.fw.drive_info(i).as_dict() for i in range(4)]
+    return [{"protocol": "native"} for _ in range(4)]
+
+
 def setup(r: SilRunner, fw_params: dict) -> dict:
-    """Boot to IDLE, apply fw_params over CAN, return the read-back parameters."""
+    """Boot to IDLE, apply fw_params over CAN, return the read-back parameters. With CiA 402
+    drives, also wait until the firmware has configured and started all four."""
     r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE after boot")
+    if r.drive_protocol == "cia402":
+        r.wait_for(lambda s: all(s.fw.drive_info(i).phase == 4 and s.fw.drive_info(i).status == 0
+                                 for i in range(4)), 2.0, "four CiA 402 drives started")
     for name, value in fw_params.items():
         res, _ = r.param("SET", r.param_index(name), value)
         if res != "OK":
@@ -182,6 +196,11 @@ def main(argv=None) -> int:
     ap.add_argument("--mu", type=float, help="the plant floor's friction coefficient")
     ap.add_argument("--payload", type=float, help="undeclared payload on the plant [kg]")
     ap.add_argument("--log", help="write all frames to this file (.asc, .blf, .log, .csv)")
+    ap.add_argument("--drives", choices=("native", "cia402"), default="native",
+                    help="the drives: pcw's native protocol on the one bus (default) or four "
+                         "dual-axis CiA 402 drives on a second bus (python canopen slaves)")
+    ap.add_argument("--json", action="store_true",
+                    help="print only the JSON object (metrics, final_err_mm, drives), no progress")
     args = ap.parse_args(argv)
     fw = {}
     for item in args.set:
@@ -198,15 +217,19 @@ def main(argv=None) -> int:
                     torque_limits=args.torque_limits,
                     goal=tuple(float(v) for v in args.goal.split(",")),
                     duration=args.duration, settle_s=args.settle, fw_params=fw,
-                    plant_params=plant)
+                    plant_params=plant, drives=args.drives)
     import pcwproto
     from tqdm import tqdm
     with tqdm(total=int((spec.duration or 3.0) / pcwproto.control_period_s()), unit="cyc",
-              desc="SIL") as bar:
+              desc="SIL", disable=True if args.json else None) as bar:
         r = make_runner(spec)
         run = run_move(spec, progress=bar.update, runner=r)
     from .paper import metrics
-    print(json.dumps(metrics(run), indent=2))
+    out = metrics(run)
+    out["final_err_mm"] = 1e3 * out["final_pos_err_m"]   # plant truth against the goal
+    out["drive_protocol"] = spec.drives
+    out["drives"] = drive_summary(r)
+    print(json.dumps(out, indent=2))
     if args.log:
         n = r.rec.write_log(args.log)
         print(f"wrote {n} frames to {args.log}")

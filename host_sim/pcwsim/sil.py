@@ -128,6 +128,27 @@ class SilStatus(ctypes.Structure):
         return self.GOALS[self.goal_status] if self.goal_status < len(self.GOALS) else "?"
 
 
+class SilDrive(ctypes.Structure):
+    """pcw_sil_drive_t: a CiA 402 drive as the firmware's adapter sees it."""
+    _fields_ = [("node", _U32), ("phase", _U32), ("fail", _U32), ("sdo_abort", _U32),
+                ("nmt_state", _U32), ("hb_lost", _U32), ("hb_losses", _U32), ("state", _U32 * 2),
+                ("statusword", _U32 * 2), ("controlword", _U32 * 2), ("emcy_active", _U32),
+                ("emcy_code", _U32), ("emcy_count", _U32), ("status", _U32)]
+    PHASES = ("RESET", "IDENTIFY", "CONFIGURE", "START", "RUN", "FAILED")
+    STATES = ("NOT_READY_TO_SWITCH_ON", "SWITCH_ON_DISABLED", "READY_TO_SWITCH_ON", "SWITCHED_ON",
+              "OPERATION_ENABLED", "QUICK_STOP_ACTIVE", "FAULT_REACTION_ACTIVE", "FAULT", "UNKNOWN")
+
+    def as_dict(self) -> dict:
+        return {"node": self.node, "phase": self.PHASES[self.phase], "fail": self.fail,
+                "sdo_abort": f"0x{self.sdo_abort:08X}", "nmt_state": self.nmt_state,
+                "heartbeat_lost": bool(self.hb_lost), "heartbeat_losses": self.hb_losses,
+                "state": [self.STATES[s] for s in self.state],
+                "statusword": [f"0x{w:04X}" for w in self.statusword],
+                "controlword": [f"0x{w:04X}" for w in self.controlword],
+                "emcy_active": bool(self.emcy_active), "emcy_code": f"0x{self.emcy_code:04X}",
+                "emcy_count": self.emcy_count, "status": self.status}
+
+
 class Firmware:
     """One firmware instance inside libpcw_sil.so (caller-owned memory, lockstep time)."""
 
@@ -172,6 +193,11 @@ class Firmware:
             "pcw_sil_status_sizeof": (ctypes.c_size_t, []),
             "pcw_sil_get_status": (ctypes.c_int, [vp, ctypes.POINTER(SilStatus)]),
             "pcw_sil_param_count": (_U32, []),
+            "pcw_sil_rx_bus": (ctypes.c_int, [vp, _U32, _U32, u8p, _U32]),
+            "pcw_sil_tx_pop_bus": (ctypes.c_int, [vp, ctypes.POINTER(_U32), ctypes.POINTER(_U32), u8p,
+                                                  ctypes.POINTER(_U32)]),
+            "pcw_sil_set_drives": (ctypes.c_int, [vp, _U32]),
+            "pcw_sil_get_drive": (ctypes.c_int, [vp, _U32, ctypes.c_void_p]),
             "pcw_sil_param_name": (ctypes.c_char_p, [_U32]),
         }
         try:
@@ -182,11 +208,26 @@ class Firmware:
             raise SilLibraryError(f"libpcw_sil.so lacks a symbol this wrapper needs: {exc}. "
                                   "Rebuild it with `make build/host/libpcw_sil.so`.") from exc
 
-    def rx(self, can_id: int, data: bytes) -> int:
-        """Queue one received frame; 0, or 6 (BUSY) when the firmware's RX ring is full."""
+    def rx(self, can_id: int, data: bytes, bus: int = 0) -> int:
+        """Queue one received frame (bus 0: protocol, 1: drive bus); 0, or 6 (BUSY) when the
+        firmware's RX ring is full."""
         n = len(data)
         ctypes.memmove(self._rxbuf, data, n)
-        return int(self.lib.pcw_sil_rx(self._inst, can_id, self._rxbuf, n))
+        return int(self.lib.pcw_sil_rx_bus(self._inst, bus, can_id, self._rxbuf, n))
+
+    def set_drives(self, drives: str) -> None:
+        """'native' or 'cia402' (CiA 402 drives on bus 1); before the first step only."""
+        st = self.lib.pcw_sil_set_drives(self._inst, {"native": 0, "cia402": 1}[drives])
+        if st != 0:
+            raise SilLibraryError(f"pcw_sil_set_drives({drives!r}) failed with status {st}")
+
+    def drive_info(self, drive: int) -> "SilDrive":
+        """The CiA 402 adapter's view of drive 0..3 (cia402 mode only)."""
+        out = SilDrive()
+        st = self.lib.pcw_sil_get_drive(self._inst, drive, ctypes.byref(out))
+        if st != 0:
+            raise SilLibraryError(f"pcw_sil_get_drive({drive}) failed with status {st}")
+        return out
 
     def step(self) -> int:
         return int(self.lib.pcw_sil_step(self._inst, 0))
@@ -206,9 +247,15 @@ class Firmware:
 
     def tx(self) -> Iterator[tuple[int, bytes]]:
         """Pop every queued transmit frame, in order."""
-        while self.lib.pcw_sil_tx_pop(self._inst, ctypes.byref(self._id), self._buf,
-                                      ctypes.byref(self._len)) == 0:
-            yield int(self._id.value), bytes(self._buf[: self._len.value])
+        for _, can_id, data in self.tx_bus():
+            yield can_id, data
+
+    def tx_bus(self) -> Iterator[tuple[int, int, bytes]]:
+        """Pop every queued transmit frame as (bus, id, data), in order."""
+        bus = ctypes.c_uint32()
+        while self.lib.pcw_sil_tx_pop_bus(self._inst, ctypes.byref(bus), ctypes.byref(self._id),
+                                          self._buf, ctypes.byref(self._len)) == 0:
+            yield int(bus.value), int(self._id.value), bytes(self._buf[: self._len.value])
 
 
 # ----- the host node --------------------------------------------------------------------------
@@ -354,7 +401,7 @@ class SilRunner:
                  on_host_frame: Callable[[Frame], None] | None = None,
                  on_frame: Callable[[Frame], None] | None = None,
                  drive_options: dict | None = None, decode_telemetry: bool = True,
-                 record_truth: bool = True):
+                 record_truth: bool = True, drives: str = "native"):
         from .plant.drives_can import DrivesCan
         from .plant.params import PlantParams
         from .plant.plant import Plant
@@ -365,7 +412,18 @@ class SilRunner:
         self.fw = Firmware(lib_path, self.period_s)
         self.plant_params = plant_params if plant_params is not None else PlantParams()
         self.plant = Plant(self.plant_params, dt=self.period_s / self.substeps)
-        self.drives = DrivesCan(self.plant, **(drive_options or {}))
+        # The drives: pcw's native protocol on the protocol bus, or CiA 402 (CANopen) slaves on the
+        # drive bus (pcwsim.cia402, python canopen), selected like the firmware's configuration.
+        self.drive_protocol = drives
+        if drives == "cia402":
+            from .cia402 import Cia402Drives
+            self.fw.set_drives("cia402")
+            self.drives = Cia402Drives(self.plant, **(drive_options or {}))
+        elif drives == "native":
+            self.drives = DrivesCan(self.plant, **(drive_options or {}))
+        else:
+            raise ValueError(f"drives: 'native' or 'cia402', not {drives!r}")
+        self.drive_bus = getattr(self.drives, "BUS", 0)
         self.host = Host(self.codec, heartbeat=host_heartbeat)
         self.rec = Recording(keep_frames)
         self.on_host_frame = on_host_frame
@@ -374,7 +432,7 @@ class SilRunner:
         self.record_truth = record_truth
         self.tick = 0
         self.drive_cmd_ids = {self.codec.frame_id(n) for n in DRIVE_CMD_NAMES}
-        self._pending_drive_states: list[tuple[int, bytes]] = []
+        self._pending_drive_states: list[tuple[int, bytes]] = []  # on self.drive_bus
         self._gamma = np.zeros(8)
         self.info = self.fw.status()
         self._param_index = {n: i for i, n in enumerate(self.fw.param_names())}
@@ -403,7 +461,7 @@ class SilRunner:
         fw, rec = self.fw, self.rec
         # 1. drive states of the last cycle, then host frames, then the tick
         for can_id, data in self._pending_drive_states:
-            self._to_fw(t, can_id, data, "drv")
+            self._to_fw(t, can_id, data, "drv", self.drive_bus)
         self._pending_drive_states = []
         for can_id, data in self.host.due(t):
             self._to_fw(t, can_id, data, "host")
@@ -414,15 +472,19 @@ class SilRunner:
         fw.step()
         self.info = fw.status()
         # 3. route what it sent
-        for can_id, data in fw.tx():
-            fr = Frame(t, can_id, data, "ctrl")
+        for bus, can_id, data in fw.tx_bus():
+            fr = Frame(t, can_id, data, "ctrl" if bus == 0 else "ctrl-drv")
             self._emit(fr)
-            if can_id in self.drive_cmd_ids:
+            if bus == 1:
+                self.drives.rx(can_id, data)
+            elif can_id in self.drive_cmd_ids and self.drive_bus == 0:
                 self.drives.rx(can_id, data)
                 if self.record_truth:
                     self._note_gamma(can_id, data)
             else:
                 self._telemetry(fr)
+        if self.drive_bus == 1 and self.record_truth:
+            self._gamma = self.drives.commanded()
         # 4. the plant integrates the control period under the drives' torques
         self.drives.advance(self.period_s)
         # 5. the drives' answers, delivered (and recorded) at the start of the next cycle
@@ -449,9 +511,9 @@ class SilRunner:
         if self.on_frame is not None:
             self.on_frame(fr)
 
-    def _to_fw(self, t: float, can_id: int, data: bytes, src: str) -> None:
+    def _to_fw(self, t: float, can_id: int, data: bytes, src: str, bus: int = 0) -> None:
         self._emit(Frame(t, can_id, data, src))
-        st = self.fw.rx(can_id, data)
+        st = self.fw.rx(can_id, data, bus)
         if st != 0:
             self.rec.rx_status.append((t, can_id, st))
 

@@ -9,6 +9,10 @@
  *      in lockstep an accepted SimTick runs the control tick and ends the step;
  *   3. free-running: the control tick when it is due;
  *   4. a snapshot of what is to be sent is made and TX packs it.
+ * With CiA 402 drives (cfg.drives) the drive bus goes through the adapter (pcw_cia402.h) in the
+ * same order: its frames become drive states for the state machine in step 2, its tick follows
+ * the state machine's in step 3 (it needs that tick's torques and state), and its frames are
+ * packed after the application's in step 4.
  */
 #include <math.h>
 #include <stddef.h>
@@ -34,6 +38,10 @@ pcw_status_t pcw_app_init_with_params(pcw_app_t *app, const pcw_app_cfg_t *cfg,
     pcw_app_rx_init(&app->rx, (uint8_t)cfg->counter_max_jump);
     pcw_app_sm_init(&app->sm, cfg, params);
     pcw_app_tx_init(&app->tx);
+    st = pcw_cia402_init(&app->cia402, cfg->control_period_us);
+    if (st != PCW_OK) {
+        return st;
+    }
     app->initialised = true;
     return PCW_OK;
 }
@@ -73,7 +81,11 @@ pcw_status_t pcw_app_set_bus_status(pcw_app_t *app, uint8_t bus, const pcw_can_s
     if (app == NULL || status == NULL || bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
-    app->sm.bus = *status;
+    if (bus == PCW_CAN_BUS_DRIVES) {
+        app->cia402.bus = *status;
+    } else {
+        app->sm.bus = *status;
+    }
     return PCW_OK;
 }
 
@@ -114,9 +126,64 @@ static pcw_app_rx_view_t rx_view(const pcw_app_t *app)
     return v;
 }
 
+static bool cia402_mode(const pcw_app_t *app)
+{
+    return app->sm.cfg.drives == PCW_APP_DRIVES_CIA402;
+}
+
+/* What the CiA 402 drives are to do in the application's state. */
+static pcw_cia402_demand_t cia402_demand(pcw_app_state_t s)
+{
+    switch (s) {
+    case PCW_APP_STATE_ENABLED:
+    case PCW_APP_STATE_MOVING:
+    case PCW_APP_STATE_STOPPING:
+        return PCW_CIA402_DEMAND_ENABLED;
+    case PCW_APP_STATE_FAULT:
+    case PCW_APP_STATE_ESTOP:
+        return PCW_CIA402_DEMAND_STOP;
+    default:
+        return PCW_CIA402_DEMAND_READY;
+    }
+}
+
+/* A drive-bus frame through the adapter; a complete drive state goes to the state machine as
+ * the native protocol's drive event would. A CANopen bus carries traffic for other nodes: not
+ * ours is not a reject of the application. */
+static void take_drive_frame(pcw_app_t *app, const pcw_app_rx_slot_t *slot)
+{
+    pcw_cia402_event_t cev;
+    if (pcw_cia402_rx_frame(&slot->frame, &cev) != PCW_CIA402_RX_EVENT) {
+        if (slot->frame.id <= PCW_CAN_STD_ID_MAX) {
+            app->cia402.rx_ignored++;
+        }
+        return;
+    }
+    pcw_cia402_drive_state_t ds;
+    if (!pcw_cia402_apply(&app->cia402, &cev, app->now_us, &ds)) {
+        return;
+    }
+    pcw_app_event_t ev;
+    memset(&ev, 0, sizeof ev);
+    ev.kind = PCW_APP_EV_DRIVE;
+    ev.t_us = app->now_us;
+    ev.u.drive.drive = ds.drive;
+    ev.u.drive.phi = ds.phi;
+    ev.u.drive.roll_vel = ds.roll_vel;
+    ev.u.drive.steer_vel = ds.steer_vel;
+    ev.u.drive.status = ds.status;
+    if (pcw_app_sm_apply(&app->sm, &ev, app->now_us) == PCW_APP_REJ_NONE) {
+        app->cnt.rx_accepted++;
+    }
+}
+
 /* One frame through the gate and into the state machine. True for an accepted SimTick. */
 static bool take_frame(pcw_app_t *app, const pcw_app_rx_slot_t *slot)
 {
+    if (slot->frame.bus == PCW_CAN_BUS_DRIVES && cia402_mode(app)) {
+        take_drive_frame(app, slot);
+        return false;
+    }
     const pcw_app_rx_view_t v = rx_view(app);
     pcw_app_event_t ev;
     pcw_app_reject_t why = pcw_app_rx_frame(&app->rx, &v, slot, &ev);
@@ -141,6 +208,7 @@ static void snapshot(const pcw_app_t *app, bool tick, pcw_app_snapshot_t *s)
     s->now_us = app->now_us;
     s->tick = tick;
     s->drive_now = sm->drive_now;
+    s->drive_cmds = !cia402_mode(app);
     s->state = sm->state;
     s->fault = sm->fault;
     s->mode = sm->mode;
@@ -177,12 +245,18 @@ static void emit(pcw_app_t *app, bool tick)
     pcw_app_snapshot_t s;
     snapshot(app, tick, &s);
     pcw_app_tx_emit(&app->tx, &s, &app->tx_queue);
+    if (cia402_mode(app)) {
+        app->tx.dropped += pcw_cia402_tx_emit(&app->cia402, &app->tx_queue);
+    }
 }
 
 static void run_tick(pcw_app_t *app)
 {
     app->cnt.ticks++;
     pcw_app_sm_tick(&app->sm, app->now_us);
+    if (cia402_mode(app)) {
+        pcw_cia402_tick(&app->cia402, app->now_us, cia402_demand(app->sm.state), app->sm.torque);
+    }
 }
 
 pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us, pcw_app_step_result_t *result)
@@ -201,6 +275,7 @@ pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us, pcw_app_step_result_t
         app->booted = true;
     }
     pcw_app_sm_begin_step(&app->sm);
+    pcw_cia402_begin_step(&app->cia402);
     bool tick = false;
     pcw_app_rx_slot_t slot;
     for (uint32_t n = 0; n < PCW_CFG_APP_RX_BUDGET && !tick; n++) {
@@ -243,7 +318,12 @@ pcw_status_t pcw_app_shutdown(pcw_app_t *app)
         return PCW_ERR_ARG;
     }
     pcw_app_sm_begin_step(&app->sm);
+    pcw_cia402_begin_step(&app->cia402);
     pcw_app_sm_shutdown(&app->sm);
+    if (cia402_mode(app)) {
+        /* zero torque and quick stop to the drives at once (RPDO + SYNC) */
+        pcw_cia402_tick(&app->cia402, app->now_us, PCW_CIA402_DEMAND_STOP, NULL);
+    }
     const uint32_t before = app->tx.dropped;
     emit(app, false);
     return app->tx.dropped == before ? PCW_OK : PCW_ERR_BUSY;
@@ -289,6 +369,17 @@ pcw_status_t pcw_app_get_info(const pcw_app_t *app, pcw_app_info_t *info)
         info->host_age_us = age > UINT32_MAX ? UINT32_MAX : (uint32_t)age;
     }
     return PCW_OK;
+}
+
+pcw_status_t pcw_app_get_cia402_info(const pcw_app_t *app, uint32_t drive, pcw_cia402_info_t *info)
+{
+    if (app == NULL || info == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!cia402_mode(app)) {
+        return PCW_ERR_NOT_READY;
+    }
+    return pcw_cia402_get_info(&app->cia402, drive, info);
 }
 
 pcw_status_t pcw_app_get_counters(const pcw_app_t *app, pcw_app_counters_t *cnt)

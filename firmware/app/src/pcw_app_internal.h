@@ -107,6 +107,7 @@ typedef struct {
     uint64_t now_us;
     bool tick;             /* a control cycle ran in this step: cyclic frames are due */
     bool drive_now;
+    bool drive_cmds;       /* the native DriveCmd12/34 (not with CiA 402 drives) */
     pcw_app_state_t state;
     pcw_app_fault_t fault;
     pcw_ctrl_mode_t mode;

@@ -32,6 +32,7 @@ void pcw_app_cfg_default(pcw_app_cfg_t *cfg)
     cfg->track_err_max = 0.3f;
     cfg->goal_stretch = true;
     cfg->lockstep = false;
+    cfg->drives = PCW_APP_DRIVES_NATIVE;
 }
 
 static bool in_range_f(float v, float lo, float hi)
@@ -63,6 +64,8 @@ pcw_status_t pcw_app_cfg_validate(const pcw_app_cfg_t *cfg, const char **reason)
         why = "stop_settle: 0..2000 ms";
     } else if (!in_range_f(cfg->track_err_max, 0.01f, 10.0f)) {
         why = "track_err_max: 0.01..10 m";
+    } else if (cfg->drives != PCW_APP_DRIVES_NATIVE && cfg->drives != PCW_APP_DRIVES_CIA402) {
+        why = "drives: native or CiA 402";
     }
     if (reason != NULL) {
         *reason = why;

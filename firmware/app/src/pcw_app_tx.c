@@ -363,7 +363,7 @@ void pcw_app_tx_emit(pcw_app_tx_t *tx, const pcw_app_snapshot_t *snap, pcw_app_t
     for (uint8_t k = 0; k < snap->n_param_out; k++) {
         send_param(tx, &snap->param_out[k], q);
     }
-    if (snap->tick || snap->drive_now) {
+    if (snap->drive_cmds && (snap->tick || snap->drive_now)) {
         send_drive_cmds(tx, snap, q);
     }
     if (snap->tick) {

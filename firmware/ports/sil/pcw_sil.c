@@ -48,7 +48,7 @@ uint64_t pcw_port_time_us(pcw_port_t *port)
 
 pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 {
-    if (frame == NULL || frame->len > PCW_CAN_MAX_DLEN || frame->bus != 0u) {
+    if (frame == NULL || frame->len > PCW_CAN_MAX_DLEN || frame->bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
     if (port->head - port->tail >= SIL_OUT_LEN) {
@@ -61,10 +61,10 @@ pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 
 pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
 {
-    if (status == NULL || bus != 0u) {
+    if (status == NULL || bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
-    *status = port->status;
+    *status = port->status; /* both simulated controllers are error-active */
     return PCW_OK;
 }
 
@@ -143,15 +143,33 @@ int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t ho
     return PCW_OK;
 }
 
+int pcw_sil_set_drives(void *mem, uint32_t drives)
+{
+    sil_t *s = as_sil(mem);
+    if (s == NULL || s->app.booted) {
+        return PCW_ERR_ARG;
+    }
+    pcw_app_cfg_t cfg;
+    (void)pcw_app_get_cfg(&s->app, &cfg);
+    cfg.drives = (pcw_app_drives_t)drives;
+    return (int)pcw_app_init(&s->app, &cfg);
+}
+
 int pcw_sil_rx(void *mem, uint32_t id, const uint8_t *data, uint32_t len)
+{
+    return pcw_sil_rx_bus(mem, PCW_CAN_BUS_PROTOCOL, id, data, len);
+}
+
+int pcw_sil_rx_bus(void *mem, uint32_t bus, uint32_t id, const uint8_t *data, uint32_t len)
 {
     sil_t *s = as_sil(mem);
     if (s == NULL || id > PCW_CAN_STD_ID_MAX || len > PCW_CAN_MAX_DLEN ||
-        (data == NULL && len > 0u)) {
+        (data == NULL && len > 0u) || bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
     pcw_can_frame_t f;
     memset(&f, 0, sizeof f);
+    f.bus = (uint8_t)bus;
     f.id = id;
     f.len = (uint8_t)len;
     if (len > 0u) {
@@ -205,8 +223,14 @@ int pcw_sil_tick(void *mem)
 
 int pcw_sil_tx_pop(void *mem, uint32_t *id, uint8_t *data, uint32_t *len)
 {
+    uint32_t bus = 0u;
+    return pcw_sil_tx_pop_bus(mem, &bus, id, data, len);
+}
+
+int pcw_sil_tx_pop_bus(void *mem, uint32_t *bus, uint32_t *id, uint8_t *data, uint32_t *len)
+{
     sil_t *s = as_sil(mem);
-    if (s == NULL || id == NULL || data == NULL || len == NULL) {
+    if (s == NULL || bus == NULL || id == NULL || data == NULL || len == NULL) {
         return PCW_ERR_ARG;
     }
     pcw_port_t *p = &s->port;
@@ -218,6 +242,7 @@ int pcw_sil_tx_pop(void *mem, uint32_t *id, uint8_t *data, uint32_t *len)
     }
     const pcw_can_frame_t f = p->out[p->tail % SIL_OUT_LEN];
     p->tail++;
+    *bus = f.bus;
     *id = f.id;
     *len = f.len;
     memcpy(data, f.data, PCW_CAN_MAX_DLEN);
@@ -310,4 +335,34 @@ int pcw_sil_param_set(void *mem, uint32_t index, float value)
         return PCW_APP_PARAM_BAD_OP;
     }
     return (int)pcw_app_param_set(&s->app, index, value);
+}
+
+int pcw_sil_get_drive(const void *mem, uint32_t drive, pcw_sil_drive_t *out)
+{
+    const sil_t *s = as_sil_c(mem);
+    if (s == NULL || out == NULL) {
+        return PCW_ERR_ARG;
+    }
+    pcw_cia402_info_t i;
+    const pcw_status_t st = pcw_app_get_cia402_info(&s->app, drive, &i);
+    if (st != PCW_OK) {
+        return (int)st;
+    }
+    out->node = i.node;
+    out->phase = (uint32_t)i.phase;
+    out->fail = (uint32_t)i.fail;
+    out->sdo_abort = i.sdo_abort;
+    out->nmt_state = i.nmt_state;
+    out->hb_lost = i.hb_lost ? 1u : 0u;
+    out->hb_losses = i.hb_losses;
+    for (size_t a = 0; a < PCW_CIA402_AXES; a++) {
+        out->state[a] = (uint32_t)i.state[a];
+        out->statusword[a] = i.statusword[a];
+        out->controlword[a] = i.controlword[a];
+    }
+    out->emcy_active = i.emcy_active ? 1u : 0u;
+    out->emcy_code = i.emcy_code;
+    out->emcy_count = i.emcy_count;
+    out->status = i.status;
+    return PCW_OK;
 }

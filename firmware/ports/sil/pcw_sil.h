@@ -49,6 +49,12 @@ int pcw_sil_init(void *mem, size_t size, uint32_t control_period_us, uint32_t ho
 
 /* Queue one received frame (11-bit id, len 0..8). 6 (BUSY) when the RX ring is full. */
 int pcw_sil_rx(void *mem, uint32_t id, const uint8_t *data, uint32_t len);
+/* The same on CAN controller `bus` (0 the protocol bus, 1 the drive bus). */
+int pcw_sil_rx_bus(void *mem, uint32_t bus, uint32_t id, const uint8_t *data, uint32_t len);
+
+/* Select the drives before the first step: 0 the native protocol (default), 1 CiA 402 drives on
+ * the drive bus (bus 1). 1 (ARG) after the first step or for an unknown value. */
+int pcw_sil_set_drives(void *mem, uint32_t drives);
 
 /* Process queued frames: up to one SimTick (and its control cycle) per call. now_us is ignored
  * (lockstep); it exists so the signature matches the firmware's step. */
@@ -60,6 +66,29 @@ int pcw_sil_tick(void *mem);
 
 /* Take the next frame the controller sends. 7 (NOT_READY) when none is queued. data: 8 bytes. */
 int pcw_sil_tx_pop(void *mem, uint32_t *id, uint8_t *data, uint32_t *len);
+/* The same with the bus it goes out on. */
+int pcw_sil_tx_pop_bus(void *mem, uint32_t *bus, uint32_t *id, uint8_t *data, uint32_t *len);
+
+/* A CiA 402 drive as the controller's adapter sees it (all fields 4 bytes; pcw_cia402.h). */
+typedef struct {
+    uint32_t node;
+    uint32_t phase;          /* pcw_cia402_phase_t: RESET, IDENTIFY, CONFIGURE, START, RUN, FAILED */
+    uint32_t fail;           /* pcw_cia402_fail_t */
+    uint32_t sdo_abort;      /* abort code of a refused configuration write */
+    uint32_t nmt_state;      /* last heartbeat: 0 boot-up, 4 stopped, 5 operational, 127 pre-op */
+    uint32_t hb_lost;
+    uint32_t hb_losses;
+    uint32_t state[2];       /* pcw_cia402_state_t of axis 1 (roll) and 2 (steer) */
+    uint32_t statusword[2];
+    uint32_t controlword[2];
+    uint32_t emcy_active;
+    uint32_t emcy_code;      /* last EMCY error code */
+    uint32_t emcy_count;
+    uint32_t status;         /* DriveStatus the state machine got */
+} pcw_sil_drive_t;
+
+/* 7 (NOT_READY) with the native drive protocol, 1 (ARG) for drive > 3. */
+int pcw_sil_get_drive(const void *mem, uint32_t drive, pcw_sil_drive_t *out);
 
 /* Read-only snapshot for tests and tools. All fields 4 bytes, in this order (ctypes mirror:
  * check pcw_sil_status_sizeof()). Enum values are those of protocol/pcw.dbc. */

@@ -31,7 +31,8 @@ ALLOWED_SYMBOL = re.compile(
     r"^(pcw_\w+|memcpy|memset|memmove|memcmp|"
     r"(sqrt|fabs|floor|ceil|sin|cos|tan|atan2|asin|acos|exp|log|fmod|hypot|tanh|round|lrint)f)$"
 )
-ALLOWED_LOCAL = frozenset({"pcw_e2e.h", "pcw_can.h", "pcw_wire.h", "pcw_app_internal.h"})
+ALLOWED_LOCAL = frozenset({"pcw_e2e.h", "pcw_can.h", "pcw_wire.h", "pcw_app_internal.h",
+                           "pcw_cia402_cfg.h"})
 MATH = r"(sqrt|fabs|floor|ceil|sin|cos|tan|atan2|asin|acos|exp|log|fmod|hypot|tanh|round|lrint)f|mem\w+"
 # Object (file stem) -> what its undefined symbols may be. pcw_app.o (the glue) may call every
 # layer; pcw_app_queue.o calls nothing.
@@ -43,6 +44,10 @@ LAYERS = {
     "pcw_app_tx": re.compile(rf"^(pcw_can_\w+_pack|pcw_e2e_tx_\w+|pcw_app_tx_queue_(put|free)|"
                              rf"pcw_kin_wrap_angle|{MATH})$"),
     "pcw_app_queue": re.compile(rf"^({MATH})$"),
+    # the CiA 402 adapter (issue 15), the same three layers on the drive bus
+    "pcw_cia402_rx": re.compile(rf"^({MATH})$"),
+    "pcw_cia402_sm": re.compile(rf"^({MATH})$"),
+    "pcw_cia402_tx": re.compile(rf"^(pcw_cia402_torque_permille|pcw_app_tx_queue_put|{MATH})$"),
 }
 
 

@@ -29,6 +29,7 @@
 
 #include "pcw/pcw_app_queue.h"
 #include "pcw/pcw_can_types.h"
+#include "pcw/pcw_cia402.h"
 #include "pcw/pcw_ctrl.h"
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_traj.h"
@@ -145,6 +146,12 @@ typedef enum {
     PCW_APP_PARAM_BUSY = PCW_CAN_CTRL_PARAM_RESPONSE_RESULT_BUSY_CHOICE
 } pcw_app_param_result_t;
 
+/* Which drives the application talks to (fixed at init). */
+typedef enum {
+    PCW_APP_DRIVES_NATIVE = 0, /* pcw's DriveCmd12/34 and Drive1..4State on the protocol bus */
+    PCW_APP_DRIVES_CIA402 = 1  /* CiA 402 drives on the drive bus (pcw_cia402.h) */
+} pcw_app_drives_t;
+
 /*
  * The application's own configuration. The fields marked (param) are also in the parameter
  * service, after the core's parameters (see README.md); lockstep is fixed at init.
@@ -160,6 +167,7 @@ typedef struct {
     float track_err_max;           /* (param) position error that faults (TRACKING), m, 0.3 */
     bool goal_stretch;             /* (param) unsafe requested duration: 1 stretch, 0 reject */
     bool lockstep;                 /* ticks come from SimTick frames, not from now_us */
+    pcw_app_drives_t drives;       /* native protocol (default) or CiA 402 on the drive bus */
 } pcw_app_cfg_t;
 
 /* What the application knows about one drive. */
@@ -319,6 +327,8 @@ typedef struct {
     pcw_app_tx_t tx;
 
     pcw_app_counters_t cnt; /* the glue's counters (rejects, accepted, timing) */
+
+    pcw_cia402_t cia402;    /* the drive bus, with cfg.drives = PCW_APP_DRIVES_CIA402 */
 } pcw_app_t;
 
 /* What one pcw_app_step() did, for the port runner (no need to diff counters). */
@@ -387,6 +397,10 @@ pcw_status_t pcw_app_tx_pop(pcw_app_t *app, pcw_can_frame_t *frame);
 /* The port's view of CAN controller `bus` (0: the protocol bus; reported in CtrlDiag; bus-off
  * while driving faults). PCW_ERR_ARG for NULL or a bus the application does not have. */
 pcw_status_t pcw_app_set_bus_status(pcw_app_t *app, uint8_t bus, const pcw_can_status_t *status);
+
+/* The CiA 402 adapter's view of drive i (0..3): boot phase, NMT and CiA 402 states, EMCY.
+ * PCW_ERR_NOT_READY when the application runs the native drive protocol. */
+pcw_status_t pcw_app_get_cia402_info(const pcw_app_t *app, uint32_t drive, pcw_cia402_info_t *info);
 
 /* The port's measurement of one step's execution time (CtrlDiag timing page). */
 pcw_status_t pcw_app_report_cycle_time(pcw_app_t *app, uint32_t cycle_us);

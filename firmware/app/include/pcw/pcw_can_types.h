@@ -27,9 +27,12 @@ extern "C" {
 /* Largest 11-bit identifier. */
 #define PCW_CAN_STD_ID_MAX 0x7FFu
 
-/* CAN controllers the application uses: 0 is the protocol bus (host, drives, simulator). A
- * second bus (e.g. for CANopen drives, issue 15) gets the next index; frames carry theirs. */
-#define PCW_CAN_BUSES 1u
+/* CAN controllers the application uses; frames carry theirs. 0 is the protocol bus (host,
+ * simulator, and the native drives); 1 the drive bus of CiA 402 (CANopen) drives, whose
+ * identifiers (SYNC 0x080, EMCY 0x081.., TIME 0x100) collide with the protocol's. */
+#define PCW_CAN_BUS_PROTOCOL 0u
+#define PCW_CAN_BUS_DRIVES 1u
+#define PCW_CAN_BUSES 2u
 
 typedef struct {
     uint32_t id;                     /* 11-bit (or 29-bit with PCW_CAN_FLAG_EXT) identifier */
