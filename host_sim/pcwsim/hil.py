@@ -50,7 +50,7 @@ class PlantNode:
     """The plant and its four drives on a python-can bus, master of lockstep time."""
 
     def __init__(self, bus, *, substeps: int = SUBSTEPS, mu: float = 0.6,
-                 rt_factor: float = 1.0, tick_timeout_s: float = 5.0) -> None:
+                 rt_factor: float = 1.0, tick_timeout_s: float = 5.0, drive_bus=None) -> None:
         import pcwproto
         from pcwsim.plant import Plant, PlantParams
         from pcwsim.plant.drives_can import DrivesCan
@@ -58,7 +58,14 @@ class PlantNode:
         self.pcwproto = pcwproto
         self.bus = bus
         self.plant = Plant(PlantParams(mu=mu), dt=PERIOD_S / substeps)
-        self.drives = DrivesCan(self.plant)
+        # With a drive bus the drives are CiA 402 slaves there (pcwsim.cia402); the cycle ends
+        # with the controller's SYNC on it instead of DriveCmd34 on the protocol bus.
+        self.drive_bus = drive_bus
+        if drive_bus is not None:
+            from pcwsim.cia402 import Cia402Drives
+            self.drives = Cia402Drives(self.plant)
+        else:
+            self.drives = DrivesCan(self.plant)
         self.rt_factor = rt_factor
         self.tick_timeout_s = tick_timeout_s
         self.tick = 0
@@ -74,11 +81,11 @@ class PlantNode:
         self.truth: list[list[float]] = []   # per tick: t, X, Y, theta (after the period)
         self.decode_errors = 0
 
-    def _send(self, can_id: int, data: bytes) -> None:
+    def _send(self, can_id: int, data: bytes, bus=None) -> None:
         import can
 
-        self.bus.send(can.Message(arbitration_id=can_id, data=data, dlc=len(data),
-                                  is_extended_id=False), timeout=1.0)
+        (bus or self.bus).send(can.Message(arbitration_id=can_id, data=data, dlc=len(data),
+                                           is_extended_id=False), timeout=1.0)
 
     def _on_frame(self, msg) -> bool:
         """Route one received frame; True for the cycle's last drive command."""
@@ -99,7 +106,37 @@ class PlantNode:
             self.telemetry[name].append([self.tick, sig])
         return False
 
+    def _cycle_cia402(self) -> None:
+        """One cycle with CiA 402 drives: the drives' frames owed on the drive bus, SimTick on the
+        protocol bus, then the controller's drive-bus frames up to its SYNC; telemetry drained."""
+        from pcwproto import drivebus
+
+        for can_id, data in self._owed:
+            self._send(can_id, data, self.drive_bus)
+        sim_us = (self.tick * int(round(PERIOD_S * 1e6))) & 0xFFFFFFFF
+        self._send(self._tick_id, self.pcwproto.encode_data(
+            "SimTick", {"SimTime": sim_us}, self._tick_counter.next()))
+        deadline = time.monotonic() + self.tick_timeout_s
+        while True:
+            msg = self.drive_bus.recv(timeout=max(deadline - time.monotonic(), 0.0))
+            if msg is None:
+                raise TimeoutError(f"no SYNC from pcw-fw on the drive bus for SimTick {self.tick} "
+                                   f"within {self.tick_timeout_s:g} s (pcw-fw --drive-can?)")
+            self.drives.rx(msg.arbitration_id, bytes(msg.data))
+            if msg.arbitration_id == drivebus.COB_SYNC:
+                break
+        while (msg := self.bus.recv(timeout=0.0)) is not None:
+            self._on_frame(msg)
+        self.drives.advance(PERIOD_S)
+        self._owed = list(self.drives.tx())
+        self.tick += 1
+        x, y, th = (float(v) for v in self.plant.pose)
+        self.truth.append([round(self.tick * PERIOD_S, 6), x, y, th])
+
     def cycle(self) -> None:
+        if self.drive_bus is not None:
+            self._cycle_cia402()
+            return
         for can_id, data in self._owed:
             self._send(can_id, data)
         sim_us = (self.tick * int(round(PERIOD_S * 1e6))) & 0xFFFFFFFF
@@ -142,9 +179,11 @@ def plant_main(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    drive_bus = (can.Bus(interface="socketcan", channel=args.drive_channel)
+                 if args.drive_channel else None)
     with can.Bus(interface="socketcan", channel=args.channel) as bus:
         node = PlantNode(bus, substeps=args.substeps, mu=args.mu, rt_factor=args.rt_factor,
-                         tick_timeout_s=args.tick_timeout)
+                         tick_timeout_s=args.tick_timeout, drive_bus=drive_bus)
         print("pcwsim.hil plant: ticking", file=sys.stderr, flush=True)
         rc = 0
         try:
@@ -152,6 +191,8 @@ def plant_main(args: argparse.Namespace) -> int:
         except TimeoutError as exc:
             print(f"pcwsim.hil plant: {exc}", file=sys.stderr, flush=True)
             rc = 1
+    if drive_bus is not None:
+        drive_bus.shutdown()
     Path(args.record).parent.mkdir(parents=True, exist_ok=True)
     Path(args.record).write_text(json.dumps(node.record()))
     print(f"pcwsim.hil plant: {node.tick} ticks in {node.record()['wall_s']} s, "
@@ -175,12 +216,13 @@ class ScenarioHost:
     lockstep simulation running far below real time in the TCG VM.
     """
 
-    def __init__(self, bus, slowdown: float = 1.0) -> None:
+    def __init__(self, bus, slowdown: float = 1.0, enable_tries: int = 1) -> None:
         import pcwproto
 
         self.pcwproto = pcwproto
         self.bus = bus
         self.slowdown = slowdown
+        self.enable_tries = enable_tries
         self.counters: dict[str, Any] = {}
         self.latest: dict[str, Any] = {}
         self._new = threading.Condition()
@@ -242,8 +284,17 @@ class ScenarioHost:
             time.sleep(0.15)  # three heartbeats out before commanding (pcwproto README)
             flags = {"Scheme": scheme, "Compensation": 1, "TorqueLimits": 1}
             self._send("HostCommand", {"Command": "NOP", **flags})
-            self._send("HostCommand", {"Command": "ENABLE", **flags})
-            st = self.wait(lambda st: st["State"] in ("ENABLED", "FAULT", "ESTOP"), 2.0, "ENABLED")
+            # CiA 402 drives are configured by the controller after its boot: ENABLE is refused
+            # (NOT_ALLOWED) until they report ready, so it is repeated a few times.
+            for attempt in range(self.enable_tries):
+                self._send("HostCommand", {"Command": "ENABLE", **flags})
+                try:
+                    st = self.wait(lambda st: st["State"] in ("ENABLED", "FAULT", "ESTOP"),
+                                   2.0 if self.enable_tries == 1 else 0.3, "ENABLED")
+                    break
+                except HostError:
+                    if attempt + 1 == self.enable_tries:
+                        raise
             if st["State"] != "ENABLED":
                 raise HostError(f"ENABLE failed: {st['State']} {st['FaultCode']}")
             counter = self._send("HostMoveGoal", {"X": goal[0], "Y": goal[1], "Theta": goal[2],
@@ -313,23 +364,27 @@ class ChildProcess:
 
 def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MIFDC",
             fw: Path = DEFAULT_FW, record: Path, slowdown: float = 1.0,
-            substeps: int = SUBSTEPS, mu: float = 0.6, host: str = "scenario") -> dict[str, Any]:
+            substeps: int = SUBSTEPS, mu: float = 0.6, host: str = "scenario",
+            drive_channel: str | None = None) -> dict[str, Any]:
     """pcw-fw + plant process + the host; returns the plant's record plus the outcome.
 
     `host`: "scenario" (ScenarioHost in this process) or "pcwtool" (`pcwtool move` as a process;
     it expects a CtrlStatus within 1 s of wall time, so it needs the simulation to run at 1/20 of
     real time or faster: fine natively, not in the loaded TCG VM). `slowdown` stretches every
-    wall-clock timeout (20 in the VM).
+    wall-clock timeout (20 in the VM). `drive_channel`: CiA 402 drives on this second bus
+    (pcw-fw --drive-can, the plant's drives as canopen slaves there).
     """
     t0 = time.monotonic()
-    fw_proc = ChildProcess([str(fw), "--can", channel, "--lockstep"], "pcw-fw")
+    drive_args = ["--drive-can", drive_channel] if drive_channel else []
+    fw_proc = ChildProcess([str(fw), "--can", channel, *drive_args, "--lockstep"], "pcw-fw")
     plant = None
     try:
         if not fw_proc.wait_line("pcw-fw: ready", 2.0 * slowdown):
             raise RuntimeError("pcw-fw did not start:\n" + fw_proc.log())
         plant = ChildProcess([sys.executable, "-m", "pcwsim.hil", "plant", "--channel", channel,
                        "--record", str(record), "--substeps", str(substeps), "--mu", str(mu),
-                       "--tick-timeout", f"{0.5 * slowdown:g}"], "plant")
+                       "--tick-timeout", f"{0.5 * slowdown:g}",
+                       *(["--drive-channel", drive_channel] if drive_channel else [])], "plant")
         # Python start-up of the plant (numpy, cantools) is the slow part in the VM.
         if not plant.wait_line("ticking", 10.0 * slowdown):
             raise RuntimeError("the plant process did not start:\n" + plant.log())
@@ -344,7 +399,7 @@ def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MI
             import can
 
             with can.Bus(interface="socketcan", channel=channel) as bus:
-                runner = ScenarioHost(bus, slowdown)
+                runner = ScenarioHost(bus, slowdown, enable_tries=10 if drive_channel else 1)
                 try:
                     runner.move(goal, scheme)
                     host_rc, host_out = 0, "\n".join(runner.log)
@@ -356,7 +411,7 @@ def run_hil(channel: str, goal: tuple[float, float, float], *, scheme: str = "MI
     rec = json.loads(Path(record).read_text()) if Path(record).is_file() else {}
     rec.update({
         "mode": "hil", "goal": list(goal), "scheme": scheme, "substeps": substeps, "mu": mu,
-        "host": host, "host_rc": host_rc, "host_out": host_out[-2000:],
+        "host": host, "host_rc": host_rc, "drives": "cia402" if drive_channel else "native", "host_out": host_out[-2000:],
         "plant_rc": plant_rc, "fw_rc": fw_rc, "fw_log": fw_proc.log()[-2000:],
         "plant_log": plant.log()[-2000:] if plant is not None else "",
         "total_wall_s": round(time.monotonic() - t0, 2),
@@ -601,6 +656,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tick-timeout", type=float, default=5.0,
                    help="seconds to wait for the firmware's DriveCmd34 after a SimTick")
     p.add_argument("--max-ticks", type=int, default=None, help="stop after this many cycles")
+    p.add_argument("--drive-channel", default=None,
+                   help="CiA 402 drives (canopen slaves) on this second interface, e.g. vcan1")
 
     def add_move(q: argparse.ArgumentParser) -> None:
         q.add_argument("--goal", type=float, nargs=3, default=(0.2, 0.1, 0.0),
@@ -614,6 +671,8 @@ def main(argv: list[str] | None = None) -> int:
     add_move(r)
     r.add_argument("--channel", default="vcan0", help="SocketCAN interface (default vcan0)")
     r.add_argument("--fw", default=str(DEFAULT_FW), help="the pcw-fw binary")
+    r.add_argument("--drive-channel", default=None,
+                   help="CiA 402 drives on this second interface (pcw-fw --drive-can), e.g. vcan1")
     r.add_argument("--host", choices=("scenario", "pcwtool"), default="scenario",
                    help="who commands the move: the scenario runner here (default; its timeouts "
                         "scale with --slowdown) or `pcwtool move` (needs the simulation at 1/20 "
@@ -645,7 +704,7 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         rec = run_hil(args.channel, tuple(args.goal), scheme=args.scheme, fw=Path(args.fw),
                       record=Path(args.out), slowdown=args.slowdown, substeps=args.substeps,
-                      mu=args.mu, host=args.host)
+                      mu=args.mu, host=args.host, drive_channel=args.drive_channel)
         sil = json.loads(Path(args.sil).read_text()) if args.sil else None
         print(f"HIL move written to {args.out}")
         _print_summary(rec)

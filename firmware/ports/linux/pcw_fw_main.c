@@ -1,7 +1,11 @@
 /*
  * pcw_fw_main.c - pcw-fw: the controller firmware as a Linux process on SocketCAN.
  *
- *     pcw-fw --can vcan0 [--lockstep] [--period-us N] [--host-timeout-ms N] [--verbose]
+ *     pcw-fw --can vcan0 [--drive-can vcan1] [--lockstep] [--period-us N] [--host-timeout-ms N]
+ *            [--verbose]
+ *
+ * With --drive-can the drives are four CiA 402 (CANopen) drives on that second interface
+ * (firmware/app/include/pcw/pcw_cia402.h); without it, pcw's native drive protocol on --can.
  *
  * One thread, one poll() loop over three descriptors:
  *   - the CAN_RAW socket (non-blocking; error frames enabled and folded into the bus status,
@@ -43,6 +47,7 @@
 
 typedef struct {
     const char *ifname;
+    const char *drive_ifname; /* NULL: native drives on ifname */
     bool lockstep;
     uint32_t period_us;
     uint32_t host_timeout_ms;
@@ -52,12 +57,14 @@ typedef struct {
 static void usage(FILE *out)
 {
     fprintf(out,
-            "usage: pcw-fw [--can IFACE] [--lockstep] [--period-us N] [--host-timeout-ms N]\n"
-            "              [--verbose] [--help] [--version]\n"
+            "usage: pcw-fw [--can IFACE] [--drive-can IFACE] [--lockstep] [--period-us N]\n"
+            "              [--host-timeout-ms N] [--verbose] [--help] [--version]\n"
             "\n"
             "The pcw controller firmware as a Linux process on a SocketCAN interface.\n"
             "\n"
             "  --can IFACE          CAN interface (default vcan0)\n"
+            "  --drive-can IFACE    CiA 402 (CANopen) drives on this second interface; without\n"
+            "                       it the drives speak pcw's native protocol on --can\n"
             "  --lockstep           run the control cycle on SimTick frames (simulation) instead\n"
             "                       of the real-time clock; time advances one period per SimTick\n"
             "  --period-us N        control period in microseconds, 500..50000 (default 2000)\n"
@@ -86,6 +93,7 @@ static int parse_args(int argc, char **argv, options_t *o)
 {
     static const struct option longopts[] = {
         {"can", required_argument, NULL, 'c'},
+        {"drive-can", required_argument, NULL, 'd'},
         {"lockstep", no_argument, NULL, 'l'},
         {"period-us", required_argument, NULL, 'p'},
         {"host-timeout-ms", required_argument, NULL, 't'},
@@ -95,6 +103,7 @@ static int parse_args(int argc, char **argv, options_t *o)
         {NULL, 0, NULL, 0},
     };
     o->ifname = "vcan0";
+    o->drive_ifname = NULL;
     o->lockstep = false;
     o->period_us = 2000u;
     o->host_timeout_ms = 250u;
@@ -104,6 +113,9 @@ static int parse_args(int argc, char **argv, options_t *o)
         switch (c) {
         case 'c':
             o->ifname = optarg;
+            break;
+        case 'd':
+            o->drive_ifname = optarg;
             break;
         case 'l':
             o->lockstep = true;
@@ -191,6 +203,7 @@ int main(int argc, char **argv)
     cfg.lockstep = opt.lockstep;
     cfg.control_period_us = opt.period_us;
     cfg.host_timeout_us = opt.host_timeout_ms * 1000u;
+    cfg.drives = opt.drive_ifname != NULL ? PCW_APP_DRIVES_CIA402 : PCW_APP_DRIVES_NATIVE;
     const char *why = NULL;
     if (pcw_app_cfg_validate(&cfg, &why) != PCW_OK) {
         fprintf(stderr, "pcw-fw: invalid configuration: %s\n", why != NULL ? why : "?");
@@ -203,6 +216,12 @@ int main(int argc, char **argv)
     static pcw_port_t port;
     if (pcw_linux_port_open(&port, opt.ifname) != PCW_OK) {
         fprintf(stderr, "pcw-fw: cannot open CAN interface %s: %s\n", opt.ifname,
+                strerror(errno));
+        return 2;
+    }
+    if (opt.drive_ifname != NULL &&
+        pcw_linux_port_open_bus(&port, PCW_CAN_BUS_DRIVES, opt.drive_ifname) != PCW_OK) {
+        fprintf(stderr, "pcw-fw: cannot open the drive bus %s: %s\n", opt.drive_ifname,
                 strerror(errno));
         return 2;
     }
@@ -226,6 +245,9 @@ int main(int argc, char **argv)
             PCW_APP_FW_MAJOR, PCW_APP_FW_MINOR, PCW_APP_FW_PATCH, (unsigned)PCW_PROTOCOL_VERSION,
             opt.ifname, opt.period_us, opt.host_timeout_ms,
             opt.lockstep ? "lockstep (SimTick)" : "real time");
+    if (opt.drive_ifname != NULL) {
+        fprintf(stderr, "pcw-fw: CiA 402 drives on %s\n", opt.drive_ifname);
+    }
 
     pcw_runner_t runner;
     pcw_runner_init(&runner, opt.lockstep ? HOUSEKEEPING_US : opt.period_us);
@@ -240,13 +262,15 @@ int main(int argc, char **argv)
     fprintf(stderr, "pcw-fw: ready\n");
 
     for (;;) {
-        struct pollfd pfd[3] = {
+        const int dfd = pcw_linux_port_bus_fd(&port, PCW_CAN_BUS_DRIVES);
+        struct pollfd pfd[4] = {
             {.fd = pcw_linux_port_fd(&port),
              .events = (short)(POLLIN | (pcw_runner_tx_pending(&runner) ? POLLOUT : 0))},
             {.fd = tfd, .events = POLLIN},
             {.fd = sfd, .events = POLLIN},
+            {.fd = dfd, .events = POLLIN}, /* poll() ignores a negative fd */
         };
-        if (poll(pfd, 3, -1) < 0) {
+        if (poll(pfd, 4, -1) < 0) {
             if (errno == EINTR) {
                 continue;
             }
@@ -273,16 +297,21 @@ int main(int argc, char **argv)
         /* Read everything available; run the loop whenever the ring is half full so a burst of
          * frames is never dropped for want of draining. */
         pcw_can_frame_t f;
-        for (;;) {
-            const pcw_status_t st = pcw_linux_port_read(&port, &f);
-            if (st == PCW_ERR_NOT_READY) {
-                break;
+        for (uint8_t bus = 0; bus < PCW_CAN_BUSES; bus++) {
+            if (pcw_linux_port_bus_fd(&port, bus) < 0) {
+                continue;
             }
-            if (st == PCW_OK) {
-                (void)pcw_app_rx_push(&app, &f, pcw_port_time_us(&port));
-            }
-            if (pcw_app_rx_pending(&app) >= PCW_CFG_APP_RX_RING_LEN / 2u) {
-                (void)pcw_runner_cycle(&runner, &port, &app, NULL);
+            for (;;) {
+                const pcw_status_t st = pcw_linux_port_read_bus(&port, bus, &f);
+                if (st == PCW_ERR_NOT_READY || st == PCW_ERR_ARG) {
+                    break;
+                }
+                if (st == PCW_OK) {
+                    (void)pcw_app_rx_push(&app, &f, pcw_port_time_us(&port));
+                }
+                if (pcw_app_rx_pending(&app) >= PCW_CFG_APP_RX_RING_LEN / 2u) {
+                    (void)pcw_runner_cycle(&runner, &port, &app, NULL);
+                }
             }
         }
         (void)pcw_runner_cycle(&runner, &port, &app, NULL);

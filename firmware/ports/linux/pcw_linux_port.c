@@ -31,9 +31,40 @@
 #include "pcw_linux_canerr.h"
 #include "pcw_port.h"
 
+static pcw_status_t open_socket(const char *ifname, int *out);
+
 pcw_status_t pcw_linux_port_open(pcw_port_t *port, const char *ifname)
 {
-    if (port == NULL || ifname == NULL || strlen(ifname) >= IFNAMSIZ) {
+    if (port == NULL) {
+        return PCW_ERR_ARG;
+    }
+    memset(port, 0, sizeof *port);
+    for (uint8_t b = 0; b < PCW_CAN_BUSES; b++) {
+        port->fd[b] = -1;
+        (void)pcw_linux_canerr_reset(&port->status[b]);
+        port->status[b].state = PCW_CAN_STATE_STOPPED;
+    }
+    return pcw_linux_port_open_bus(port, 0u, ifname);
+}
+
+pcw_status_t pcw_linux_port_open_bus(pcw_port_t *port, uint8_t bus, const char *ifname)
+{
+    if (port == NULL || bus >= PCW_CAN_BUSES) {
+        return PCW_ERR_ARG;
+    }
+    int fd = -1;
+    const pcw_status_t st = open_socket(ifname, &fd);
+    if (st != PCW_OK) {
+        return st;
+    }
+    port->fd[bus] = fd;
+    (void)pcw_linux_canerr_reset(&port->status[bus]);
+    return PCW_OK;
+}
+
+static pcw_status_t open_socket(const char *ifname, int *out)
+{
+    if (ifname == NULL || strlen(ifname) >= IFNAMSIZ) {
         return PCW_ERR_ARG;
     }
     const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
@@ -66,9 +97,7 @@ pcw_status_t pcw_linux_port_open(pcw_port_t *port, const char *ifname)
         errno = e;
         return PCW_ERR_NOT_READY;
     }
-    memset(port, 0, sizeof *port);
-    port->fd = fd;
-    (void)pcw_linux_canerr_reset(&port->status);
+    *out = fd;
     return PCW_OK;
 }
 
@@ -77,35 +106,48 @@ void pcw_linux_port_close(pcw_port_t *port)
     if (port == NULL) {
         return;
     }
-    if (port->fd >= 0) {
-        close(port->fd);
+    for (uint8_t b = 0; b < PCW_CAN_BUSES; b++) {
+        if (port->fd[b] >= 0) {
+            close(port->fd[b]);
+        }
+        port->fd[b] = -1;
+        port->status[b].state = PCW_CAN_STATE_STOPPED;
     }
-    port->fd = -1;
-    port->status.state = PCW_CAN_STATE_STOPPED;
 }
 
 int pcw_linux_port_fd(const pcw_port_t *port)
 {
-    return port == NULL ? -1 : port->fd;
+    return pcw_linux_port_bus_fd(port, 0u);
+}
+
+int pcw_linux_port_bus_fd(const pcw_port_t *port, uint8_t bus)
+{
+    return (port == NULL || bus >= PCW_CAN_BUSES) ? -1 : port->fd[bus];
 }
 
 pcw_status_t pcw_linux_port_read(pcw_port_t *port, pcw_can_frame_t *frame)
 {
-    if (port == NULL || frame == NULL) {
+    return pcw_linux_port_read_bus(port, 0u, frame);
+}
+
+pcw_status_t pcw_linux_port_read_bus(pcw_port_t *port, uint8_t bus, pcw_can_frame_t *frame)
+{
+    if (port == NULL || frame == NULL || bus >= PCW_CAN_BUSES || port->fd[bus] < 0) {
         return PCW_ERR_ARG;
     }
     struct can_frame cf;
-    const ssize_t n = read(port->fd, &cf, sizeof cf);
+    const ssize_t n = read(port->fd[bus], &cf, sizeof cf);
     if (n != (ssize_t)sizeof cf) {
         return PCW_ERR_NOT_READY;
     }
     if ((cf.can_id & CAN_ERR_FLAG) != 0u) {
         port->stats.err_frames++;
-        (void)pcw_linux_canerr_apply(&port->status, cf.can_id, cf.data);
+        (void)pcw_linux_canerr_apply(&port->status[bus], cf.can_id, cf.data);
         return PCW_ERR_BUSY;
     }
     port->stats.rx_frames++;
     memset(frame, 0, sizeof *frame);
+    frame->bus = bus;
     if ((cf.can_id & CAN_EFF_FLAG) != 0u) {
         frame->id = cf.can_id & CAN_EFF_MASK;
         frame->flags |= PCW_CAN_FLAG_EXT;
@@ -139,10 +181,11 @@ uint64_t pcw_port_time_us(pcw_port_t *port)
 
 pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 {
-    if (port == NULL || frame == NULL || frame->len > CAN_MAX_DLEN || frame->bus != 0u) {
+    if (port == NULL || frame == NULL || frame->len > CAN_MAX_DLEN || frame->bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
-    if (port->fd < 0 || port->status.state == PCW_CAN_STATE_BUS_OFF) {
+    const uint8_t bus = frame->bus;
+    if (port->fd[bus] < 0 || port->status[bus].state == PCW_CAN_STATE_BUS_OFF) {
         return PCW_ERR_NOT_READY;
     }
     struct can_frame cf;
@@ -153,7 +196,7 @@ pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
     }
     cf.len = frame->len;
     memcpy(cf.data, frame->data, frame->len);
-    const ssize_t n = write(port->fd, &cf, sizeof cf);
+    const ssize_t n = write(port->fd[bus], &cf, sizeof cf);
     if (n == (ssize_t)sizeof cf) {
         port->stats.tx_frames++;
         return PCW_OK;
@@ -162,16 +205,16 @@ pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
         port->stats.tx_busy++;
         return PCW_ERR_BUSY;
     }
-    port->status.tx_overruns++;
+    port->status[bus].tx_overruns++;
     return PCW_ERR_NOT_READY;
 }
 
 pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
 {
-    if (port == NULL || status == NULL || bus != 0u) {
+    if (port == NULL || status == NULL || bus >= PCW_CAN_BUSES) {
         return PCW_ERR_ARG;
     }
-    *status = port->status;
+    *status = port->status[bus];
     return PCW_OK;
 }
 
