@@ -228,8 +228,17 @@ class DriveBus:
                 bad.append(f"0x{w.index:04X}:{w.sub}: {var.name} is {len(var)} bits, written "
                            f"with {8 * w.size}")
             value = w.resolved(self.node_ids[0], 2000)
-            if var.min is not None and value < var.min or var.max is not None and value > var.max:
-                bad.append(f"0x{w.index:04X}:{w.sub}: {value} outside the object's range")
+            bits = len(var)
+            signed = var.data_type in odm.SIGNED_TYPES
+            lo = -(1 << (bits - 1)) if signed else 0
+            hi = (1 << (bits - 1)) - 1 if signed else (1 << bits) - 1
+            if var.min is not None:
+                lo = max(lo, var.min)
+            if var.max is not None:
+                hi = min(hi, var.max)
+            if not lo <= value <= hi:
+                bad.append(f"0x{w.index:04X}:{w.sub}: {value} outside the object's range "
+                           f"{lo}..{hi}")
         for p in (*self.rpdo, *self.tpdo):
             for e in p.entries:
                 var = od.get(e.index)

@@ -16,8 +16,41 @@ def _table(bl) -> list[str]:
     return lines
 
 
+def _drive_bus(args: argparse.Namespace) -> int:
+    """The drive bus of CiA 402 drives (protocol/canopen/drives.toml), same rules."""
+    from pcwproto import drivebus
+
+    bus = drivebus.load()
+    bitrate = args.bitrate
+    rows = bus.bus_load(args.control_rate, bitrate)
+    print(f"worst-case drive-bus load, CiA 402 drives, classic CAN {bitrate / 1e6:g} Mbit/s, "
+          f"control rate {args.control_rate:g} Hz (protocol/canopen/drives.toml; bit stuffing worst "
+          f"case, EMCY at its inhibit time; boot-time SDO/NMT left out)")
+    print(f"{'COB-ID':>9}  {'message':<24} {'sender':<6} {'n':>2} {'len':>3} {'kind':<8} "
+          f"{'period':>9} {'frame':>9} {'load':>7}")
+    for r in rows:
+        print(f"{r['cob']:>9}  {r['name']:<24} {r['sender']:<6} {r['count']:>2} {r['length']:>3} "
+              f"{r['kind']:<8} {r['period_s'] * 1e3:>6.1f} ms {r['frame_time_s'] * 1e6:>6.1f} us "
+              f"{r['load'] * 100:>6.2f}%")
+    control = sum(r["load"] for r in rows if r["kind"] == "control")
+    total = sum(r["load"] for r in rows)
+    print(f"{'':9}  {'control cycle':<24} {'':<6} {'':>2} {'':>3} {'':<8} {'':>9} {'':>9} "
+          f"{control * 100:>6.2f}%")
+    print(f"{'':9}  {'total':<24} {'':<6} {'':>2} {'':>3} {'':<8} {'':>9} {'':>9} {total * 100:>6.2f}%")
+    best = bus.max_control_rate(args.budget, bitrate)
+    full = bus.max_control_rate(1.0, bitrate)
+    print(f"highest control rate on the drive bus: {best:.0f} Hz at {args.budget * 100:.0f}% load "
+          f"({full:.0f} Hz at 100%)")
+    verdict = "within" if total <= args.budget else "OVER"
+    print(f"total {total * 100:.2f}% is {verdict} the {args.budget * 100:.0f}% budget")
+    return 1 if args.check and total > args.budget else 0
+
+
 def _run(args: argparse.Namespace) -> int:
     import pcwproto
+
+    if args.drive_bus:
+        return _drive_bus(args)
 
     kw = {"include_sim": args.include_sim}
     bl = pcwproto.bus_load(args.control_rate, args.bitrate, fd=args.fd,
@@ -61,4 +94,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=float, default=0.5,
                    help="load ceiling as a fraction, for the verdict and the highest rate (default: 0.5)")
     p.add_argument("--check", action="store_true", help="exit 1 when the total exceeds the budget")
+    p.add_argument("--drive-bus", action="store_true",
+                   help="the second bus of CiA 402 drives instead (SYNC, PDOs, heartbeats, EMCY of "
+                   "protocol/canopen/drives.toml)")
     p.set_defaults(func=_run)
