@@ -40,6 +40,10 @@ SW = {"NOT_READY_TO_SWITCH_ON": 0x0200, "SWITCH_ON_DISABLED": 0x0240,
       "QUICK_STOP_ACTIVE": 0x0217, "FAULT_REACTION_ACTIVE": 0x021F, "FAULT": 0x0218}
 
 
+# objects the process data writes (no reason to re-read the configuration)
+_PROCESS_DATA = frozenset({0x6040, 0x6071, 0x6840, 0x6871})
+
+
 class _SimPeriodic:
     """canopen's PeriodicMessageTask, in simulated time (see SimNetwork.advance_to)."""
 
@@ -150,6 +154,9 @@ class Cia402Drive:
         network.add_node(self.node)
         network.subscribe(0, self._on_nmt)              # after canopen's NmtSlave
         self.node.add_read_callback(self._read)
+        self.node.add_write_callback(self._on_write)
+        self._cfg: dict | None = None
+        self._ctrl_hb_cob = drivebus.COB_HEARTBEAT + bus.controller_node_id
         self.axes = [Axis(), Axis()]
         self.rpdo_data: dict[int, bytes] = {}           # COB-ID -> last RPDO since SYNC
         self.joints = (np.zeros(2), np.zeros(2))        # (q, qd) of roll, steer, set by the owner
@@ -185,9 +192,9 @@ class Cia402Drive:
         if base == 0x6041:
             return self.axes[a].statusword
         if base == 0x6061:
-            return self.get(0x6060 + 0x800 * a)
+            return self._config()["mode"][a]
         if base in (0x6064, 0x606C):
-            rad_per_inc, _ = self._axis_cfg(a)
+            rad_per_inc, _ = self._config()["axis"][a]
             q, qd = self.joints  # (roll, steer) = (axis 0, axis 1)
             return int(round((q if base == 0x6064 else qd)[a] / rad_per_inc))
         if base == 0x603F:
@@ -209,6 +216,7 @@ class Cia402Drive:
         for idx in list(self.node.data_store):
             if cmd == 0x81 or idx < 0x2000:
                 del self.node.data_store[idx]
+        self._cfg = None
         self.node.nmt.stop_heartbeat()
         self.axes = [Axis(), Axis()]
         self.ctrl_hb_last = None
@@ -216,20 +224,43 @@ class Cia402Drive:
 
     # ---- frames ----
     def on_frame(self, can_id: int, data: bytes) -> None:
-        """A frame of the drive bus (canopen's services first, then this glue's)."""
+        """A frame of the drive bus, after canopen's services saw it (the network's notify)."""
         if not self.powered:
             return
-        self.net.notify(can_id, bytearray(data), self.net.now)
-        if can_id == drivebus.COB_HEARTBEAT + self.bus.controller_node_id:
+        if can_id == self._ctrl_hb_cob:
             self.ctrl_hb_last = self.net.now
         elif self.node.nmt.state == "OPERATIONAL":
-            if can_id == self.get(0x1005) & 0x7FF:
+            cfg = self._config()
+            if can_id == cfg["sync"]:
                 self._on_sync()
-            else:
-                for n in range(2):
-                    cob = self.get(0x1400 + n, 1)
-                    if not cob & drivebus.PDO_DISABLED and can_id == cob & 0x7FF:
-                        self.rpdo_data[0x1400 + n] = bytes(data)
+            elif can_id in cfg["rpdo"]:
+                self.rpdo_data[cfg["rpdo"][can_id]] = bytes(data)
+
+    # ---- the configuration as written over SDO, cached until the next configuration write ----
+    def _on_write(self, index, subindex, od, data):
+        if index not in _PROCESS_DATA:
+            self._cfg = None
+
+    def _config(self) -> dict:
+        if self._cfg is None:
+            rpdo, tpdo = {}, []
+            for n in range(2):
+                cob = self.get(0x1400 + n, 1)
+                if not cob & drivebus.PDO_DISABLED:
+                    rpdo[cob & 0x7FF] = 0x1400 + n
+            for n in range(3):
+                cob = self.get(0x1800 + n, 1)
+                if not cob & drivebus.PDO_DISABLED and 1 <= self.get(0x1800 + n, 2) <= 240:
+                    tpdo.append((cob & 0x7FF, self._pdo_map(0x1A00 + n)))
+            v = self.get(0x1016, 1)
+            self._cfg = {
+                "sync": self.get(0x1005) & 0x7FF, "rpdo": rpdo, "tpdo": tpdo,
+                "rpdo_map": {c: self._pdo_map(c + 0x200) for c in rpdo.values()},
+                "axis": [self._axis_cfg(a) for a in range(2)],
+                "mode": [self.get(0x6060 + 0x800 * a) for a in range(2)],
+                "max_torque": [self.get(0x6072 + 0x800 * a) for a in range(2)],
+                "consumer": ((v >> 16) & 0x7F, v & 0xFFFF)}
+        return self._cfg
 
     def _pdo_map(self, map_index: int) -> list[tuple[int, int, int]]:
         out = []
@@ -239,10 +270,11 @@ class Cia402Drive:
         return out
 
     def _on_sync(self) -> None:
+        cfg = self._config()
         # 1. apply the synchronous RPDOs received since the last SYNC
         for comm, data in self.rpdo_data.items():
             off = 0
-            for index, sub, bits in self._pdo_map(comm + 0x200):
+            for index, sub, bits in cfg["rpdo_map"][comm]:
                 n = bits // 8
                 self.node.set_data(index, sub, data[off:off + n])
                 off += n
@@ -253,25 +285,20 @@ class Cia402Drive:
         if any(resets):
             self.node.emcy.send(EMCY_RESET, 0)
         for a, ax in enumerate(self.axes):
-            _, nm_per_pm = self._axis_cfg(a)
+            _, nm_per_pm = cfg["axis"][a]
             pm = struct.unpack("<h", self.node.get_data(0x6071 + 0x800 * a, 0))[0]
-            lim = self.get(0x6072 + 0x800 * a)
+            lim = cfg["max_torque"][a]
             pm = max(-lim, min(lim, pm))
-            on = ax.state == "OPERATION_ENABLED" and self.get(0x6060 + 0x800 * a) == drivebus.CST_MODE
+            on = ax.state == "OPERATION_ENABLED" and cfg["mode"][a] == drivebus.CST_MODE
             self.torque[a] = pm * nm_per_pm if on else 0.0
         # 3. synchronous TPDOs, sampled now
-        for n in range(3):
-            cob = self.get(0x1800 + n, 1)
-            if cob & drivebus.PDO_DISABLED or not 1 <= self.get(0x1800 + n, 2) <= 240:
-                continue
-            payload = b"".join(self.node.get_data(i, s)[:b // 8]
-                               for i, s, b in self._pdo_map(0x1A00 + n))
-            self.net.send_message(cob & 0x7FF, payload)
+        for cob, mapping in cfg["tpdo"]:
+            payload = b"".join(self.node.get_data(i, s)[:b // 8] for i, s, b in mapping)
+            self.net.send_message(cob, payload)
 
     def check_consumer(self) -> None:
         """Heartbeat consumer (0x1016:1): the controller's heartbeat lost -> EMCY, FAULT."""
-        v = self.get(0x1016, 1)
-        node, timeout_ms = (v >> 16) & 0x7F, v & 0xFFFF
+        node, timeout_ms = self._config()["consumer"]
         if (not timeout_ms or self.ctrl_hb_last is None or node != self.bus.controller_node_id
                 or self.node.nmt.state != "OPERATIONAL"):
             return
@@ -333,6 +360,7 @@ class Cia402Drives:
         sync = can_id == drivebus.COB_SYNC
         if sync:
             self._sample()
+        self.net.notify(int(can_id), bytearray(data), self.net.now)   # canopen's services, once
         for d in self.nodes:
             d.on_frame(int(can_id), bytes(data))
         if sync:

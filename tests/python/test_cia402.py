@@ -153,3 +153,53 @@ def test_sil_drive_stuck_in_switch_on_disabled_refuses_enable():
     r.command("ENABLE", "MIFDC", True, True)
     r.run(0.1)
     assert r.state() == "IDLE"
+
+
+def test_pcwtool_drives_lists_states_and_emcy():
+    """pcwtool drives on a virtual drive bus with scripted drives: NMT from the heartbeats, the
+    CiA 402 state from TPDO2's statuswords (decoded by the DCF's mapping), the EMCY history."""
+    import threading
+    import time
+
+    import can
+    from pcwtool.cli import main
+
+    bus = drivebus.load()
+    stop = threading.Event()
+
+    def drives():
+        with can.Bus(interface="virtual", channel="drv-test") as b:
+            k = 0
+            while not stop.is_set():
+                k += 1
+                for w, n in enumerate(bus.node_ids[:3]):          # drive 4 is silent
+                    b.send(can.Message(arbitration_id=0x700 + n, data=[0x05], is_extended_id=False))
+                    sw = (0x0237 if w != 1 else 0x0240).to_bytes(2, "little")
+                    b.send(can.Message(arbitration_id=0x280 + n, data=bytes(4) + sw + sw,
+                                       is_extended_id=False))
+                if k == 10:   # once the tool listens
+                    b.send(can.Message(arbitration_id=0x080 + bus.node_ids[2],
+                                       data=bytes([0x10, 0x43, 0x08, 0, 0, 0, 0, 0]),
+                                       is_extended_id=False))
+                b.send(can.Message(arbitration_id=0x080, data=b"", is_extended_id=False))
+                time.sleep(0.02)
+
+    t = threading.Thread(target=drives, daemon=True)
+    t.start()
+    out = io.StringIO()
+    try:
+        with redirect_stdout(out):
+            rc = main(["drives", "-i", "virtual", "-c", "drv-test", "--duration", "0.5", "--json"])
+    finally:
+        stop.set()
+        t.join(2.0)
+    doc = json.loads(out.getvalue())
+    assert rc == 0
+    d = {x["node"]: x for x in doc["drives"]}
+    n1, n2, n3, n4 = bus.node_ids
+    assert d[n1]["nmt"] == "OPERATIONAL"
+    assert [a["state"] for a in d[n1]["axes"]] == ["OPERATION_ENABLED"] * 2
+    assert [a["state"] for a in d[n2]["axes"]] == ["SWITCH_ON_DISABLED"] * 2
+    assert d[n3]["emcy"] and d[n3]["emcy"][0]["code"] == "0x4310"
+    assert d[n4]["nmt"] == "SILENT"
+    assert doc["bus"]["sync_frames"] > 5
