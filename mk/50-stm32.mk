@@ -175,9 +175,9 @@ TEST_STEPS += test-target
 TGT_HOST_BIN := $(BUILD)/host/tests/test_stm32_can_calc
 
 $(TGT_HOST_BIN): $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c \
-                 $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H)
+                 $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H) $(CANOPEN_CFG_H)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include $(BASE_INC) -o $@ \
+	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -I$(BUILD)/gen -Ifirmware/core/include $(BASE_INC) -o $@ \
 	  $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c -lcmocka
 
 # Self-test image of the checks: recursion and an indirect call (tests/target/selftest).

@@ -87,6 +87,18 @@ def header_text(bus: drivebus.DriveBus) -> str:
               f"#define PCW_CIA402_{a}_MAX_PERMILLE {ax.max_torque_permille}",
               f"#define PCW_CIA402_{a}_OFFSET 0x{ax.offset:03X}u"]
     L.append("")
+    # What the controller receives on the drive bus, for the board's CAN2 acceptance filters:
+    # the TPDOs (the control loop's inputs) into RX FIFO 0, heartbeats, EMCY and SDO answers 1.
+    rx = []
+    for n in bus.node_ids:
+        rx += [(p.cob_base + n, 0) for p in bus.tpdo]
+        rx += [(drivebus.COB_HEARTBEAT + n, 1), (drivebus.COB_EMCY + n, 1),
+               (drivebus.COB_SDO_TX + n, 1)]
+    rx.sort()
+    L.append(f"#define PCW_CIA402_RX_ID_COUNT {len(rx)}u")
+    L.append("#define PCW_CIA402_RX_IDS { " + ", ".join(f"0x{i:03X}u" for i, _ in rx) + " }")
+    L.append("#define PCW_CIA402_RX_FIFOS { " + ", ".join(f"{f}u" for _, f in rx) + " }")
+    L.append("")
     boot = bus.boot_sdo()
     L.append(f"#define PCW_CIA402_BOOT_SDO_LEN {len(boot)}u")
     L.append("/* {index, subindex, size, kind, value}; kind: 0 value, 1 value + node ID, "

@@ -17,7 +17,9 @@ from conftest import CHANNELS, SLOWDOWN
 
 from fwharness import FW_PATH, require_fw
 
-GOAL = (0.2, 0.1, 0.0)
+# Shorter than test_hil_move's 0.2 m: a CiA 402 tick moves about twice the frames through the TCG
+# guest (RPDO + SYNC down, two TPDOs up per drive), so the same move would take twice as long.
+GOAL = (0.1, 0.05, 0.0)
 GOAL_TOLERANCE_M = 0.002
 
 

@@ -78,6 +78,7 @@ int main(void)
     pcw_app_cfg_t cfg;
     pcw_app_cfg_default(&cfg);
     cfg.lockstep = false; /* the board's ticks come from TIM6, never from SimTick frames */
+    cfg.drives = PCW_CFG_DRIVES == 1 ? PCW_APP_DRIVES_CIA402 : PCW_APP_DRIVES_NATIVE;
     if (pcw_app_init(&s_app, &cfg) != PCW_OK) {
         pcw_stm32_park();
     }
@@ -85,7 +86,10 @@ int main(void)
     pcw_runner_init(&s_runner, PCW_CFG_TICK_US);
     s_app_ready = true;
 
-    bool can_up = pcw_stm32_can_init(PCW_CFG_CAN_BITRATE) == PCW_OK;
+    bool can_up = pcw_stm32_can_init(0u, PCW_CFG_CAN_BITRATE) == PCW_OK;
+    /* CiA 402 drives on CAN2 (after CAN1: its reset would clear CAN2's filter banks) */
+    const bool drive_bus = cfg.drives == PCW_APP_DRIVES_CIA402;
+    bool can2_up = !drive_bus || pcw_stm32_can_init(1u, PCW_CIA402_BITRATE) == PCW_OK;
     uint64_t can_retry_at = pcw_port_time_us(port) + PCW_MAIN_CAN_RETRY_US;
     if (pcw_stm32_tick_init(PCW_CFG_TICK_US) != PCW_OK) {
         pcw_stm32_park();
@@ -102,8 +106,14 @@ int main(void)
             continue;
         }
         const uint64_t now = pcw_port_time_us(port);
-        if (!can_up && now >= can_retry_at) {
-            can_up = pcw_stm32_can_init(PCW_CFG_CAN_BITRATE) == PCW_OK;
+        if ((!can_up || !can2_up) && now >= can_retry_at) {
+            if (!can_up) {
+                can_up = pcw_stm32_can_init(0u, PCW_CFG_CAN_BITRATE) == PCW_OK;
+                can2_up = !drive_bus; /* CAN1's reset cleared the shared filters */
+            }
+            if (!can2_up) {
+                can2_up = pcw_stm32_can_init(1u, PCW_CIA402_BITRATE) == PCW_OK;
+            }
             can_retry_at = now + PCW_MAIN_CAN_RETRY_US;
         }
         pcw_stm32_can_poll(now);

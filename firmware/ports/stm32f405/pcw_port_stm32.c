@@ -1,9 +1,9 @@
 /*
  * pcw_port_stm32.c - firmware/port/pcw_port.h for the STM32F405 board.
  *
- * The board has one clock, one watchdog and one CAN controller in use (CAN1 = bus 0), so its
- * pcw_port_t carries nothing: the drivers keep their own state (pcw_stm32_*.c). CAN2 would be
- * bus 1 on the same contract (issue 15).
+ * The board has one clock, one watchdog and two CAN controllers (CAN1 = bus 0, the protocol;
+ * CAN2 = bus 1, the drive bus of CiA 402 drives), so its pcw_port_t carries nothing: the drivers
+ * keep their own state (pcw_stm32_*.c).
  *
  * Status mapping of pcw_port_can_send (the contract's names -> pcw_status_t):
  * queued -> PCW_OK, TX queue full -> PCW_ERR_BUSY, stopped or bus-off -> PCW_ERR_NOT_READY,
@@ -32,7 +32,7 @@ uint64_t pcw_port_time_us(pcw_port_t *port)
 pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 {
     (void)port;
-    if (frame == NULL || frame->bus != 0u) {
+    if (frame == NULL || frame->bus >= PCW_STM32_CAN_CONTROLLERS) {
         return PCW_ERR_ARG;
     }
     return pcw_stm32_can_send(frame);
@@ -41,10 +41,7 @@ pcw_status_t pcw_port_can_send(pcw_port_t *port, const pcw_can_frame_t *frame)
 pcw_status_t pcw_port_can_status(pcw_port_t *port, uint8_t bus, pcw_can_status_t *status)
 {
     (void)port;
-    if (bus != 0u) {
-        return PCW_ERR_ARG;
-    }
-    return pcw_stm32_can_status(status);
+    return pcw_stm32_can_status(bus, status);
 }
 
 void pcw_port_critical_enter(pcw_port_t *port)

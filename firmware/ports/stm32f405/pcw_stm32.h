@@ -33,6 +33,17 @@
 #define PCW_CFG_CAN1_PINS 0
 #endif
 
+/* CAN2 pins (the drive bus of CiA 402 drives): 0 = PB12 (RX) / PB13 (TX), 1 = PB5 / PB6, AF9. */
+#ifndef PCW_CFG_CAN2_PINS
+#define PCW_CFG_CAN2_PINS 0
+#endif
+
+/* The drives: 0 = pcw's native protocol on CAN1, 1 = CiA 402 drives on CAN2 (its bit rate from
+ * protocol/canopen/drives.toml, PCW_CIA402_BITRATE). */
+#ifndef PCW_CFG_DRIVES
+#define PCW_CFG_DRIVES 0
+#endif
+
 /* CAN bit rate in bit/s: 1000000 (the protocol's default) or 500000. */
 #ifndef PCW_CFG_CAN_BITRATE
 #define PCW_CFG_CAN_BITRATE 1000000u
@@ -142,15 +153,20 @@ __attribute__((noreturn)) void pcw_stm32_park(void);
 
 /* ---- bxCAN driver (pcw_stm32_can.c) ------------------------------------------------------ */
 
-/* Configure CAN1 (pins, bit timing, acceptance filters for the IDs the controller receives) and
- * join the bus. PCW_ERR_ARG for an unsupported bit rate, PCW_ERR_NOT_READY if the controller
- * does not acknowledge init or normal mode (e.g. CANRX stuck dominant). */
-pcw_status_t pcw_stm32_can_init(uint32_t bitrate);
-/* Queue a frame: PCW_OK, PCW_ERR_BUSY (queue full: keep it and retry), PCW_ERR_NOT_READY
- * (stopped or bus-off), PCW_ERR_ARG (NULL, length > 8, error frame, ID out of range). */
+/* bxCAN controllers: CAN1 = bus 0 (the protocol), CAN2 = bus 1 (CiA 402 drives). */
+#define PCW_STM32_CAN_CONTROLLERS 2u
+
+/* Configure controller `bus` (pins, bit timing, acceptance filters for the IDs the controller
+ * receives on it) and join the bus. PCW_ERR_ARG for an unsupported bit rate or bus,
+ * PCW_ERR_NOT_READY if the controller does not acknowledge init or normal mode (e.g. CANRX stuck
+ * dominant). Re-initialising CAN1 clears the shared filter banks: initialise CAN2 again after. */
+pcw_status_t pcw_stm32_can_init(uint8_t bus, uint32_t bitrate);
+/* Queue a frame on frame->bus: PCW_OK, PCW_ERR_BUSY (queue full: keep it and retry),
+ * PCW_ERR_NOT_READY (stopped or bus-off), PCW_ERR_ARG (NULL, length > 8, error frame, ID out of
+ * range, no such bus). */
 pcw_status_t pcw_stm32_can_send(const pcw_can_frame_t *frame);
-pcw_status_t pcw_stm32_can_status(pcw_can_status_t *status);
-/* Bus-off recovery with back-off; call from the main loop. */
+pcw_status_t pcw_stm32_can_status(uint8_t bus, pcw_can_status_t *status);
+/* Bus-off recovery with back-off, on every started controller; call from the main loop. */
 void pcw_stm32_can_poll(uint64_t now_us);
 
 /* The board's pcw_port_t (pcw_port_stm32.c). */

@@ -1,5 +1,6 @@
 /*
- * pcw_stm32_can.c - bxCAN (CAN1) driver of the STM32F405 port.
+ * pcw_stm32_can.c - bxCAN driver of the STM32F405 port: CAN1 (bus 0, the protocol) and CAN2
+ * (bus 1, the drive bus of CiA 402 drives, issue 15).
  *
  * References (RM0090 Rev 19):
  *   §32.4   operating modes (initialisation, normal, sleep; INRQ/INAK, SLEEP/SLAK)
@@ -8,13 +9,20 @@
  *   §32.7.4 identifier filtering (16-bit identifier list), §32.7.5 filter priority
  *   §32.7.6 error management (TEC/REC, error warning/passive, bus-off, ABOM, recovery sequence)
  *   §32.7.7 bit timing, §32.8 interrupts, §32.9 registers
- *   §8.3.7 GPIO alternate function (CAN1 = AF9), datasheet DS8626 Table 9 (pin functions)
+ *   §32.3.2 / §32.7.4 dual CAN: CAN2 is the slave cell, the 28 filter banks and their registers
+ *   live in CAN1 (CAN1 must be clocked for CAN2 to work), CAN_FMR.CAN2SB splits them (reset 14:
+ *   banks 0..13 CAN1, 14..27 CAN2); §8.3.7 GPIO alternate function (CAN1, CAN2 = AF9),
+ *   datasheet DS8626 Table 9 (pin functions)
  * Errata: ES0182 (STM32F40x/41x) lists no bxCAN silicon limitation that this driver relies on
  *   working around, to our knowledge; the Cortex-M4F erratum 776924 is handled in the startup
  *   code (lazy FPU stacking off), which matters here because these ISRs are short.
  * Design:
- *   - RX: FIFO 0 carries the control-loop inputs (drive states, SimTick), FIFO 1 the host's
- *     messages (tools/gen_rx_ids.py decides from the DBC). Both FIFO ISRs run at one priority and
+ *   - Two instances of one driver (pcw_can_drv_t), by bus: CAN1 = bus 0, CAN2 = bus 1. Each has
+ *     its registers, interrupts, pins, filter banks, TX queue and error state; frames carry
+ *     their bus (pcw_can_frame_t.bus) in and out.
+ *   - RX: FIFO 0 carries the control-loop inputs (CAN1: drive states, SimTick; CAN2: the drives'
+ *     TPDOs), FIFO 1 the rest (CAN1: the host's messages, tools/gen_rx_ids.py decides from the
+ *     DBC; CAN2: heartbeats, EMCY, SDO answers, from build/gen/pcw_cia402_cfg.h). Both FIFO ISRs run at one priority and
  *     hand each frame to pcw_stm32_can_on_rx(), i.e. into the application's SPSC ring. Overruns
  *     (FOVR) are counted as rx_overruns. RFLM = 0: on overrun the newest frame replaces the last
  *     one, the fresher data being the more useful to a controller.
@@ -34,9 +42,11 @@
  *     error-active) and requests recovery: init mode and back, after which the controller
  *     itself waits for 128 x 11 recessive bits (§32.7.6) before it sends again. A shorted or
  *     mis-terminated bus therefore cannot make the node hammer it.
- * Assumptions: CAN1 kernel clock = APB1 = 42 MHz; a transceiver (e.g. TJA1051, SN65HVD23x) on
- *   the pins of PCW_CFG_CAN1_PINS; 11-bit IDs only (the protocol uses no others).
- * Limitations: CAN2 is not used (CAN1 keeps filter banks 0..13); no time-triggered mode; no
+ * Assumptions: CAN kernel clock = APB1 = 42 MHz; a transceiver (e.g. TJA1051, SN65HVD23x) on
+ *   the pins of PCW_CFG_CAN1_PINS / PCW_CFG_CAN2_PINS; 11-bit IDs only (neither bus uses others).
+ *   Resetting CAN1 (RCC) clears the shared filter banks, so a re-initialisation of CAN1 must be
+ *   followed by one of CAN2 (main.c does); CAN2's init never resets CAN1.
+ * Limitations: no time-triggered mode; no
  *   hardware timestamps (the RX ISR stamps frames with pcw_port_time_us()); LEC error counting
  *   may miss errors that occur faster than the ISR runs (the hardware keeps only the last one).
  * Not yet tested on hardware. The pure parts (bit timing, filter plan) are unit-tested on the
@@ -44,6 +54,7 @@
  */
 #include "pcw_stm32.h"
 #include "pcw_stm32_can_calc.h"
+#include "pcw_cia402_cfg.h"
 #include "pcw_rx_ids.h"
 #include "stm32f405_regs.h"
 
@@ -55,6 +66,10 @@
 #define TXQ_MASK (PCW_CFG_CAN_TXQ_LEN - 1u)
 
 typedef struct {
+    stm32_can_t *regs;
+    uint8_t bus;
+    uint8_t bank0;              /* first filter bank of this controller */
+    uint8_t irq_tx, irq_rx0, irq_rx1, irq_sce;
     pcw_can_frame_t txq[PCW_CFG_CAN_TXQ_LEN];
     volatile uint32_t txq_head; /* next slot to write (main loop, under the critical section) */
     volatile uint32_t txq_tail; /* next slot to send (TX ISR or main loop, same) */
@@ -69,12 +84,17 @@ typedef struct {
     uint32_t mb_seen[3]; /* mb_seq at the previous poll */
 } pcw_can_drv_t;
 
-static pcw_can_drv_t s_can;
+static pcw_can_drv_t s_can[PCW_STM32_CAN_CONTROLLERS];
 
-static pcw_status_t wait_msr(uint32_t mask, uint32_t value)
+static pcw_can_drv_t *drv(uint8_t bus)
+{
+    return bus < PCW_STM32_CAN_CONTROLLERS ? &s_can[bus] : NULL;
+}
+
+static pcw_status_t wait_msr(const pcw_can_drv_t *d, uint32_t mask, uint32_t value)
 {
     for (uint32_t i = 0u; i < PCW_CAN_MODE_POLL_LIMIT; ++i) {
-        if ((STM32_CAN1->MSR & mask) == value) {
+        if ((d->regs->MSR & mask) == value) {
             return PCW_OK;
         }
     }
@@ -92,8 +112,22 @@ static void gpio_af9(stm32_gpio_t *g, uint32_t pin, bool pull_up)
     g->AFR[pin / 8u] = (g->AFR[pin / 8u] & ~(0xFu << sh4)) | (9u << sh4);
 }
 
-static void pins_init(void)
+static void pins_init(uint8_t bus)
 {
+    if (bus != 0u) {
+        STM32_RCC->AHB1ENR |= RCC_AHB1ENR_GPIOBEN;
+        (void)STM32_RCC->AHB1ENR;
+#if PCW_CFG_CAN2_PINS == 0
+        gpio_af9(STM32_GPIOB, 12u, true); /* CAN2_RX */
+        gpio_af9(STM32_GPIOB, 13u, false); /* CAN2_TX */
+#elif PCW_CFG_CAN2_PINS == 1
+        gpio_af9(STM32_GPIOB, 5u, true);
+        gpio_af9(STM32_GPIOB, 6u, false);
+#else
+#error "PCW_CFG_CAN2_PINS must be 0 (PB12/PB13) or 1 (PB5/PB6)"
+#endif
+        return;
+    }
 #if PCW_CFG_CAN1_PINS == 0
     STM32_RCC->AHB1ENR |= RCC_AHB1ENR_GPIOBEN;
     (void)STM32_RCC->AHB1ENR;
@@ -122,65 +156,87 @@ static void nvic_enable(uint32_t irq, uint32_t prio)
     CM4_NVIC_ISER[irq / 32u] = 1u << (irq % 32u);
 }
 
-static pcw_status_t filters_init(void)
+/* The filter banks of controller d (the registers are CAN1's for both; only d's banks are
+ * touched, so the other controller keeps its filters). */
+static pcw_status_t filters_init(const pcw_can_drv_t *d)
 {
-    static const uint16_t ids[PCW_RX_ID_COUNT] = PCW_RX_IDS;
-    static const uint8_t fifos[PCW_RX_ID_COUNT] = PCW_RX_FIFOS;
+    static const uint16_t ids0[PCW_RX_ID_COUNT] = PCW_RX_IDS;
+    static const uint8_t fifos0[PCW_RX_ID_COUNT] = PCW_RX_FIFOS;
+    static const uint16_t ids1[PCW_CIA402_RX_ID_COUNT] = PCW_CIA402_RX_IDS;
+    static const uint8_t fifos1[PCW_CIA402_RX_ID_COUNT] = PCW_CIA402_RX_FIFOS;
     pcw_stm32_can_filters_t plan;
-    const pcw_status_t rc = pcw_stm32_can_filters(ids, fifos, PCW_RX_ID_COUNT, &plan);
+    const pcw_status_t rc = d->bus == 0u
+                                ? pcw_stm32_can_filters(ids0, fifos0, PCW_RX_ID_COUNT, &plan)
+                                : pcw_stm32_can_filters(ids1, fifos1, PCW_CIA402_RX_ID_COUNT, &plan);
     if (rc != PCW_OK) {
         return rc;
     }
     stm32_can_t *const can = STM32_CAN1;
+    const uint32_t mine = ((1u << PCW_STM32_CAN_BANKS) - 1u) << d->bank0;
     can->FMR |= CAN_FMR_FINIT;
-    can->FA1R = 0u;
-    uint32_t list = 0u, fifo1 = 0u, active = 0u;
+    /* CAN2SB keeps its reset value: banks 0..13 CAN1, 14..27 CAN2 */
+    can->FMR = (can->FMR & ~(0x3Fu << CAN_FMR_CAN2SB_POS)) |
+               ((uint32_t)PCW_STM32_CAN_BANKS << CAN_FMR_CAN2SB_POS);
+    can->FA1R &= ~mine;
+    uint32_t list = 0u, fifo1 = 0u;
     for (uint32_t b = 0u; b < plan.n_banks; ++b) {
-        can->FB[b].FR1 = plan.bank[b].fr1;
-        can->FB[b].FR2 = plan.bank[b].fr2;
-        list |= 1u << b;
-        active |= 1u << b;
+        const uint32_t k = d->bank0 + b;
+        can->FB[k].FR1 = plan.bank[b].fr1;
+        can->FB[k].FR2 = plan.bank[b].fr2;
+        list |= 1u << k;
         if (plan.bank[b].fifo != 0u) {
-            fifo1 |= 1u << b;
+            fifo1 |= 1u << k;
         }
     }
-    can->FM1R = list;   /* identifier list */
-    can->FS1R = 0u;     /* 16-bit scale */
-    can->FFA1R = fifo1;
-    can->FA1R = active;
+    can->FM1R = (can->FM1R & ~mine) | list;   /* identifier list */
+    can->FS1R &= ~mine;                       /* 16-bit scale */
+    can->FFA1R = (can->FFA1R & ~mine) | fifo1;
+    can->FA1R |= list;
     can->FMR &= ~CAN_FMR_FINIT;
     return PCW_OK;
 }
 
-pcw_status_t pcw_stm32_can_init(uint32_t bitrate)
+pcw_status_t pcw_stm32_can_init(uint8_t bus, uint32_t bitrate)
 {
     pcw_stm32_can_timing_t tm;
-    if (bitrate != 1000000u && bitrate != 500000u) {
+    pcw_can_drv_t *const d = drv(bus);
+    if (d == NULL || (bitrate != 1000000u && bitrate != 500000u)) {
         return PCW_ERR_ARG;
     }
     pcw_status_t rc = pcw_stm32_can_timing(PCW_STM32_APB1_HZ, bitrate, PCW_CAN_SAMPLE_PERMILLE, &tm);
     if (rc != PCW_OK) {
         return rc;
     }
+    static const uint8_t irqs[PCW_STM32_CAN_CONTROLLERS][4] = {
+        {STM32_IRQ_CAN1_TX, STM32_IRQ_CAN1_RX0, STM32_IRQ_CAN1_RX1, STM32_IRQ_CAN1_SCE},
+        {STM32_IRQ_CAN2_TX, STM32_IRQ_CAN2_RX0, STM32_IRQ_CAN2_RX1, STM32_IRQ_CAN2_SCE}};
     /* A retry after a failed start: no CAN interrupt may run while the state is reset. */
-    nvic_disable(STM32_IRQ_CAN1_RX0);
-    nvic_disable(STM32_IRQ_CAN1_RX1);
-    nvic_disable(STM32_IRQ_CAN1_TX);
-    nvic_disable(STM32_IRQ_CAN1_SCE);
+    for (uint32_t k = 0u; k < 4u; ++k) {
+        nvic_disable(irqs[bus][k]);
+    }
     __asm__ volatile("dsb\n\tisb" ::: "memory");
-    s_can = (pcw_can_drv_t){0};
-    s_can.backoff_ms = PCW_CFG_CAN_BACKOFF_MIN_MS;
+    *d = (pcw_can_drv_t){0};
+    d->bus = bus;
+    d->regs = bus == 0u ? STM32_CAN1 : STM32_CAN2;
+    d->bank0 = bus == 0u ? 0u : (uint8_t)PCW_STM32_CAN_BANKS;
+    d->irq_tx = irqs[bus][0];
+    d->irq_rx0 = irqs[bus][1];
+    d->irq_rx1 = irqs[bus][2];
+    d->irq_sce = irqs[bus][3];
+    d->backoff_ms = PCW_CFG_CAN_BACKOFF_MIN_MS;
 
-    pins_init();
-    STM32_RCC->APB1ENR |= RCC_APB1ENR_CAN1EN;
+    pins_init(bus);
+    /* CAN2 is the slave cell: it needs CAN1's clock (the filters are CAN1's) */
+    STM32_RCC->APB1ENR |= RCC_APB1ENR_CAN1EN | (bus != 0u ? RCC_APB1ENR_CAN2EN : 0u);
     (void)STM32_RCC->APB1ENR;
-    STM32_RCC->APB1RSTR |= RCC_APB1RSTR_CAN1RST;
-    STM32_RCC->APB1RSTR &= ~RCC_APB1RSTR_CAN1RST;
+    const uint32_t rst = bus == 0u ? RCC_APB1RSTR_CAN1RST : RCC_APB1RSTR_CAN2RST;
+    STM32_RCC->APB1RSTR |= rst;
+    STM32_RCC->APB1RSTR &= ~rst;
 
-    stm32_can_t *const can = STM32_CAN1;
+    stm32_can_t *const can = d->regs;
     /* After reset the cell is in sleep mode: request init mode and leave sleep (§32.4.1). */
     can->MCR = (can->MCR & ~CAN_MCR_SLEEP) | CAN_MCR_INRQ;
-    rc = wait_msr(CAN_MSR_INAK | CAN_MSR_SLAK, CAN_MSR_INAK);
+    rc = wait_msr(d, CAN_MSR_INAK | CAN_MSR_SLAK, CAN_MSR_INAK);
     if (rc != PCW_OK) {
         return rc;
     }
@@ -188,7 +244,7 @@ pcw_status_t pcw_stm32_can_init(uint32_t bitrate)
      * (freeze while debugging) on. */
     can->MCR = CAN_MCR_INRQ | CAN_MCR_TXFP | CAN_MCR_DBF;
     can->BTR = tm.btr;
-    rc = filters_init();
+    rc = filters_init(d);
     if (rc != PCW_OK) {
         return rc;
     }
@@ -196,25 +252,26 @@ pcw_status_t pcw_stm32_can_init(uint32_t bitrate)
                CAN_IER_FOVIE1 | CAN_IER_EWGIE | CAN_IER_EPVIE | CAN_IER_BOFIE | CAN_IER_LECIE |
                CAN_IER_ERRIE;
     can->ESR = 7u << CAN_ESR_LEC_POS; /* LEC = "set by software": the next error shows */
-    nvic_enable(STM32_IRQ_CAN1_RX0, PCW_STM32_PRIO_CAN_RX);
-    nvic_enable(STM32_IRQ_CAN1_RX1, PCW_STM32_PRIO_CAN_RX);
-    nvic_enable(STM32_IRQ_CAN1_TX, PCW_STM32_PRIO_CAN_TX);
-    nvic_enable(STM32_IRQ_CAN1_SCE, PCW_STM32_PRIO_CAN_SCE);
+    /* Both controllers' RX at one level: one producer of the application's RX ring at a time */
+    nvic_enable(d->irq_rx0, PCW_STM32_PRIO_CAN_RX);
+    nvic_enable(d->irq_rx1, PCW_STM32_PRIO_CAN_RX);
+    nvic_enable(d->irq_tx, PCW_STM32_PRIO_CAN_TX);
+    nvic_enable(d->irq_sce, PCW_STM32_PRIO_CAN_SCE);
 
     /* Normal mode: the cell joins after 11 recessive bits (§32.4.2). */
     can->MCR &= ~CAN_MCR_INRQ;
-    rc = wait_msr(CAN_MSR_INAK, 0u);
+    rc = wait_msr(d, CAN_MSR_INAK, 0u);
     if (rc != PCW_OK) {
         return rc;
     }
-    s_can.started = true;
+    d->started = true;
     return PCW_OK;
 }
 
 /* Load one frame into an empty mailbox; the caller has checked TME. */
-static void mailbox_load(uint32_t mb, const pcw_can_frame_t *f)
+static void mailbox_load(pcw_can_drv_t *d, uint32_t mb, const pcw_can_frame_t *f)
 {
-    stm32_can_txmb_t *const m = &STM32_CAN1->TX[mb];
+    stm32_can_txmb_t *const m = &d->regs->TX[mb];
     uint32_t w[2] = {0u, 0u};
     for (uint32_t i = 0u; i < f->len; ++i) {
         w[i / 4u] |= (uint32_t)f->data[i] << (8u * (i % 4u));
@@ -224,14 +281,14 @@ static void mailbox_load(uint32_t mb, const pcw_can_frame_t *f)
     m->TDHR = w[1];
     const uint32_t rtr = (f->flags & PCW_CAN_FLAG_RTR) != 0u ? CAN_XIR_RTR : 0u;
     m->TIR = (f->id << CAN_XIR_STID_POS) | rtr | CAN_TIR_TXRQ;
-    ++s_can.mb_seq[mb];
+    ++d->mb_seq[mb];
 }
 
 /* Move queued frames into free mailboxes. Called with the TX interrupt unable to preempt. */
-static void tx_pump(void)
+static void tx_pump(pcw_can_drv_t *d)
 {
-    stm32_can_t *const can = STM32_CAN1;
-    while (s_can.txq_tail != s_can.txq_head) {
+    stm32_can_t *const can = d->regs;
+    while (d->txq_tail != d->txq_head) {
         const uint32_t tsr = can->TSR;
         if ((tsr & CAN_TSR_TME_MASK) == 0u) {
             return;
@@ -241,8 +298,8 @@ static void tx_pump(void)
         if (mb > 2u) {
             return;
         }
-        mailbox_load(mb, &s_can.txq[s_can.txq_tail & TXQ_MASK]);
-        s_can.txq_tail = s_can.txq_tail + 1u;
+        mailbox_load(d, mb, &d->txq[d->txq_tail & TXQ_MASK]);
+        d->txq_tail = d->txq_tail + 1u;
     }
 }
 
@@ -253,36 +310,49 @@ pcw_status_t pcw_stm32_can_send(const pcw_can_frame_t *frame)
         frame->id > PCW_CAN_STD_ID_MAX) {
         return PCW_ERR_ARG;
     }
+    pcw_can_drv_t *const d = drv(frame->bus);
+    if (d == NULL) {
+        return PCW_ERR_ARG;
+    }
     pcw_status_t rc = PCW_OK;
     pcw_stm32_critical_enter();
-    if (!s_can.started || s_can.bus_off) {
+    if (!d->started || d->bus_off) {
         rc = PCW_ERR_NOT_READY;
-    } else if (s_can.txq_head - s_can.txq_tail >= PCW_CFG_CAN_TXQ_LEN) {
-        ++s_can.st.tx_overruns;
+    } else if (d->txq_head - d->txq_tail >= PCW_CFG_CAN_TXQ_LEN) {
+        ++d->st.tx_overruns;
         rc = PCW_ERR_BUSY;
     } else {
-        s_can.txq[s_can.txq_head & TXQ_MASK] = *frame;
-        s_can.txq_head = s_can.txq_head + 1u;
-        tx_pump();
+        d->txq[d->txq_head & TXQ_MASK] = *frame;
+        d->txq_head = d->txq_head + 1u;
+        tx_pump(d);
     }
     pcw_stm32_critical_exit();
     return rc;
 }
 
-void CAN1_TX_IRQHandler(void)
+static void tx_isr(pcw_can_drv_t *d)
 {
-    stm32_can_t *const can = STM32_CAN1;
     /* Acknowledge every completed request (RQCPx are rc_w1). */
-    can->TSR = CAN_TSR_RQCP0 | CAN_TSR_RQCP1 | CAN_TSR_RQCP2;
-    tx_pump();
+    d->regs->TSR = CAN_TSR_RQCP0 | CAN_TSR_RQCP1 | CAN_TSR_RQCP2;
+    tx_pump(d);
 }
 
-static void rx_fifo(uint32_t n)
+void CAN1_TX_IRQHandler(void)
 {
-    stm32_can_t *const can = STM32_CAN1;
+    tx_isr(&s_can[0]);
+}
+
+void CAN2_TX_IRQHandler(void)
+{
+    tx_isr(&s_can[1]);
+}
+
+static void rx_fifo(pcw_can_drv_t *d, uint32_t n)
+{
+    stm32_can_t *const can = d->regs;
     volatile uint32_t *const rfr = n == 0u ? &can->RF0R : &can->RF1R;
     if ((*rfr & CAN_RFR_FOVR) != 0u) {
-        ++s_can.st.rx_overruns;
+        ++d->st.rx_overruns;
         *rfr = CAN_RFR_FOVR;
     }
     /* At most the FIFO depth per interrupt: bounded work even if frames keep arriving. */
@@ -290,6 +360,7 @@ static void rx_fifo(uint32_t n)
         const stm32_can_fifomb_t *const m = &can->RX[n];
         const uint32_t rir = m->RIR;
         pcw_can_frame_t f = {0};
+        f.bus = d->bus;
         if ((rir & CAN_XIR_IDE) != 0u) {
             f.id = rir >> CAN_XIR_EXID_POS;
             f.flags |= PCW_CAN_FLAG_EXT;
@@ -316,125 +387,153 @@ static void rx_fifo(uint32_t n)
 
 void CAN1_RX0_IRQHandler(void)
 {
-    rx_fifo(0u);
+    rx_fifo(&s_can[0], 0u);
 }
 
 void CAN1_RX1_IRQHandler(void)
 {
-    rx_fifo(1u);
+    rx_fifo(&s_can[0], 1u);
+}
+
+void CAN2_RX0_IRQHandler(void)
+{
+    rx_fifo(&s_can[1], 0u);
+}
+
+void CAN2_RX1_IRQHandler(void)
+{
+    rx_fifo(&s_can[1], 1u);
+}
+
+static void sce_isr(pcw_can_drv_t *d)
+{
+    stm32_can_t *const can = d->regs;
+    const uint32_t esr = can->ESR;
+    switch ((esr & CAN_ESR_LEC_MASK) >> CAN_ESR_LEC_POS) {
+    case 1u: ++d->st.stuff_errors; break;
+    case 2u: ++d->st.form_errors; break;
+    case 3u: ++d->st.ack_errors; break;
+    case 4u: /* bit recessive error */
+    case 5u: ++d->st.bit_errors; break; /* bit dominant error */
+    case 6u: ++d->st.crc_errors; break;
+    default: break; /* 0: none, 7: none since software set it */
+    }
+    can->ESR = 7u << CAN_ESR_LEC_POS;
+    if ((esr & CAN_ESR_BOFF) != 0u && !d->bus_off) {
+        d->bus_off = true;
+        ++d->st.bus_off_count;
+        can->TSR = CAN_TSR_ABRQ0 | CAN_TSR_ABRQ1 | CAN_TSR_ABRQ2;
+        d->st.tx_overruns += d->txq_head - d->txq_tail;
+        d->txq_tail = d->txq_head;
+    }
+    can->MSR = CAN_MSR_ERRI; /* rc_w1 */
 }
 
 void CAN1_SCE_IRQHandler(void)
 {
-    stm32_can_t *const can = STM32_CAN1;
-    const uint32_t esr = can->ESR;
-    switch ((esr & CAN_ESR_LEC_MASK) >> CAN_ESR_LEC_POS) {
-    case 1u: ++s_can.st.stuff_errors; break;
-    case 2u: ++s_can.st.form_errors; break;
-    case 3u: ++s_can.st.ack_errors; break;
-    case 4u: /* bit recessive error */
-    case 5u: ++s_can.st.bit_errors; break; /* bit dominant error */
-    case 6u: ++s_can.st.crc_errors; break;
-    default: break; /* 0: none, 7: none since software set it */
-    }
-    can->ESR = 7u << CAN_ESR_LEC_POS;
-    if ((esr & CAN_ESR_BOFF) != 0u && !s_can.bus_off) {
-        s_can.bus_off = true;
-        ++s_can.st.bus_off_count;
-        can->TSR = CAN_TSR_ABRQ0 | CAN_TSR_ABRQ1 | CAN_TSR_ABRQ2;
-        s_can.st.tx_overruns += s_can.txq_head - s_can.txq_tail;
-        s_can.txq_tail = s_can.txq_head;
-    }
-    can->MSR = CAN_MSR_ERRI; /* rc_w1 */
+    sce_isr(&s_can[0]);
+}
+
+void CAN2_SCE_IRQHandler(void)
+{
+    sce_isr(&s_can[1]);
 }
 
 /* A request still pending with the same frame as at the previous poll (one tick, 2 ms, about 15
  * frame times at 1 Mbit/s) makes no progress: nobody acknowledges (alone on the bus, error
  * passive) or higher-priority traffic starves it. Its data is stale by now, so every mailbox is
  * aborted and the queue dropped; the application's next cycle sends fresh frames. */
-static void drop_stale_tx(void)
+static void drop_stale_tx(pcw_can_drv_t *d)
 {
-    stm32_can_t *const can = STM32_CAN1;
+    stm32_can_t *const can = d->regs;
     pcw_stm32_critical_enter();
     const uint32_t tsr = can->TSR;
     bool stuck = false;
     for (uint32_t mb = 0u; mb < 3u; ++mb) {
         const bool pending = (tsr & (CAN_TSR_TME0 << mb)) == 0u;
-        if (pending && s_can.mb_seq[mb] == s_can.mb_seen[mb]) {
+        if (pending && d->mb_seq[mb] == d->mb_seen[mb]) {
             stuck = true;
         }
-        s_can.mb_seen[mb] = s_can.mb_seq[mb];
+        d->mb_seen[mb] = d->mb_seq[mb];
     }
     if (stuck) {
-        uint32_t dropped = s_can.txq_head - s_can.txq_tail;
+        uint32_t dropped = d->txq_head - d->txq_tail;
         for (uint32_t mb = 0u; mb < 3u; ++mb) {
             dropped += (tsr & (CAN_TSR_TME0 << mb)) == 0u ? 1u : 0u;
         }
         can->TSR = CAN_TSR_ABRQ0 | CAN_TSR_ABRQ1 | CAN_TSR_ABRQ2;
-        s_can.txq_tail = s_can.txq_head;
-        s_can.st.tx_overruns += dropped;
+        d->txq_tail = d->txq_head;
+        d->st.tx_overruns += dropped;
     }
     pcw_stm32_critical_exit();
 }
 
-void pcw_stm32_can_poll(uint64_t now_us)
+static void poll_one(pcw_can_drv_t *d, uint64_t now_us)
 {
-    if (!s_can.started) {
+    if (!d->started) {
         return;
     }
-    stm32_can_t *const can = STM32_CAN1;
-    if (!s_can.bus_off) {
-        drop_stale_tx();
+    stm32_can_t *const can = d->regs;
+    if (!d->bus_off) {
+        drop_stale_tx(d);
     }
     const uint32_t esr = can->ESR;
-    if (s_can.bus_off && !s_can.recovering) {
-        if (s_can.bus_off_at_us == 0u) {
-            s_can.bus_off_at_us = now_us;
+    if (d->bus_off && !d->recovering) {
+        if (d->bus_off_at_us == 0u) {
+            d->bus_off_at_us = now_us;
         }
-        if (now_us - s_can.bus_off_at_us >= (uint64_t)s_can.backoff_ms * 1000u) {
+        if (now_us - d->bus_off_at_us >= (uint64_t)d->backoff_ms * 1000u) {
             /* Init mode and back starts the 128 x 11 recessive-bit wait (§32.7.6). */
             can->MCR |= CAN_MCR_INRQ;
-            if (wait_msr(CAN_MSR_INAK, CAN_MSR_INAK) == PCW_OK) {
+            if (wait_msr(d, CAN_MSR_INAK, CAN_MSR_INAK) == PCW_OK) {
                 can->MCR &= ~CAN_MCR_INRQ;
-                s_can.recovering = true;
+                d->recovering = true;
             }
         }
         return;
     }
-    if (s_can.recovering && (esr & CAN_ESR_BOFF) == 0u) {
+    if (d->recovering && (esr & CAN_ESR_BOFF) == 0u) {
         pcw_stm32_critical_enter();
-        s_can.recovering = false;
-        s_can.bus_off = false;
-        s_can.bus_off_at_us = 0u;
-        s_can.active_since_us = now_us;
-        uint32_t next = s_can.backoff_ms * 2u;
-        s_can.backoff_ms = next > PCW_CFG_CAN_BACKOFF_MAX_MS ? PCW_CFG_CAN_BACKOFF_MAX_MS : next;
+        d->recovering = false;
+        d->bus_off = false;
+        d->bus_off_at_us = 0u;
+        d->active_since_us = now_us;
+        uint32_t next = d->backoff_ms * 2u;
+        d->backoff_ms = next > PCW_CFG_CAN_BACKOFF_MAX_MS ? PCW_CFG_CAN_BACKOFF_MAX_MS : next;
         pcw_stm32_critical_exit();
         return;
     }
     if ((esr & (CAN_ESR_EWGF | CAN_ESR_EPVF | CAN_ESR_BOFF)) != 0u) {
-        s_can.active_since_us = now_us;
-    } else if (now_us - s_can.active_since_us >= (uint64_t)PCW_CFG_CAN_BACKOFF_RESET_MS * 1000u) {
-        s_can.backoff_ms = PCW_CFG_CAN_BACKOFF_MIN_MS;
+        d->active_since_us = now_us;
+    } else if (now_us - d->active_since_us >= (uint64_t)PCW_CFG_CAN_BACKOFF_RESET_MS * 1000u) {
+        d->backoff_ms = PCW_CFG_CAN_BACKOFF_MIN_MS;
     }
 }
 
-pcw_status_t pcw_stm32_can_status(pcw_can_status_t *status)
+void pcw_stm32_can_poll(uint64_t now_us)
 {
-    if (status == NULL) {
+    for (uint8_t b = 0u; b < PCW_STM32_CAN_CONTROLLERS; ++b) {
+        poll_one(&s_can[b], now_us);
+    }
+}
+
+pcw_status_t pcw_stm32_can_status(uint8_t bus, pcw_can_status_t *status)
+{
+    const pcw_can_drv_t *const d = drv(bus);
+    if (status == NULL || d == NULL) {
         return PCW_ERR_ARG;
     }
     pcw_stm32_critical_enter();
-    *status = s_can.st;
+    *status = d->st;
     pcw_stm32_critical_exit();
-    if (!s_can.started) {
+    if (!d->started) {
         status->state = PCW_CAN_STATE_STOPPED;
         return PCW_OK;
     }
-    const uint32_t esr = STM32_CAN1->ESR;
+    const uint32_t esr = d->regs->ESR;
     status->tx_err_cnt = (uint8_t)(esr >> CAN_ESR_TEC_POS);
     status->rx_err_cnt = (uint8_t)(esr >> CAN_ESR_REC_POS);
-    if ((esr & CAN_ESR_BOFF) != 0u || s_can.bus_off) {
+    if ((esr & CAN_ESR_BOFF) != 0u || d->bus_off) {
         status->state = PCW_CAN_STATE_BUS_OFF;
         status->tx_err_cnt = 255u; /* TEC has wrapped past 255 in bus-off; report saturated */
     } else if ((esr & CAN_ESR_EPVF) != 0u) {

@@ -22,6 +22,7 @@
 #define STM32_TIM6_BASE   0x40001000u
 #define STM32_IWDG_BASE   0x40003000u
 #define STM32_CAN1_BASE   0x40006400u
+#define STM32_CAN2_BASE   0x40006800u /* RM0090 Table 1: bxCAN2 */
 #define STM32_PWR_BASE    0x40007000u
 #define STM32_GPIOA_BASE  0x40020000u
 #define STM32_GPIOB_BASE  0x40020400u
@@ -84,8 +85,10 @@ _Static_assert(offsetof(stm32_rcc_t, CSR) == 0x74u, "RCC_CSR offset");
 #define RCC_APB1ENR_TIM2EN  (1u << 0)
 #define RCC_APB1ENR_TIM6EN  (1u << 4)
 #define RCC_APB1ENR_CAN1EN  (1u << 25)
+#define RCC_APB1ENR_CAN2EN  (1u << 26)
 #define RCC_APB1ENR_PWREN   (1u << 28)
 #define RCC_APB1RSTR_CAN1RST (1u << 25)
+#define RCC_APB1RSTR_CAN2RST (1u << 26)
 #define RCC_CSR_LSION       (1u << 0)
 #define RCC_CSR_LSIRDY      (1u << 1)
 #define RCC_CSR_RMVF        (1u << 24)
@@ -196,6 +199,7 @@ _Static_assert(offsetof(stm32_can_t, FA1R) == 0x21Cu, "CAN_FA1R offset");
 _Static_assert(offsetof(stm32_can_t, FB) == 0x240u, "CAN_F0R1 offset");
 _Static_assert(offsetof(stm32_can_t, FB[27].FR2) == 0x31Cu, "CAN_F27R2 offset");
 #define STM32_CAN1 ((stm32_can_t *)STM32_CAN1_BASE)
+#define STM32_CAN2 ((stm32_can_t *)STM32_CAN2_BASE) /* its filter registers are unused: CAN1's serve both */
 
 #define CAN_MCR_INRQ  (1u << 0)
 #define CAN_MCR_SLEEP (1u << 1)
@@ -332,6 +336,10 @@ typedef struct {
 #define STM32_IRQ_CAN1_RX0 20u
 #define STM32_IRQ_CAN1_RX1 21u
 #define STM32_IRQ_CAN1_SCE 22u
+#define STM32_IRQ_CAN2_TX  63u /* RM0090 Table 61 */
+#define STM32_IRQ_CAN2_RX0 64u
+#define STM32_IRQ_CAN2_RX1 65u
+#define STM32_IRQ_CAN2_SCE 66u
 #define STM32_IRQ_TIM6_DAC 54u
 /* The device has 82 external interrupts (0..81, FPU last). */
 #define STM32_IRQ_COUNT 82u

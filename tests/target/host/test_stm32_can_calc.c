@@ -11,6 +11,7 @@
 #include <cmocka.h>
 
 #include "pcw_rx_ids.h"
+#include "pcw_cia402_cfg.h"
 #include "pcw_stm32_can_calc.h"
 
 #define APB1_HZ 42000000u
@@ -110,14 +111,19 @@ static void test_can_calc_timing_rejects(void **state)
 static const uint16_t k_ids[PCW_RX_ID_COUNT] = PCW_RX_IDS;
 static const uint8_t k_fifos[PCW_RX_ID_COUNT] = PCW_RX_FIFOS;
 
-/* 0 when the filters accept exactly the list with the right FIFO, else the first bad ID + 1. */
-static uint32_t sweep(const pcw_stm32_can_filters_t *f)
+/* CAN2, the drive bus of CiA 402 drives (build/gen/pcw_cia402_cfg.h from drives.toml) */
+static const uint16_t k_drv_ids[PCW_CIA402_RX_ID_COUNT] = PCW_CIA402_RX_IDS;
+static const uint8_t k_drv_fifos[PCW_CIA402_RX_ID_COUNT] = PCW_CIA402_RX_FIFOS;
+
+/* 0 when the filters accept exactly ids[0..n-1] with the right FIFO, else the first bad ID + 1. */
+static uint32_t sweep_list(const pcw_stm32_can_filters_t *f, const uint16_t *ids,
+                           const uint8_t *fifos, size_t n)
 {
     for (uint32_t id = 0u; id <= 0x7FFu; ++id) {
         int want = -1;
-        for (size_t k = 0; k < PCW_RX_ID_COUNT; ++k) {
-            if (k_ids[k] == id) {
-                want = k_fifos[k];
+        for (size_t k = 0; k < n; ++k) {
+            if (ids[k] == id) {
+                want = fifos[k];
             }
         }
         uint8_t fifo = 0xFFu;
@@ -127,6 +133,29 @@ static uint32_t sweep(const pcw_stm32_can_filters_t *f)
         }
     }
     return 0u;
+}
+
+static uint32_t sweep(const pcw_stm32_can_filters_t *f)
+{
+    return sweep_list(f, k_ids, k_fifos, PCW_RX_ID_COUNT);
+}
+
+/* CAN2's banks (14..27 on the chip, 0..13 of its plan) take the drive bus's IDs: the TPDOs into
+ * FIFO 0, heartbeats, EMCY and SDO answers into FIFO 1, nothing else (SYNC, RPDOs, host IDs). */
+static void test_can_calc_filters_drive_bus_sweep(void **state)
+{
+    (void)state;
+    pcw_stm32_can_filters_t f;
+    assert_int_equal(pcw_stm32_can_filters(k_drv_ids, k_drv_fifos, PCW_CIA402_RX_ID_COUNT, &f),
+                     PCW_OK);
+    assert_true(f.n_banks <= PCW_STM32_CAN_BANKS);
+    assert_int_equal(sweep_list(&f, k_drv_ids, k_drv_fifos, PCW_CIA402_RX_ID_COUNT), 0u);
+    uint8_t fifo = 0xFFu;
+    assert_int_equal(pcw_stm32_can_filters_match(&f, 0x080u, &fifo), PCW_ERR_RANGE); /* SYNC */
+    assert_int_equal(pcw_stm32_can_filters_match(&f, PCW_CIA402_TPDO1_COB + 1u, &fifo), PCW_OK);
+    assert_int_equal(fifo, 0u);
+    assert_int_equal(pcw_stm32_can_filters_match(&f, PCW_CIA402_COB_HEARTBEAT + 1u, &fifo), PCW_OK);
+    assert_int_equal(fifo, 1u);
 }
 
 static void test_can_calc_filters_dbc_sweep(void **state)
@@ -194,6 +223,7 @@ int main(void)
         cmocka_unit_test(test_can_calc_timing_is_best),
         cmocka_unit_test(test_can_calc_timing_rejects),
         cmocka_unit_test(test_can_calc_filters_dbc_sweep),
+        cmocka_unit_test(test_can_calc_filters_drive_bus_sweep),
         cmocka_unit_test(test_can_calc_filters_sweep_catches_faults),
         cmocka_unit_test(test_can_calc_filters_rejects),
     };
