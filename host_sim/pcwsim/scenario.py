@@ -221,7 +221,7 @@ def main(argv=None) -> int:
     import pcwproto
     from tqdm import tqdm
     with tqdm(total=int((spec.duration or 3.0) / pcwproto.control_period_s()), unit="cyc",
-              desc="SIL", disable=True if args.json else None) as bar:
+              desc="SIL", disable=True if args.json else None) as bar:  # None: no bar into a pipe
         r = make_runner(spec)
         run = run_move(spec, progress=bar.update, runner=r)
     from .paper import metrics
