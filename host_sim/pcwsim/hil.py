@@ -106,50 +106,36 @@ class PlantNode:
             self.telemetry[name].append([self.tick, sig])
         return False
 
-    def _cycle_cia402(self) -> None:
-        """One cycle with CiA 402 drives: the drives' frames owed on the drive bus, SimTick on the
-        protocol bus, then the controller's drive-bus frames up to its SYNC; telemetry drained."""
+    def cycle(self) -> None:
+        """One control cycle: the drives' frames owed, SimTick, the controller's frames up to the
+        end of its cycle (DriveCmd34 on the protocol bus; with CiA 402 drives its SYNC on the drive
+        bus, the telemetry drained after), then the plant integrates the period."""
         from pcwproto import drivebus
 
+        bus = self.drive_bus or self.bus
         for can_id, data in self._owed:
-            self._send(can_id, data, self.drive_bus)
+            self._send(can_id, data, bus)
         sim_us = (self.tick * int(round(PERIOD_S * 1e6))) & 0xFFFFFFFF
         self._send(self._tick_id, self.pcwproto.encode_data(
             "SimTick", {"SimTime": sim_us}, self._tick_counter.next()))
         deadline = time.monotonic() + self.tick_timeout_s
         while True:
-            msg = self.drive_bus.recv(timeout=max(deadline - time.monotonic(), 0.0))
+            msg = bus.recv(timeout=max(deadline - time.monotonic(), 0.0))
             if msg is None:
-                raise TimeoutError(f"no SYNC from pcw-fw on the drive bus for SimTick {self.tick} "
-                                   f"within {self.tick_timeout_s:g} s (pcw-fw --drive-can?)")
+                what = "SYNC on the drive bus (pcw-fw --drive-can?)" if self.drive_bus else \
+                    "DriveCmd34 (is pcw-fw --lockstep running?)"
+                raise TimeoutError(f"no {what} from pcw-fw for SimTick {self.tick} within "
+                                   f"{self.tick_timeout_s:g} s")
+            if self.drive_bus is None:
+                if self._on_frame(msg):
+                    break
+                continue
             self.drives.rx(msg.arbitration_id, bytes(msg.data))
             if msg.arbitration_id == drivebus.COB_SYNC:
                 break
-        while (msg := self.bus.recv(timeout=0.0)) is not None:
-            self._on_frame(msg)
-        self.drives.advance(PERIOD_S)
-        self._owed = list(self.drives.tx())
-        self.tick += 1
-        x, y, th = (float(v) for v in self.plant.pose)
-        self.truth.append([round(self.tick * PERIOD_S, 6), x, y, th])
-
-    def cycle(self) -> None:
         if self.drive_bus is not None:
-            self._cycle_cia402()
-            return
-        for can_id, data in self._owed:
-            self._send(can_id, data)
-        sim_us = (self.tick * int(round(PERIOD_S * 1e6))) & 0xFFFFFFFF
-        self._send(self._tick_id, self.pcwproto.encode_data(
-            "SimTick", {"SimTime": sim_us}, self._tick_counter.next()))
-        deadline = time.monotonic() + self.tick_timeout_s
-        while True:
-            msg = self.bus.recv(timeout=max(deadline - time.monotonic(), 0.0))
-            if msg is None:
-                raise TimeoutError(f"no DriveCmd34 from pcw-fw for SimTick {self.tick} within "
-                                   f"{self.tick_timeout_s:g} s (is pcw-fw --lockstep running?)")
-            if self._on_frame(msg):
-                break
+            while (msg := self.bus.recv(timeout=0.0)) is not None:
+                self._on_frame(msg)
         self.drives.advance(PERIOD_S)
         self._owed = list(self.drives.tx())
         self.tick += 1
