@@ -112,7 +112,7 @@ class PlantNode:
         bus, the telemetry drained after), then the plant integrates the period."""
         from pcwproto import drivebus
 
-        bus = self.drive_bus or self.bus
+        bus = self.drive_bus if self.drive_bus is not None else self.bus
         for can_id, data in self._owed:
             self._send(can_id, data, bus)
         sim_us = (self.tick * int(round(PERIOD_S * 1e6))) & 0xFFFFFFFF
