@@ -112,13 +112,13 @@ int main(void)
     m.step_cycles_worst = clamp_raw(worst, PCW_WIRE_CTRL_DIAG_STEP_CYCLES_WORST_RAW_MAX);
     pcw_e2e_tx_t e2e;
     (void)pcw_e2e_tx_init(&e2e);
-    bool can_up = pcw_stm32_can_init(PCW_CFG_CAN_BITRATE) == PCW_OK;
+    bool can_up = pcw_stm32_can_init(0u, PCW_CFG_CAN_BITRATE) == PCW_OK;
     uint64_t can_retry_at = pcw_stm32_time_us() + BENCH_BOARD_CAN_RETRY_US;
     uint64_t next_report = pcw_stm32_time_us();
     for (;;) {
         const uint64_t now = pcw_stm32_time_us();
         if (!can_up && now >= can_retry_at) {
-            can_up = pcw_stm32_can_init(PCW_CFG_CAN_BITRATE) == PCW_OK;
+            can_up = pcw_stm32_can_init(0u, PCW_CFG_CAN_BITRATE) == PCW_OK;
             can_retry_at = now + BENCH_BOARD_CAN_RETRY_US;
         }
         pcw_stm32_can_poll(now);
