@@ -90,7 +90,7 @@ def test_bad_arguments_are_rejected(capsys):
     assert "expected 4 values" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["alloc", "--phi", "0,0,0,0", "--force", "1,2,3", "--scheme", "nope"])
-    assert main(["model", "--phi", "0,0,0,0", "--twist", "0,0,0", "--payload", "500"]) == 1
+    assert main(["model", "--phi", "0,0,0,0", "--twist", "0,0,0", "--payload", "500"]) == 2  # usage
     assert "outside 0..200" in capsys.readouterr().err
     assert main(["alloc", "--phi", "nan,0,0,0", "--force", "1,2,3"]) == 1
     assert "PCW_ERR_NONFINITE" in capsys.readouterr().err

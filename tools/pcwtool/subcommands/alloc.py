@@ -83,7 +83,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "torque-limit redistribution with T_lim = min(actuator, non-slip) and the default "
         "parameters.")
     p.add_argument("--phi", required=True, type=floats(4, "--phi"), metavar="P1,P2,P3,P4",
-                   help="steering angles in rad (0 = wheel pointing radially outward); write --phi=-0.5,0,0,0 when the list starts with a minus sign")
+                   help="steering angles in rad (0 = wheel pointing radially outward); a leading minus is fine: --phi -0.5,0,0,0")
     p.add_argument("--force", required=True, type=floats(3, "--force"), metavar="FX,FY,MZ",
                    help="requested wrench in the base frame: N, N, N m")
     p.add_argument("--scheme", choices=["mtn", "mifdc", "mifdc-eq28"], default="mifdc",

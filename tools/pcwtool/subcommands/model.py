@@ -15,8 +15,12 @@ from pcwtool.subcommands.alloc import JOINTS, floats
 def _run(args: argparse.Namespace) -> int:
     from pcwsim import native
 
-    if args.payload is not None and not 0.0 <= args.payload <= 200.0:
-        raise ValueError(f"--payload {args.payload} kg is outside 0..200 kg")
+    if args.payload is not None:
+        from pcwtool.errors import UsageError
+
+        d = next(d for d in native.param_descriptors() if d.name == "payload_mass")
+        if not d.min <= args.payload <= d.max:  # the core's own range (pcw_params.h)
+            raise UsageError(f"--payload {args.payload:g} kg is outside {d.min:g}..{d.max:g} {d.unit}")
     m = native.model_full(args.phi, args.twist, payload=args.payload)
     if args.json:
         print(json.dumps({
@@ -48,11 +52,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "[vx, vy, w] (m/s, m/s, rad/s): Lambda* (3x3), mu* (3) and F_res (3, with the same smooth "
         "signs the controller uses), plus the joint rates qa_dot and the twist rates sigma_dot.")
     p.add_argument("--phi", required=True, type=floats(4, "--phi"), metavar="P1,P2,P3,P4",
-                   help="steering angles in rad (--phi=-0.5,... for a leading minus)")
+                   help="steering angles in rad (a leading minus is fine: --phi -0.5,0,0,0)")
     p.add_argument("--twist", required=True, type=floats(3, "--twist"), metavar="VX,VY,W",
                    help="base-frame twist: m/s, m/s, rad/s")
     p.add_argument("--payload", type=float, default=None, metavar="KG",
-                   help="payload mass at the robot centre, 0..200 kg (default 0)")
+                   help="payload mass at the robot centre, kg, within the core's payload_mass range "
+                   "(0..200 kg; default 0)")
     p.add_argument("--json", action="store_true",
                    help="one JSON object: Lambda, mu, F_res, qa_dot, sigma_dot (and payload)")
     p.set_defaults(func=_run)
