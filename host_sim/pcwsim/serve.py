@@ -3,7 +3,7 @@
     pcwsim serve                              # 127.0.0.1:29536, channel pcw0, real time
     pcwtool status -i socketcand              # every pcwtool call joins the same robot
     pcwtool param set app_stop_settle 300 -i socketcand; pcwtool param get app_stop_settle -i socketcand
-    cantools monitor -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536 protocol/pcw.dbc
+    cantools monitor protocol/pcw.dbc -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536
     python -m can.viewer -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536
     python -m can.logger -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536 -f run.blf
     can.Bus(interface="socketcand", host="127.0.0.1", port=29536, channel="pcw0")   # any script
@@ -27,7 +27,10 @@ The wire protocol is socketcand's (linux-can/socketcand, doc/protocol.md), as py
   delete, subscribe, filter) are not offered: use raw mode.
 - python-can reads `< ok >` of rawmode with one recv() and compares it whole, so frames start
   `rawmode_holdoff_s` after that answer (a frame in the same TCP segment would break its
-  handshake).
+  handshake); from then on each element is right-aligned in a 64-byte slot (leading spaces,
+  which every socketcand parser skips), written in pieces of at most 1024 bytes, so that
+  python-can's 1024-byte reads end on element boundaries (it logs a warning for every frame cut
+  in two, into cantools monitor's screen too).
 Timestamps are the robot's clock (`bus_time()` of the engine: the simulated instant on the
 wall-clock scale), for the robot's frames and the clients' alike, so a log keeps one time base.
 
@@ -55,8 +58,11 @@ DEFAULT_CHANNEL = "pcw0"
 RAWMODE_HOLDOFF_S = 0.25
 MAX_QUEUED_FRAMES = 50_000  # per client (a few minutes of the robot's telemetry): then dropped
 MAX_COMMAND_CHARS = 200     # a command longer than this without '>' is garbage
-# python-can's client reads 1024 bytes at a time: writes of whole frames up to that size make a
-# frame cut in two (which it handles, with a logged warning) rare while the client keeps up.
+# python-can's client reads 1024 bytes at a time and logs a warning whenever a read ends inside
+# an element (a frame cut in two, which it then handles). In raw mode every element is therefore
+# right-aligned in a 64-byte slot (leading spaces: every socketcand parser skips to '<') and
+# written in pieces of at most 1024 bytes, so each read ends on an element's '>'.
+SLOT_BYTES = 64
 CHUNK_BYTES = 1024
 
 
@@ -87,6 +93,11 @@ def parse_send(command: str) -> can.Message | None:
     if dlc > 8 or len(data) != dlc or ident > (0x1FFFFFFF if extended else 0x7FF):
         return None
     return can.Message(arbitration_id=ident, is_extended_id=extended, data=data, dlc=dlc)
+
+
+def slotted(text: str) -> str:
+    """``text`` right-aligned in a whole number of SLOT_BYTES slots."""
+    return " " * (-len(text) % SLOT_BYTES) + text
 
 
 def _chunks(texts: list[str], size: int = CHUNK_BYTES):
@@ -140,8 +151,14 @@ class _Client:
             self._shutdown_socket()
 
     def frame(self, text: str) -> None:
+        """A bus frame, already slotted: sent in raw mode after the hold-off."""
         if self.mode == "raw" and time.monotonic() >= self.raw_from:
             self.put(text)
+
+    def reply(self, text: str) -> None:
+        """An answer to a command: slotted in raw mode (the switch to raw mode is answered
+        before it, as python-can expects: a bare '< ok >')."""
+        self.put(slotted(text) if self.mode == "raw" else text)
 
     def _write(self) -> None:
         try:
@@ -208,16 +225,16 @@ class _Client:
                 self.put("< error unknown command >")
             return True
         if command == "< echo >":
-            self.put(command)
+            self.reply(command)
         elif command == "< rawmode >":
-            self.put("< ok >")
+            self.reply("< ok >")
             if self.mode != "raw":
                 self.raw_from = time.monotonic() + srv.rawmode_holdoff_s
             self.mode = "raw"
         elif command == "< bcmmode >":
+            self.reply("< ok >")
             self.mode = "bcm"
             self.raw_from = float("inf")
-            self.put("< ok >")
         elif command.startswith("< send "):
             msg = parse_send(command)
             if msg is None:
@@ -228,10 +245,10 @@ class _Client:
         elif self.mode == "bcm" and command[1:-1].split()[:1] in (
                 ["add"], ["update"], ["delete"], ["subscribe"], ["unsubscribe"], ["filter"],
                 ["muxfilter"], ["controlmode"], ["isotpmode"]):
-            self.put("< error not offered by pcwsim serve: use < rawmode > >")
+            self.reply("< error not offered by pcwsim serve, use rawmode >")
         else:
             srv.count("bad_commands")
-            self.put("< error unknown command >")
+            self.reply("< error unknown command >")
         return True
 
     def _shutdown_socket(self) -> None:
@@ -362,6 +379,7 @@ class SocketcandServer:
         text = frame_text(msg)
         if text is None:
             return
+        text = slotted(text)
         with self._lock:
             clients = [c for c in self._clients.values() if c is not origin]
         for c in clients:
@@ -460,8 +478,8 @@ def add_subparser(subparsers) -> None:
         "behind the socketcand protocol, until Ctrl-C. Every python-can program joins the same "
         "robot with can.Bus(interface=\"socketcand\", host=HOST, port=PORT, channel=\"pcw0\"):\n\n"
         "  pcwtool status -i socketcand            (-O port=PORT when not 29536)\n"
-        "  cantools monitor -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536 "
-        "protocol/pcw.dbc\n"
+        "  cantools monitor protocol/pcw.dbc -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 "
+        "port=29536\n"
         "  python -m can.viewer -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536\n"
         "  python -m can.logger -i socketcand -c pcw0 --bus-kwargs host=127.0.0.1 port=29536 "
         "-f run.blf\n\n"

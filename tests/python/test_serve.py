@@ -162,6 +162,31 @@ def test_python_can_clients_see_each_other_but_not_themselves(vserver):
     assert robot.recv(0.2) is None      # and nothing went back to the robot twice
 
 
+def test_python_can_reads_a_backlog_without_cut_frames(vserver, caplog):
+    """python-can's client reads 1024 bytes at a time and warns for every frame a read cuts in
+    two (into cantools monitor's screen too): a backlog of frames of every length arrives whole."""
+    import logging
+
+    server, robot = vserver
+    with can.Bus(interface="socketcand", host="127.0.0.1", port=server.port, channel="pcw0") as bus:
+        time.sleep(0.4)                            # past the hold-off after rawmode
+        caplog.set_level(logging.DEBUG, logger="can.interfaces.socketcand")
+        sent = [can.Message(arbitration_id=0x100 + k % 0x80, data=bytes(range(k % 9)),
+                            is_extended_id=k % 7 == 0) for k in range(3000)]
+        for msg in sent:
+            robot.send(msg)
+        time.sleep(0.5)                            # let a backlog build up before reading
+        got = []
+        while len(got) < len(sent):
+            msg = bus.recv(2.0)
+            assert msg is not None, f"{len(got)} of {len(sent)} frames arrived"
+            got.append(msg)
+    assert [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in got] == \
+        [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in sent]
+    cut = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    assert cut == []
+
+
 def test_loopback_only_by_default(vserver):
     server, _ = vserver
     assert server.address[0] == "127.0.0.1"
