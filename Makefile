@@ -10,7 +10,7 @@ SHELL := /bin/bash
 include mk/common.mk
 include $(filter-out mk/common.mk,$(sort $(wildcard mk/*.mk)))
 
-.PHONY: all test demo bench hil firmware clean help
+.PHONY: all test demo bench hil serve firmware clean help
 
 all: $(ALL_TARGETS)
 
@@ -49,6 +49,7 @@ help:
 	@echo "make test      set up, build, run every test step below, in order"
 	@echo "make bench     benchmarks ($(BENCH_STEPS)); numbers printed and written to out/bench.json"
 	@echo "make hil       HIL run over vcan (inside a VM where the kernel has no CAN)"
+	@echo "make serve     one simulated robot for many processes (pcwsim serve; pcwtool -i socketcand)"
 	@echo "make firmware  cross-build build/stm32f405/pcw_fw.elf"
 	@echo "make flash     flash the board (st-flash or openocd)"
 	@echo "make deps      install Debian packages; make venv: the Python environment"
