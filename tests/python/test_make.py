@@ -36,3 +36,10 @@ def test_help_lists_every_test_step():
     assert steps, "no test steps found in mk/*.mk"
     missing = sorted(s for s in steps if not re.search(rf"(^|\s){re.escape(s)}(\s|$)", text, re.M))
     assert not missing, f"make help does not list: {missing}"
+
+
+def test_serve_builds_the_firmware_library_and_runs_pcwsim_serve():
+    plan = make("-n", "-B", "serve", "SERVE_ARGS=--port 0")
+    link = plan.find("-o build/host/libpcw_sil.so")
+    run = plan.find("pcwsim serve --port 0")
+    assert link != -1 and run != -1 and link < run, plan[-2000:]
