@@ -77,7 +77,7 @@ stm-flags-check:
 	  echo '$(STM_CC) $(STM_CFLAGS) $(STM_INC) opt $(STM_OPT) core $(STM_CORE_OPT)' > $(STM_FLAGS_FILE)
 $(STM_FLAGS_FILE): stm-flags-check
 
-$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
+$(STM_OUT)/obj/%.o: %.c $(STM_RX_IDS_H) $(STM_FLAGS_FILE) | $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h $(CANOPEN_CFG_H)
 	@mkdir -p $(@D)
 	$(STM_CC) $(STM_CFLAGS) $(STM_OPT) $(STM_INC) -MMD -MP -c $< -o $@
 
@@ -229,9 +229,9 @@ TEST_STEPS += test-target
 TGT_HOST_BIN := $(BUILD)/host/tests/test_stm32_can_calc
 
 $(TGT_HOST_BIN): $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c \
-                 $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H)
+                 $(STM_DIR)/pcw_stm32_can_calc.h $(STM_RX_IDS_H) $(CANOPEN_CFG_H)
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -Ifirmware/core/include $(BASE_INC) -o $@ \
+	$(HOSTCC) $(HOST_CFLAGS) -I$(STM_DIR) -I$(STM_OUT)/gen -I$(BUILD)/gen -Ifirmware/core/include $(BASE_INC) -o $@ \
 	  $(TGT_DIR)/host/test_stm32_can_calc.c $(STM_DIR)/pcw_stm32_can_calc.c -lcmocka
 
 # Self-test image of the checks: recursion and an indirect call (tests/target/selftest).
@@ -280,7 +280,7 @@ $(TGT_OUT)/test_core_m4.elf: $(TGT_CORE_TEST_OBJ) $(TGT_RT_OBJ) $(STM_CORE_OBJ) 
 STM_APP_OBJ := $(patsubst %.c,$(STM_OUT)/obj/%.o,$(STM_APP_SRC)) $(STM_OUT)/obj/gen/pcw_can.o \
                $(STM_OUT)/obj/protocol/c/pcw_fresh.o \
                $(STM_OUT)/obj/protocol/c/pcw_e2e.o
-$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h
+$(TGT_OUT)/obj/test_app_m4.o: $(BUILD)/gen/pcw_can.h $(BUILD)/gen/pcw_wire.h $(CANOPEN_CFG_H)
 $(TGT_OUT)/test_app_m4.elf: $(TGT_OUT)/obj/test_app_m4.o $(TGT_OUT)/obj/tgt_check.o $(TGT_RT_OBJ) \
                             $(STM_APP_OBJ) $(STM_CORE_OBJ) $(TGT_DIR)/mps2/mps2_an386.ld
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)

@@ -38,6 +38,7 @@ void pcw_app_cfg_default(pcw_app_cfg_t *cfg)
     cfg->torque_rate_max = 2000.0f;
     cfg->boot_nonce = 0u;
     cfg->lockstep = false;
+    cfg->drives = PCW_APP_DRIVES_NATIVE;
 }
 
 static bool in_range_f(float v, float lo, float hi)
@@ -93,6 +94,8 @@ static verdict_t cfg_verdict(const pcw_app_cfg_t *cfg)
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "torque_rate_max: 1..100000 N m/s"};
     } else if (cfg->boot_nonce > PCW_FRESH_BOOT_NONCE_MAX) {
         v = (verdict_t){PCW_APP_REFUSE_RANGE, "boot_nonce: 24 bits"};
+    } else if (cfg->drives != PCW_APP_DRIVES_NATIVE && cfg->drives != PCW_APP_DRIVES_CIA402) {
+        v = (verdict_t){PCW_APP_REFUSE_RANGE, "drives: native or CiA 402"};
     }
     return v;
 }
@@ -231,9 +234,13 @@ static bool drives_ready(const pcw_app_sm_t *sm)
     if (!drives_alive(sm)) {
         return false;
     }
+    /* The E2E supervision is of the native DriveNState streams; CiA 402 drives (no counters in
+     * their PDOs) are supervised by the adapter (pcw_cia402.h: the heartbeat consumer, both TPDOs of
+     * every SYNC) and by the drive watchdog as native drives are. */
+    const bool supervised = sm->cfg.drives == PCW_APP_DRIVES_NATIVE;
     for (size_t i = 0; i < 4u; i++) {
         if (sm->drive[i].status != PCW_CAN_DRIVE1_STATE_DRIVE_STATUS_OK_CHOICE ||
-            sm->sup_state[PCW_APP_SUP_DRIVE1 + i] != PCW_APP_SUP_VALID ||
+            (supervised && sm->sup_state[PCW_APP_SUP_DRIVE1 + i] != PCW_APP_SUP_VALID) ||
             sm->drive[i].implausible_age <= PCW_APP_SUP_WINDOW) {
             return false;
         }
