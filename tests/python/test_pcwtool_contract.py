@@ -96,6 +96,12 @@ def test_rejected_faulted_timed_out_exit_1(channel, capsys):
     assert "Traceback" not in err
 
 
+def test_drives_that_nobody_hears_exit_1(capsys):
+    assert main(["drives", "-i", "virtual", "-c", new_channel(), "--duration", "0.2"]) == 1
+    out, err = capsys.readouterr()
+    assert "SILENT" in out and one_line_error(err) and "no drive heard" in err
+
+
 def test_no_such_interface_exits_1_with_a_hint(capsys):
     # No CAN in this kernel (errno 97) or no such device (errno 19): either way a hint.
     assert main(["status", "-i", "socketcan", "-c", "pcwnosuch0"]) == 1

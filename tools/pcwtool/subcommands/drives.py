@@ -134,7 +134,13 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print("\n".join(render(doc)))
     silent = [d for d in doc["drives"] if d["nmt"] == "SILENT"]
-    return 3 if len(silent) == len(doc["drives"]) else 0
+    if len(silent) == len(doc["drives"]):
+        from pcwtool.errors import NoResponse
+
+        raise NoResponse(f"no drive heard on {args.interface} channel {args.channel} within "
+                         f"{args.duration:g} s", hint="is the drive bus powered, and is this its "
+                         f"channel? (-c, default {DEFAULT_DRIVE_CHANNEL})")
+    return 0
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -144,7 +150,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "drives, protocol/canopen/drives.toml) with python canopen and list every drive: NMT state "
         "from its heartbeat, CiA 402 state of both axes from the statuswords in its TPDO, the EMCY "
         "messages seen (code, register, description), frames per kind. Listen only, unless --sdo. "
-        "Exit 3 when no drive was heard.")
+        "Exit status 1 when no drive was heard (README: exit status).")
     add_interface_args(p)
     p.set_defaults(channel=DEFAULT_DRIVE_CHANNEL)
     p.add_argument("--duration", type=float, default=1.0,
