@@ -335,12 +335,13 @@ static void test_ctrl_constants_follow_every_parameter(void **state)
         assert_int_equal(pcw_params_describe(i, &d), PCW_OK);
         float v0;
         pcw_params_get(&p0, i, &v0);
-        /* a valid value other than the default: towards the middle of the range, then the ends */
-        const float cand[4] = {0.5f * (v0 + d.max), 0.5f * (v0 + d.min), 0.9f * v0 + 0.1f * d.max,
-                               1.01f * v0};
+        /* a valid value other than the default: towards the middle of the range, the ends (for
+         * the 0/1 switches), then close by */
+        const float cand[6] = {0.5f * (v0 + d.max), 0.5f * (v0 + d.min), d.max, d.min,
+                               0.9f * v0 + 0.1f * d.max, 1.01f * v0};
         pcw_params_t p1 = p0;
         bool ok = false;
-        for (int c = 0; c < 4 && !ok; c++) {
+        for (int c = 0; c < 6 && !ok; c++) {
             p1 = p0;
             ok = cand[c] != v0 && pcw_params_set(&p1, i, cand[c]) == PCW_OK &&
                  pcw_params_validate(&p1, NULL) == PCW_OK;
