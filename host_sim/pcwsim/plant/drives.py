@@ -43,6 +43,14 @@ class Drives:
     (4-vectors) are indexed by wheel. Time is the plant's time ``plant.t``.
     """
 
+    def __new__(cls, plant, **options):
+        """Drives follow their plant: on a C plant (``Plant(..., backend="c")``) a
+        ``cplant.CDrives``, the same API in C."""
+        if getattr(plant, "backend", "python") == "c":
+            from .cplant import CDrives
+            return CDrives(plant, **options)
+        return super().__new__(cls)
+
     def __init__(self, plant, *, roll_limit: float = 20.0, steer_limit: float = 10.0,
                  timeout_s: float = 0.010, angle_res: float = 1e-4, vel_res: float = 2e-3,
                  angle_range: float = 3.2767, vel_range: float = 65.534,

@@ -44,8 +44,20 @@ class Plant:
     as given: saturation, timeouts and encoders are the business of ``Drives``.
     """
 
+    backend = "python"
+
+    def __new__(cls, *args, backend: str = "python", **kwargs):
+        """``backend="c"`` gives a ``cplant.CPlant``: the same API, the time step in C."""
+        if backend == "c":
+            from .cplant import CPlant
+            return CPlant(*args, **kwargs)
+        if backend != "python":
+            raise ValueError(f"unknown plant backend {backend!r} (python, c)")
+        return super().__new__(cls)
+
     def __init__(self, params: PlantParams | None = None, dt: float = 2e-4,
-                 max_iter: int = 16, tol: float = 1e-2, dense: bool = False):
+                 max_iter: int = 16, tol: float = 1e-2, dense: bool = False,
+                 backend: str = "python"):
         if not dt > 0.0:
             raise ValueError("dt must be > 0")
         if max_iter < 1:
@@ -64,6 +76,7 @@ class Plant:
             self.jd[8 + i, 7 + i] = 1.0
             self.jd[12 + i, 2] = 1.0
             self.jd[12 + i, 3 + i] = -1.0
+        self.floor = None
         self.set_ground()
         self.reset()
 
@@ -82,8 +95,25 @@ class Plant:
         mu_v = np.broadcast_to(np.asarray(p.mu, dtype=float), 4).copy()
         if np.any(mu_v < 0.0):
             raise ValueError("mu must be >= 0")
-        self.mu = mu_v
+        self.mu_base = mu_v
+        self.mu = mu_v if self.floor is None else self._floor_mu()
         self.q = p.q
+        self._ground_changed()
+
+    def set_floor(self, floor) -> None:
+        """Floor patches (``floor.Floor``, or None to remove): world rectangles with their own
+        mu, looked up for each wheel's contact point at the start of every step."""
+        self.floor = floor
+        self.mu = self.mu_base.copy() if floor is None else self._floor_mu()
+        self._ground_changed()
+
+    def _floor_mu(self) -> np.ndarray:
+        kn = self.kernel
+        return self.floor.wheel_mu((kn.x, kn.y, kn.th), kn.pwx, kn.pwy, self.mu_base)
+
+    def _ground_changed(self) -> None:
+        """The Coulomb magnitudes and the IRLS warm start after ``mu`` or ``q`` changed."""
+        p = self.params
         self.k_max = np.concatenate([np.repeat(self.mu * self.q, 2), p.m_roll, p.m_turn])
         self.eps2 = np.concatenate([np.full(8, p.eps_slip ** 2), np.full(4, p.eps_roll ** 2),
                                     np.full(4, p.eps_turn ** 2)])
@@ -106,6 +136,9 @@ class Plant:
         else:
             nu = self.bodies.rolling_map() @ np.asarray(twist, dtype=float).reshape(3)
         self.kernel.set_state(pose, phi, np.zeros(4), nu)
+        if self.floor is not None:
+            self.mu = self._floor_mu()
+            self._ground_changed()
         self.t = float(t)
         self._gamma = [0.0] * 8
         self.n_iter = 0
@@ -153,6 +186,11 @@ class Plant:
         if len(g) != 8:
             raise ValueError("gamma needs 8 torques")
         g_rho, g_phi = g[0::2], g[1::2]
+        if self.floor is not None:
+            mu = self._floor_mu()
+            if np.any(mu != self.mu):
+                self.mu = mu
+                self._ground_changed()
         if self.dense:
             self._step_dense(g_rho, g_phi)
         else:
@@ -325,4 +363,5 @@ class Plant:
             "work_motor": kn.work_motor,
             "work_diss": kn.work_diss,
             "iterations": self.n_iter,
+            "mu": self.mu.copy(),
         }
