@@ -6,8 +6,8 @@ The figures of issue 13, measured the same way before and after a change:
 - ``cycle``: CPU time (``time.process_time``) per SIL control cycle of the Fig. 5 move (MIFDC,
   compensation on, 4.3 s), 0.2 s into the move, median of ``--repeat`` runs of ``--cycles``
   cycles, each run on a fresh runner; ``sil_realtime_factor_cpu`` = robot seconds per CPU second.
-- ``shares``: the same cycles under cProfile, split into plant step, plant kernel (inside the
-  step), codec (pcwproto encode/decode, with cantools inside it), recording (truth rows, frames),
+- ``shares``: the same cycles under cProfile, split into plant (``Drives.advance``: the
+  watchdog and the 10 steps of the cycle), plant kernel (``Kernel.step`` inside it), codec (pcwproto encode/decode, with cantools inside it), recording (truth rows, frames),
   firmware (the ctypes calls into libpcw_sil.so) and the rest (the runner's own loop, drive
   watchdog, host). Each part is the inclusive time of its functions when entered from outside
   the part, so the parts do not overlap. cProfile adds its own overhead to every Python call,
@@ -15,7 +15,8 @@ The figures of issue 13, measured the same way before and after a change:
   the number.
 - ``step``: CPU time of one 5 kHz plant step on its own, rolling (a gentle torque, 1-2 IRLS
   iterations) and sliding (mu = 0.2, torques far beyond the friction circle), median of
-  ``--repeat`` runs of ``--steps`` steps.
+  ``--repeat`` runs of ``--steps`` steps: inside one ``Plant.advance`` (for the C plant one call
+  for all steps, as ``Drives.advance`` does in the SIL) and per ``Plant.step()`` call from Python.
 
 ``--plant`` selects the plant backend(s) (``python``, ``c``, or ``both`` side by side in one
 run; ``c`` needs ``build/host/libpcw_plant.so``).
@@ -42,8 +43,12 @@ from pcwsim.plant import PlantParams
 
 def _runner(plant: str) -> silmod.SilRunner:
     """A runner 0.2 s into the Fig. 5 move (MIFDC, compensation on), as ``pcwsim.sil.bench``."""
-    kw = {} if plant == "python" else {"plant_backend": plant}
-    r = silmod.SilRunner(keep_frames=False, **kw)
+    try:
+        r = silmod.SilRunner(keep_frames=False, plant_backend=plant)
+    except TypeError:       # a tree from before the C plant (the "before" figures of issue 13)
+        if plant != "python":
+            raise
+        r = silmod.SilRunner(keep_frames=False)
     r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE")
     r.command("ENABLE", "MIFDC", True, False)
     r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
@@ -94,7 +99,7 @@ def shares(plant: str, cycles: int, repeat: int) -> dict:
         prof.disable()
         st = pstats.Stats(prof).stats
         total = sum(v[2] for v in st.values())
-        plant_step = {_key(type(r.plant).step)}
+        plant_adv = {_key(type(r.drives.drives).advance)}
         kernel = set()
         kn = getattr(r.plant, "kernel", None)
         if kn is not None and hasattr(type(kn), "step"):
@@ -102,15 +107,15 @@ def shares(plant: str, cycles: int, repeat: int) -> dict:
         fw = {_key(getattr(silmod.Firmware, n)) for n in ("step", "rx", "tx", "status")}
         rec = {_key(silmod.SilRunner._record_truth), _key(silmod.Recording.frame)}
         parts = {
-            "plant_step": _inclusive(st, lambda k: k in plant_step),
+            "plant": _inclusive(st, lambda k: k in plant_adv),
             "plant_kernel": _inclusive(st, lambda k: k in kernel) if kernel else float("nan"),
             "codec": _inclusive(st, lambda k: "pcwproto" in k[0] or "cantools" in k[0]),
             "cantools": _inclusive(st, lambda k: "cantools" in k[0]),
             "recording": _inclusive(st, lambda k: k in rec),
             "firmware": _inclusive(st, lambda k: k in fw),
         }
-        # the disjoint parts: plant step, codec, recording, firmware; the rest is the loop
-        parts["other"] = total - (parts["plant_step"] + parts["codec"] + parts["recording"]
+        # the disjoint parts: plant, codec, recording, firmware; the rest is the loop
+        parts["other"] = total - (parts["plant"] + parts["codec"] + parts["recording"]
                                   + parts["firmware"])
         runs.append({"profiled_cycle_us": 1e6 * total / cycles,
                      **{k: v / total for k, v in parts.items()}})
@@ -120,28 +125,32 @@ def shares(plant: str, cycles: int, repeat: int) -> dict:
 def step_cpu(plant: str, steps: int, repeat: int) -> dict:
     """CPU time of one plant step, rolling and sliding."""
     from pcwsim.plant import Plant
-    kw = {} if plant == "python" else {"backend": plant}
+    kw = {"backend": plant} if plant != "python" else {}
     out = {}
     cases = {
         "rolling": (PlantParams(), (0.4, 0.0, 0.1), np.tile([1.5, 0.3], 4)),
         "sliding": (PlantParams(mu=0.2), (0.4, 0.0, 0.0), np.tile([15.0, 2.0], 4)),
     }
     for name, (params, twist, gamma) in cases.items():
-        per = []
-        iters = []
+        per, per_call, iters = [], [], []
         for _ in range(repeat):
             p = Plant(params, **kw)
             p.reset(phi=(0.1, -0.2, 0.3, 0.0), twist=twist)
             g = list(gamma)
             p.step(g)
+            n0 = p.n_steps
             c0 = time.process_time()
-            n0 = 0
+            p.advance(g, steps * p.dt)
+            per.append((time.process_time() - c0) / (p.n_steps - n0))
+            n_it = 0
+            c0 = time.process_time()
             for _ in range(steps):
                 p.step(g)
-                n0 += p.n_iter
-            per.append((time.process_time() - c0) / steps)
-            iters.append(n0 / steps)
+                n_it += p.n_iter
+            per_call.append((time.process_time() - c0) / steps)
+            iters.append(n_it / steps)
         out[f"step_{name}_us"] = 1e6 * statistics.median(per)
+        out[f"step_call_{name}_us"] = 1e6 * statistics.median(per_call)
         out[f"step_{name}_iterations"] = statistics.median(iters)
     return out
 
@@ -159,7 +168,8 @@ def report(res: dict) -> None:
     p = res["plant"]
     print(f"--- plant backend: {p}")
     for case in ("rolling", "sliding"):
-        print(f"  plant step, {case:8s}   {res[f'step_{case}_us']:9.2f} us CPU"
+        print(f"  plant step, {case:8s}   {res[f'step_{case}_us']:9.2f} us CPU in advance(),"
+              f" {res[f'step_call_{case}_us']:.2f} us per step() call"
               f"   ({res[f'step_{case}_iterations']:.2f} IRLS iterations per step)")
     runs = ", ".join(f"{v:.0f}" for v in res["cycle_cpu_us_runs"])
     print(f"  SIL cycle (2 ms robot)  {res['cycle_cpu_us']:9.1f} us CPU   (runs: {runs})")
@@ -167,10 +177,10 @@ def report(res: dict) -> None:
     sh = res.get("shares")
     if sh:
         print(f"  under cProfile: {sh['profiled_cycle_us']:.0f} us per cycle, of which")
-        for k in ("plant_step", "plant_kernel", "codec", "cantools", "recording", "firmware",
+        for k in ("plant", "plant_kernel", "codec", "cantools", "recording", "firmware",
                   "other"):
             v = sh[k]
-            note = {"plant_kernel": "  (inside plant_step)",
+            note = {"plant_kernel": "  (inside plant)",
                     "cantools": "  (inside codec)"}.get(k, "")
             print(f"    {k:14s} {100 * v:6.1f} %{note}" if v == v else f"    {k:14s}    n/a")
 

@@ -41,6 +41,7 @@ class MoveSpec:
     fw_params: dict = dataclasses.field(default_factory=dict)     # name -> value, via CAN
     plant_params: dict = dataclasses.field(default_factory=dict)  # PlantParams overrides
     timeout_s: float = 30.0              # sim time for the move before giving up
+    plant_backend: str | None = None     # "c" / "python"; None: pcwsim.sil's default
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -83,6 +84,7 @@ def torque_limits(fw: dict) -> np.ndarray:
 
 def make_runner(spec: MoveSpec, **kw) -> SilRunner:
     from .plant.params import PlantParams
+    kw.setdefault("plant_backend", spec.plant_backend)
     return SilRunner(PlantParams(**spec.plant_params), **kw)
 
 
@@ -142,15 +144,15 @@ def fault_name(code: int) -> str:
 
 def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = None,
                   plant_params: dict | None = None,
-                  timeout_s: float = 10.0) -> tuple[float, float]:
+                  timeout_s: float = 10.0, plant_backend: str | None = None) -> tuple[float, float]:
     """The firmware planner's shortest safe duration for a move from rest at the origin.
 
     A planning pass in SIL: ENABLE with ``scheme``, HostMoveGoal with Duration = 0, cycle until
     the planner has finished (the move starts, or the goal is rejected), read the duration from
     the firmware, stop. Raises RuntimeError if the planner finds no safe duration.
     """
-    r = make_runner(MoveSpec(name="plan", scheme=scheme, plant_params=plant_params or {}),
-                    keep_frames=False)
+    r = make_runner(MoveSpec(name="plan", scheme=scheme, plant_params=plant_params or {},
+                             plant_backend=plant_backend), keep_frames=False)
     setup(r, fw_params or {})
     r.command("ENABLE", scheme, True, False)
     r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
@@ -182,6 +184,9 @@ def main(argv=None) -> int:
     ap.add_argument("--mu", type=float, help="the plant floor's friction coefficient")
     ap.add_argument("--payload", type=float, help="undeclared payload on the plant [kg]")
     ap.add_argument("--log", help="write all frames to this file (.asc, .blf, .log, .csv)")
+    ap.add_argument("--plant", choices=("c", "python"), default=None,
+                    help="plant backend: c (fast) or python (the oracle); default: "
+                         "$PCW_PLANT_BACKEND or c")
     args = ap.parse_args(argv)
     fw = {}
     for item in args.set:
@@ -198,7 +203,7 @@ def main(argv=None) -> int:
                     torque_limits=args.torque_limits,
                     goal=tuple(float(v) for v in args.goal.split(",")),
                     duration=args.duration, settle_s=args.settle, fw_params=fw,
-                    plant_params=plant)
+                    plant_params=plant, plant_backend=args.plant)
     from tqdm import tqdm
     with tqdm(total=int((spec.duration or 3.0) / 0.002), unit="cyc", desc="SIL") as bar:
         r = make_runner(spec)

@@ -33,6 +33,13 @@ DEFAULT_LIB = REPO / "build" / "host" / "libpcw_sil.so"
 
 CTRL_PERIOD_S = 0.002
 HEARTBEAT_PERIOD_S = 0.050
+PLANT_BACKEND_ENV = "PCW_PLANT_BACKEND"
+
+
+def default_plant_backend() -> str:
+    """The plant the SIL runs on unless told: $PCW_PLANT_BACKEND, else "c" (host_sim/plant_c,
+    bit-identical to the Python plant here and ~80x faster per step); "python" runs the oracle."""
+    return os.environ.get(PLANT_BACKEND_ENV, "c")
 
 
 class SilLibraryError(RuntimeError):
@@ -342,7 +349,8 @@ class SilRunner:
     ``decode_telemetry=False`` skips decoding the host-bound frames (the python-can interface
     hands them on as bytes); the parameter helpers need it on. ``record_truth=False`` keeps no
     per-cycle rows (a long-running bus must not grow without bound); with ``keep_frames=False``
-    too, memory stays constant.
+    too, memory stays constant. ``plant_backend``: "c" or "python" (``pcwsim.plant.Plant``'s
+    backends; default ``default_plant_backend()``).
     """
 
     def __init__(self, plant_params=None, *, period_s: float = CTRL_PERIOD_S, substeps: int = 10,
@@ -350,7 +358,7 @@ class SilRunner:
                  on_host_frame: Callable[[Frame], None] | None = None,
                  on_frame: Callable[[Frame], None] | None = None,
                  drive_options: dict | None = None, decode_telemetry: bool = True,
-                 record_truth: bool = True):
+                 record_truth: bool = True, plant_backend: str | None = None):
         from .plant.drives_can import DrivesCan
         from .plant.params import PlantParams
         from .plant.plant import Plant
@@ -360,7 +368,9 @@ class SilRunner:
         self.codec = Codec()
         self.fw = Firmware(lib_path, self.period_s)
         self.plant_params = plant_params if plant_params is not None else PlantParams()
-        self.plant = Plant(self.plant_params, dt=self.period_s / self.substeps)
+        self.plant_backend = plant_backend or default_plant_backend()
+        self.plant = Plant(self.plant_params, dt=self.period_s / self.substeps,
+                           backend=self.plant_backend)
         self.drives = DrivesCan(self.plant, **(drive_options or {}))
         self.host = Host(self.codec, heartbeat=host_heartbeat)
         self.rec = Recording(keep_frames)
@@ -527,14 +537,14 @@ class SilRunner:
 
 # ----- benchmark: where a SIL cycle's time goes -----------------------------------------------
 
-def bench(cycles: int = 1000) -> dict:
+def bench(cycles: int = 1000, plant_backend: str | None = None) -> dict:
     """Time `cycles` control cycles of a Fig. 5 move (MIFDC) and split them by part.
 
     The parts are timed by wrapping the runner's own calls (perf_counter around each); the split
     costs a few microseconds per call, included in the total.
     """
     import time
-    r = SilRunner(keep_frames=False)
+    r = SilRunner(keep_frames=False, plant_backend=plant_backend)
     r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE")
     r.command("ENABLE", "MIFDC", True, False)
     r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
@@ -580,8 +590,10 @@ def main(argv=None) -> int:
                                              "split them by part (plant, drives, firmware, ...).")
     ap.add_argument("--cycles", type=int, default=1000, help="cycles to time (default: %(default)s)")
     ap.add_argument("--json", help="merge the numbers into this JSON file (e.g. out/bench.json)")
+    ap.add_argument("--plant", choices=("c", "python"), default=None,
+                    help="plant backend (default: $PCW_PLANT_BACKEND or c)")
     args = ap.parse_args(argv)
-    res = bench(args.cycles)
+    res = bench(args.cycles, args.plant)
     for k, v in res.items():
         print(f"{k:32s} {v:10.4f}")
     if args.json:
