@@ -15,7 +15,7 @@
  *
  * Caller-owned structs, no heap, no globals: one pcw_plant_t per simulated robot, any number of
  * them, independent (one thread per instance at a time). Every fallible function returns a
- * pcw_status_t (firmware/core/include/pcw/pcw_types.h) and changes nothing when it fails.
+ * pcw_status_t (firmware/base/include/pcw/pcw_status.h) and changes nothing when it fails.
  */
 #ifndef PCW_PLANT_H
 #define PCW_PLANT_H
@@ -24,7 +24,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "pcw/pcw_types.h"
+#include "pcw/pcw_status.h"
 
 #ifdef __cplusplus
 extern "C" {

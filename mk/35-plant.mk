@@ -9,8 +9,8 @@
 
 PLANT_C_DIR  := host_sim/plant_c
 PLANT_C_SRC  := $(sort $(wildcard $(PLANT_C_DIR)/src/*.c))
-PLANT_C_HDR  := $(wildcard $(PLANT_C_DIR)/include/*.h $(PLANT_C_DIR)/src/*.h) firmware/core/include/pcw/pcw_types.h
-PLANT_C_INC  := -I$(PLANT_C_DIR)/include -Ifirmware/core/include
+PLANT_C_HDR  := $(wildcard $(PLANT_C_DIR)/include/*.h $(PLANT_C_DIR)/src/*.h) $(BASE_HDR)
+PLANT_C_INC  := -I$(PLANT_C_DIR)/include $(BASE_INC)
 PLANT_C_OBJ  := $(patsubst $(PLANT_C_DIR)/src/%.c,$(BUILD)/host/plant_c/%.o,$(PLANT_C_SRC))
 PLANT_C_SO   := $(BUILD)/host/libpcw_plant.so
 PLANT_C_SAN  := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
