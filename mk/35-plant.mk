@@ -6,6 +6,8 @@
 # test-plant-c                 run it
 # bench-plant                  plant step and Python SIL cycle, Python plant vs C plant, side
 #                              by side in one run -> out/bench.json (bench/bench_sil.py)
+# sweep-1000                   opt-in: 1,000 short SIL moves of the default Monte-Carlo
+#                              (python -m pcwsim.sweep) on a local process pool, timed
 
 PLANT_C_DIR  := host_sim/plant_c
 PLANT_C_SRC  := $(sort $(wildcard $(PLANT_C_DIR)/src/*.c))
@@ -16,7 +18,7 @@ PLANT_C_SO   := $(BUILD)/host/libpcw_plant.so
 PLANT_C_SAN  := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 PLANT_C_TEST := $(BUILD)/host/tests/plant/test_plant
 
-.PHONY: plant-c test-plant-c bench-plant
+.PHONY: plant-c test-plant-c bench-plant sweep-1000
 ALL_TARGETS += $(PLANT_C_SO)
 TEST_STEPS  += test-plant-c
 BENCH_STEPS += bench-plant
@@ -45,3 +47,8 @@ test-plant-c: $(PLANT_C_TEST)
 bench-plant: venv $(PLANT_C_SO) $(BUILD)/host/libpcw_sil.so
 	@mkdir -p $(OUT)
 	$(PY) bench/bench_sil.py --plant both --json $(OUT)/bench.json
+
+SWEEP_OUT := $(OUT)/sweep
+sweep-1000: venv $(PLANT_C_SO) $(BUILD)/host/libpcw_sil.so
+	@mkdir -p $(SWEEP_OUT)
+	$(PY) -m pcwsim.sweep --samples 1000 --seed 1 --out $(SWEEP_OUT)/sweep1000.json

@@ -331,3 +331,22 @@ def test_floor_patches_are_half_open_and_the_last_wins():
         np.testing.assert_array_equal(p.mu, [0.2] * 4)
         p.set_floor(None)
         np.testing.assert_array_equal(p.mu, [0.6] * 4)
+
+
+def test_c_drive_bias_agrees_with_the_python_drives():
+    bias = {"bias_angle": [1e-3, -2e-3, 0.0, 5e-4], "bias_roll_vel": 0.05,
+            "bias_steer_vel": [0.0, 0.0, -0.02, 0.0]}
+    got = {}
+    for backend in ("python", "c"):
+        p = Plant(backend=backend)
+        p.reset(phi=PHI0, twist=(0.3, 0.0, 0.2))
+        p.advance(np.zeros(8), 0.01)
+        got[backend] = (Drives(p, **bias).measure(), Drives(p).measure())
+    for key, res in (("steer_angle", 1e-4), ("roll_vel", 2e-3), ("steer_vel", 2e-3)):
+        np.testing.assert_allclose(got["c"][0][key], got["python"][0][key], rtol=0, atol=res)
+    # the bias is what moved the readings (beyond quantisation)
+    shift = got["python"][0]["steer_angle"] - got["python"][1]["steer_angle"]
+    np.testing.assert_allclose(shift, bias["bias_angle"], rtol=0, atol=1.01e-4)
+    assert np.all(np.abs(got["c"][0]["roll_vel"] - got["c"][1]["roll_vel"] - 0.05) <= 2.01e-3)
+    with pytest.raises(ValueError):
+        Drives(Plant(backend="c"), bias_angle=[0.0, math.nan, 0.0, 0.0])

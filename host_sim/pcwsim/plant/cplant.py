@@ -30,13 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from .bodies import N_NU, Bodies
-from .drives import STATUS_DISABLED, STATUS_FAULT, STATUS_OK
+from .drives import STATUS_DISABLED, STATUS_FAULT, STATUS_OK, bias_per_drive
 from .params import PlantParams
 
 REPO = Path(__file__).resolve().parents[3]
 LIB_ENV = "PCW_PLANT_LIB"
 DEFAULT_LIB = REPO / "build" / "host" / "libpcw_plant.so"
-API_VERSION = 1
+API_VERSION = 2
 MAX_PATCHES = 32
 
 _D = C.c_double
@@ -95,7 +95,8 @@ class DrivesCfgC(C.Structure):
     """pcw_drives_cfg_t."""
     _fields_ = [("roll_limit", _D), ("steer_limit", _D), ("timeout_s", _D), ("angle_res", _D),
                 ("vel_res", _D), ("angle_range", _D), ("vel_range", _D), ("noise_angle", _D),
-                ("noise_roll_vel", _D), ("noise_steer_vel", _D), ("seed", C.c_uint64)]
+                ("noise_roll_vel", _D), ("noise_steer_vel", _D), ("bias_angle", _D * 4),
+                ("bias_roll_vel", _D * 4), ("bias_steer_vel", _D * 4), ("seed", C.c_uint64)]
 
 
 class DrivesC(C.Structure):
@@ -397,7 +398,8 @@ class CDrives:
                  timeout_s: float = 0.010, angle_res: float = 1e-4, vel_res: float = 2e-3,
                  angle_range: float = 3.2767, vel_range: float = 65.534,
                  noise_angle: float = 0.0, noise_roll_vel: float = 0.0,
-                 noise_steer_vel: float = 0.0, seed: int | None = None):
+                 noise_steer_vel: float = 0.0, bias_angle=0.0, bias_roll_vel=0.0,
+                 bias_steer_vel=0.0, seed: int | None = None):
         if not isinstance(plant, CPlant):
             raise TypeError("CDrives needs a CPlant (Plant(..., backend='c'))")
         if not (roll_limit > 0.0 and steer_limit > 0.0):
@@ -411,11 +413,13 @@ class CDrives:
         if seed is None:
             seed = int.from_bytes(os.urandom(8), "little")
         self.seed = int(seed) & 0xFFFFFFFFFFFFFFFF
+        self.bias = tuple(bias_per_drive(b) for b in (bias_angle, bias_roll_vel, bias_steer_vel))
         cfg = DrivesCfgC(roll_limit=roll_limit, steer_limit=steer_limit, timeout_s=timeout_s,
                          angle_res=angle_res, vel_res=vel_res, angle_range=angle_range,
                          vel_range=vel_range, noise_angle=noise_angle,
                          noise_roll_vel=noise_roll_vel, noise_steer_vel=noise_steer_vel,
-                         seed=self.seed)
+                         bias_angle=(_D * 4)(*self.bias[0]), bias_roll_vel=(_D * 4)(*self.bias[1]),
+                         bias_steer_vel=(_D * 4)(*self.bias[2]), seed=self.seed)
         self._c = DrivesC()
         self._addr = C.addressof(self._c)
         _check(self.lib.pcw_drives_init(self._addr, C.addressof(cfg)), "pcw_drives_init")

@@ -6,7 +6,8 @@ No CAN here (``drives_can.py`` adds the frames). What a drive does to the number
   ``DriveStatus = DISABLED`` until the next command (a drive-side watchdog, as on real servo
   drives; the firmware has its own drive timeout on top).
 - Measurement: steer angle ``phi`` wrapped to (-pi, pi], roll rate ``rho_dot`` and steer rate
-  ``phi_dot``, each with optional Gaussian noise (seeded, reproducible) and then quantised to the
+  ``phi_dot``, each with an optional constant bias per drive (an encoder offset, a miscalibrated
+  velocity scale at constant speed) and optional Gaussian noise (seeded, reproducible), then quantised to the
   resolution of its CAN signal (round to nearest; the defaults are protocol/pcw.dbc's scales:
   1e-4 rad, 2e-3 rad/s, 2e-3 rad/s) and clipped to the signal's range.
 Defaults of the actuator limits (20 N m roll, 10 N m steer) follow the reference parameters; the
@@ -28,6 +29,14 @@ def wrap_angle(a):
     """Wrap to (-pi, pi] (the convention of the SteerAngle signal)."""
     w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
     return np.where(w <= -math.pi, w + 2.0 * math.pi, w)
+
+
+def bias_per_drive(b) -> np.ndarray:
+    """An encoder bias, scalar or one per drive, as (4,) finite floats."""
+    v = np.broadcast_to(np.asarray(b, dtype=float), 4).copy()
+    if not np.all(np.isfinite(v)):
+        raise ValueError("encoder bias must be finite")
+    return v
 
 
 def quantise(x, step: float, lo: float, hi: float):
@@ -55,7 +64,8 @@ class Drives:
                  timeout_s: float = 0.010, angle_res: float = 1e-4, vel_res: float = 2e-3,
                  angle_range: float = 3.2767, vel_range: float = 65.534,
                  noise_angle: float = 0.0, noise_roll_vel: float = 0.0,
-                 noise_steer_vel: float = 0.0, seed: int | None = None):
+                 noise_steer_vel: float = 0.0, bias_angle=0.0, bias_roll_vel=0.0,
+                 bias_steer_vel=0.0, seed: int | None = None):
         if not (roll_limit > 0.0 and steer_limit > 0.0):
             raise ValueError("actuator limits must be > 0")
         if not timeout_s > 0.0:
@@ -68,6 +78,7 @@ class Drives:
         self.angle_res, self.vel_res = float(angle_res), float(vel_res)
         self.angle_range, self.vel_range = float(angle_range), float(vel_range)
         self.noise = (float(noise_angle), float(noise_roll_vel), float(noise_steer_vel))
+        self.bias = tuple(bias_per_drive(b) for b in (bias_angle, bias_roll_vel, bias_steer_vel))
         self.rng = np.random.default_rng(seed)
         self.fault = np.zeros(4, dtype=bool)        # injected faults (tests, scenarios)
         self.reset()
@@ -137,6 +148,13 @@ class Drives:
         """Encoder readings now, as the CAN signals carry them (quantised, noisy if set)."""
         q, qd = self.plant.joint_state()
         phi, rho_d, phi_d = q[1::2], qd[0::2], qd[1::2]
+        ba, br, bs = self.bias
+        if np.any(ba):
+            phi = phi + ba
+        if np.any(br):
+            rho_d = rho_d + br
+        if np.any(bs):
+            phi_d = phi_d + bs
         na, nr, ns = self.noise
         if na > 0.0:
             phi = phi + self.rng.normal(0.0, na, 4)

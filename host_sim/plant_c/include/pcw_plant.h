@@ -31,7 +31,7 @@ extern "C" {
 #endif
 
 /* Bumped whenever a struct below changes layout (the ctypes mirror checks it). */
-#define PCW_PLANT_API_VERSION 1
+#define PCW_PLANT_API_VERSION 2
 
 #define PCW_PLANT_NU 11
 /* Floor patches (pcw_plant_set_floor): rectangles of the world with their own mu. */
@@ -158,6 +158,7 @@ typedef struct {
     double angle_res, vel_res;         /* encoder resolutions (the CAN signals' scales) */
     double angle_range, vel_range;     /* and ranges (clip) */
     double noise_angle, noise_roll_vel, noise_steer_vel;   /* Gaussian sigma, 0 = none */
+    double bias_angle[4], bias_roll_vel[4], bias_steer_vel[4];   /* constant offsets per drive */
     uint64_t seed;
 } pcw_drives_cfg_t;
 
@@ -195,7 +196,8 @@ pcw_status_t pcw_drives_command(pcw_drives_t *d, const pcw_plant_t *p, const dou
 void pcw_drives_torque(const pcw_drives_t *d, double t, double out[8]);
 /* n plant steps under the drives' torques, the watchdog checked at every step. */
 pcw_status_t pcw_drives_advance(const pcw_drives_t *d, pcw_plant_t *p, uint32_t n);
-/* Encoder readings now (noise drawn from the drives' generator, then quantised, clipped). */
+/* Encoder readings now: true value + bias + noise (drawn from the drives' generator, then
+ * quantised, clipped). */
 pcw_status_t pcw_drives_measure(pcw_drives_t *d, const pcw_plant_t *p, pcw_drives_meas_t *out);
 /* One standard normal draw from the drives' generator (tests of the noise). */
 double pcw_drives_normal(pcw_drives_t *d);

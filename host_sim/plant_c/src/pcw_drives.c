@@ -84,6 +84,12 @@ pcw_status_t pcw_drives_init(pcw_drives_t *d, const pcw_drives_cfg_t *cfg)
             return PCW_ERR_NONFINITE;
         }
     }
+    for (size_t i = 0; i < 4u; ++i) {
+        if (!isfinite(cfg->bias_angle[i]) || !isfinite(cfg->bias_roll_vel[i]) ||
+            !isfinite(cfg->bias_steer_vel[i])) {
+            return PCW_ERR_NONFINITE;
+        }
+    }
     if (!(cfg->roll_limit > 0.0 && cfg->steer_limit > 0.0 && cfg->timeout_s > 0.0 &&
           cfg->angle_res > 0.0 && cfg->vel_res > 0.0 && cfg->angle_range > 0.0 &&
           cfg->vel_range > 0.0 && cfg->noise_angle >= 0.0 && cfg->noise_roll_vel >= 0.0 &&
@@ -211,6 +217,15 @@ static double quantise(double x, double step, double range)
     return q < -range ? -range : (q > range ? range : q);
 }
 
+static void add_bias(double x[4], const double bias[4])
+{
+    if (bias[0] != 0.0 || bias[1] != 0.0 || bias[2] != 0.0 || bias[3] != 0.0) {
+        for (size_t i = 0; i < 4u; ++i) {
+            x[i] = x[i] + bias[i];
+        }
+    }
+}
+
 pcw_status_t pcw_drives_measure(pcw_drives_t *d, const pcw_plant_t *p, pcw_drives_meas_t *out)
 {
     if (d == NULL || p == NULL || out == NULL) {
@@ -222,7 +237,11 @@ pcw_status_t pcw_drives_measure(pcw_drives_t *d, const pcw_plant_t *p, pcw_drive
         rho_d[i] = p->nu[7 + i];
         phi_d[i] = p->nu[3 + i];
     }
-    /* draws in drives.py's order: 4 angles, 4 roll rates, 4 steer rates, each only if on */
+    /* biases, then noise; as drives.py, each group only when set (adding 0.0 to -0.0 would
+     * change its sign bit) and the draws in its order: 4 angles, 4 roll rates, 4 steer rates */
+    add_bias(phi, d->cfg.bias_angle);
+    add_bias(rho_d, d->cfg.bias_roll_vel);
+    add_bias(phi_d, d->cfg.bias_steer_vel);
     if (d->cfg.noise_angle > 0.0) {
         for (size_t i = 0; i < 4u; ++i) {
             phi[i] = phi[i] + d->cfg.noise_angle * pcw_drives_normal(d);
