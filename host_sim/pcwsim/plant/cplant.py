@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .bodies import N_NU, Bodies
-from .drives import STATUS_DISABLED, STATUS_FAULT, STATUS_OK, bias_per_drive
+from .drives import Drives, bias_per_drive
 from .params import PlantParams
 
 REPO = Path(__file__).resolve().parents[3]
@@ -391,8 +391,10 @@ class CPlant:
         return out
 
 
-class CDrives:
-    """``Drives`` on a ``CPlant``: saturation, watchdog and encoders in C, the same options."""
+class CDrives(Drives):
+    """``Drives`` on a ``CPlant``: saturation, watchdog and encoders in C, the same options.
+
+    ``active()`` and ``status()`` are ``Drives``' own, on views of the C state."""
 
     def __init__(self, plant: CPlant, *, roll_limit: float = 20.0, steer_limit: float = 10.0,
                  timeout_s: float = 0.010, angle_res: float = 1e-4, vel_res: float = 2e-3,
@@ -455,10 +457,6 @@ class CDrives:
         _check(st, "command")
         return self.cmd.copy()
 
-    def active(self, t: float | None = None) -> np.ndarray:
-        t = self.plant.t if t is None else t
-        return ((t - self.t_cmd) <= self.timeout_s + 1e-9) & ~self.fault
-
     def torque(self, t: float | None = None) -> np.ndarray:
         t = self.plant.t if t is None else t
         self.lib.pcw_drives_torque(self._addr, float(t), _ptr(self._out))
@@ -474,10 +472,6 @@ class CDrives:
             _check(self.lib.pcw_drives_advance(self._addr, p._addr, 1), "advance")
             record(p)
         return n
-
-    def status(self) -> np.ndarray:
-        act = self.active()
-        return np.where(self.fault, STATUS_FAULT, np.where(act, STATUS_OK, STATUS_DISABLED))
 
     def measure(self) -> dict:
         m = self._meas

@@ -55,7 +55,7 @@ class Drives:
     def __new__(cls, plant, **options):
         """Drives follow their plant: on a C plant (``Plant(..., backend="c")``) a
         ``cplant.CDrives``, the same API in C."""
-        if getattr(plant, "backend", "python") == "c":
+        if cls is Drives and getattr(plant, "backend", "python") == "c":
             from .cplant import CDrives
             return CDrives(plant, **options)
         return super().__new__(cls)
