@@ -8,11 +8,13 @@ PAPER_OUT := $(OUT)/paper
 DEMO_SIL_LIB := $(BUILD)/host/libpcw_sil.so
 # What pcwtool alloc/model load (the control core with firmware/ffi; its rule is in mk/10-core.mk).
 DEMO_CORE_LIB := $(BUILD)/host/libpcw_core.so
+# The plant in C, which the SIL runs on by default (pcwsim.sil.default_plant_backend; mk/35-plant.mk).
+DEMO_PLANT_LIB := $(BUILD)/host/libpcw_plant.so
 
 .PHONY: demo
 demo: deps venv
-	@echo "==> make demo: building the firmware as a SIL library ($(DEMO_SIL_LIB)) and the control core for pcwtool alloc/model ($(DEMO_CORE_LIB))"
-	@$(MAKE) --no-print-directory $(DEMO_SIL_LIB) $(DEMO_CORE_LIB)
+	@echo "==> make demo: building the firmware as a SIL library ($(DEMO_SIL_LIB)), the plant in C ($(DEMO_PLANT_LIB)) and the control core for pcwtool alloc/model ($(DEMO_CORE_LIB))"
+	@$(MAKE) --no-print-directory $(DEMO_SIL_LIB) $(DEMO_PLANT_LIB) $(DEMO_CORE_LIB)
 	@mkdir -p $(PAPER_OUT)
 	@echo "==> make demo: running the paper's simulations in SIL (python -m pcwsim.paper) into $(PAPER_OUT)/"
 	$(PY) -m pcwsim.paper --out $(PAPER_OUT)

@@ -19,6 +19,8 @@ Options (keyword arguments of `can.Bus`, all optional):
     mu                float: the floor's friction coefficient in the plant (default Table I, 0.6)
     payload_kg        float: a payload on the chassis in the plant, unknown to the firmware
     sil_lib           path of libpcw_sil.so (default: build/host/, or $PCW_SIL_LIB)
+    plant_backend     "c" (the plant in C, libpcw_plant.so) or "python" (the oracle, about 1x
+                      real time at best); default $PCW_PLANT_BACKEND, else "c"
     timestamps        "wall" (default, time.time() of the simulated instant) or "sim" (sim seconds)
     rx_queue_size     frames kept for recv() before the oldest are dropped (default 100000)
     max_lag_s         float: when the simulation falls this far behind its pacing, it stops
@@ -62,7 +64,7 @@ class PcwSimBus(can.BusABC):
                  receive_own_messages: bool = False, mu: float | None = None,
                  payload_kg: float | None = None, sil_lib: str | None = None,
                  timestamps: str = "wall", rx_queue_size: int = 100000,
-                 max_lag_s: float | None = None, **kwargs):
+                 max_lag_s: float | None = None, plant_backend: str | None = None, **kwargs):
         from .plant.params import PlantParams
 
         if channel in (None, ""):
@@ -75,7 +77,12 @@ class PcwSimBus(can.BusABC):
             raise ValueError(f"realtime_factor must be >= 0 (0 = as fast as possible), got {factor}")
         if timestamps not in ("wall", "sim"):
             raise ValueError("timestamps must be 'wall' or 'sim'")
-        self.channel_info = f"pcwsim: SIL firmware + plant, realtime_factor {factor:g}"
+        from .plant.cplant import PlantLibraryError
+        from .sil import default_plant_backend
+
+        backend = plant_backend or default_plant_backend()
+        self.channel_info = (f"pcwsim: SIL firmware + plant ({backend}), realtime_factor "
+                             f"{factor:g}")
         self.channel = channel
         self.realtime_factor = factor
         self.drive_traffic = bool(drive_traffic)
@@ -90,8 +97,9 @@ class PcwSimBus(can.BusABC):
         try:
             self._runner = SilRunner(pp, lib_path=sil_lib, host_heartbeat=False,
                                      keep_frames=False, on_frame=self._on_frame,
-                                     decode_telemetry=False, record_truth=False)
-        except SilLibraryError as exc:  # python-can callers catch CanInitializationError
+                                     decode_telemetry=False, record_truth=False,
+                                     plant_backend=backend)
+        except (SilLibraryError, PlantLibraryError) as exc:  # python-can callers catch this
             raise can.CanInitializationError(str(exc)) from exc
         self._rx = collections.deque(maxlen=int(rx_queue_size))
         self._rx_cv = threading.Condition()

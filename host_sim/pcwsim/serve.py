@@ -35,8 +35,8 @@ Timestamps are the robot's clock (`bus_time()` of the engine: the simulated inst
 wall-clock scale), for the robot's frames and the clients' alike, so a log keeps one time base.
 
 The engine behind the server is any python-can bus (`BusABC`): by default `pcwsim`'s, the SIL
-firmware and the Python plant in a paced thread; a compiled lockstep loop can replace it as
-another python-can interface (`--engine`). Optional attributes it may offer, used for reports:
+firmware and the plant (in C by default, `-E plant_backend=python` for the oracle) in a paced
+thread; a compiled lockstep loop can replace it as another python-can interface (`--engine`). Optional attributes it may offer, used for reports:
 `bus_time()`, `sim_time`, `lag_s`, `behind_s`, `lag_resets`, `realtime_factor`.
 
 Loopback only by default: the simulated robot accepts commands from whoever connects.

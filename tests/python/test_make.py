@@ -19,6 +19,7 @@ def test_demo_builds_the_core_library_for_alloc_and_model():
     plan = make("-n", "-B", "demo")
     assert re.search(r"-o build/host/libpcw_core\.so\b", plan), "make demo does not link libpcw_core.so"
     assert re.search(r"-o build/host/libpcw_sil\.so\b", plan)
+    assert re.search(r"-o build/host/libpcw_plant\.so\b", plan), "the SIL's default plant is in C"
     assert re.search(r"echo .*(build|run)", plan), "make demo does not say what it is doing"
 
 
@@ -38,8 +39,9 @@ def test_help_lists_every_test_step():
     assert not missing, f"make help does not list: {missing}"
 
 
-def test_serve_builds_the_firmware_library_and_runs_pcwsim_serve():
+def test_serve_builds_the_libraries_and_runs_pcwsim_serve():
     plan = make("-n", "-B", "serve", "SERVE_ARGS=--port 0")
-    link = plan.find("-o build/host/libpcw_sil.so")
     run = plan.find("pcwsim serve --port 0")
-    assert link != -1 and run != -1 and link < run, plan[-2000:]
+    for lib in ("libpcw_sil.so", "libpcw_plant.so"):
+        link = plan.find(f"-o build/host/{lib}")
+        assert link != -1 and run != -1 and link < run, (lib, plan[-2000:])

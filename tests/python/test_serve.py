@@ -207,8 +207,8 @@ class Served:
         return dict(interface="socketcand", host="127.0.0.1", port=self.port, channel="pcw0")
 
     def args(self) -> list[str]:
-        # On a loaded machine the Python plant runs below real time (the server says so): give
-        # the wall-clock timeouts room (CtrlInfo comes once a second of the robot's time).
+        # On a loaded machine the simulation can fall below real time (the server says so):
+        # give the wall-clock timeouts room (CtrlInfo comes once a second of the robot's time).
         return ["-i", "socketcand", "-O", f"port={self.port}", "--timeout", "10",
                 "--info-timeout", "10"]
 
@@ -359,12 +359,15 @@ def test_the_simulators_lag_is_reported():
     assert re.search(r"simulated [\d.]+ s in [\d.]+ s", "".join(s.lines)), "".join(s.lines)
 
 
-def test_a_missing_firmware_library_is_a_one_line_error():
-    r = subprocess.run([sys.executable, "-m", "pcwsim", "serve", "--port", "0",
-                        "-E", "sil_lib=/nonexistent/libpcw_sil.so"],
-                       capture_output=True, text=True, timeout=60)
+@pytest.mark.parametrize("option, env, lib", [
+    (["-E", "sil_lib=/nonexistent/libpcw_sil.so"], {}, "libpcw_sil.so"),
+    ([], {"PCW_PLANT_LIB": "/nonexistent/libpcw_plant.so"}, "libpcw_plant.so"),
+])
+def test_a_missing_library_is_a_one_line_error(option, env, lib):
+    r = subprocess.run([sys.executable, "-m", "pcwsim", "serve", "--port", "0", *option],
+                       capture_output=True, text=True, timeout=60, env=dict(os.environ, **env))
     assert r.returncode == 1
-    assert "Traceback" not in r.stderr and "make build/host/libpcw_sil.so" in r.stderr
+    assert "Traceback" not in r.stderr and f"make build/host/{lib}" in r.stderr, r.stderr
 
 
 def test_serve_help_explains_how_to_connect():
