@@ -289,6 +289,10 @@ pcw_status_t pcw_app_step(pcw_app_t *app, uint64_t now_us, pcw_app_step_result_t
             tick = true;
         }
     }
+    if (cia402_mode(app)) {
+        /* the SYNC period follows the control period (0x1006 of running drives rewritten) */
+        pcw_cia402_set_period(&app->cia402, cfg->control_period_us);
+    }
     if (app->sm.period_changed && !cfg->lockstep) {
         app->next_tick_us = app->now_us + cfg->control_period_us;
     }

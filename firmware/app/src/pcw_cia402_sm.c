@@ -30,6 +30,7 @@
 
 #define PI_F 3.14159265358979f
 #define DEVICE_PROFILE_402 402u
+#define SDO_STEP_RUNTIME 0xFFu /* a write while running (0x1006), not a boot step */
 #define STATUS_OK PCW_CAN_DRIVE1_STATE_DRIVE_STATUS_OK_CHOICE
 #define STATUS_DISABLED PCW_CAN_DRIVE1_STATE_DRIVE_STATUS_DISABLED_CHOICE
 
@@ -127,6 +128,17 @@ pcw_status_t pcw_cia402_init(pcw_cia402_t *c, uint32_t period_us)
     return PCW_OK;
 }
 
+void pcw_cia402_set_period(pcw_cia402_t *c, uint32_t period_us)
+{
+    if (c == NULL || period_us == 0u || period_us == c->period_us) {
+        return;
+    }
+    c->period_us = period_us;
+    for (size_t i = 0; i < PCW_CIA402_DRIVES; i++) {
+        c->drive[i].period_pending = c->drive[i].phase == PCW_CIA402_PHASE_RUN;
+    }
+}
+
 void pcw_cia402_begin_step(pcw_cia402_t *c)
 {
     memset(&c->out, 0, sizeof c->out);
@@ -186,6 +198,19 @@ static void on_sdo(pcw_cia402_t *c, size_t i, const pcw_cia402_event_t *ev, uint
         c->rx_bad++; /* an answer to nothing we asked */
         return;
     }
+    if (d->sdo_step == SDO_STEP_RUNTIME) {
+        /* a write while running: done either way; a refusal is counted, the drive keeps running */
+        if (cmd == 0x80u) {
+            d->sdo_abort = ev->u.sdo.data;
+            d->sdo_runtime_failures++;
+        } else if (cmd != 0x60u) {
+            c->rx_bad++;
+            return;
+        }
+        d->sdo_busy = false;
+        d->period_pending = false;
+        return;
+    }
     if (cmd == 0x80u) { /* abort transfer */
         d->sdo_abort = ev->u.sdo.data;
         fail(d, PCW_CIA402_FAIL_SDO_ABORT, now_us);
@@ -232,6 +257,7 @@ static void on_heartbeat(pcw_cia402_t *c, size_t i, uint8_t st, uint64_t now_us)
         enter_phase(d, PCW_CIA402_PHASE_IDENTIFY, now_us);
         d->fail = PCW_CIA402_FAIL_NONE;
         d->sdo_step = 0u;
+        d->period_pending = false; /* the boot writes carry the current period */
         for (size_t a = 0; a < PCW_CIA402_AXES; a++) {
             d->axis[a].state = PCW_CIA402_UNKNOWN;
             d->axis[a].statusword = 0u;
@@ -438,6 +464,26 @@ static void tick_drive(pcw_cia402_t *c, size_t i, uint64_t now_us)
             d->fail = PCW_CIA402_FAIL_NOT_OPERATIONAL;
             d->phase_us = now_us;
             c->out.nmt[i] = PCW_CIA402_NMT_START;
+        }
+        break;
+    case PCW_CIA402_PHASE_RUN:
+        if (d->sdo_busy && now_us - d->sdo_sent_us > PCW_CIA402_SDO_TIMEOUT_US) {
+            if (d->sdo_tries < PCW_CIA402_SDO_RETRIES) {
+                d->sdo_tries++;
+                d->sdo_sent_us = now_us;
+                c->out.sdo[i] = true;
+            } else {
+                d->sdo_busy = false;
+                d->period_pending = false;
+                d->sdo_runtime_failures++;
+            }
+        } else if (d->period_pending && !d->sdo_busy) {
+            d->sdo_step = SDO_STEP_RUNTIME;
+            d->sdo_req = (pcw_cia402_sdo_req_t){0x1006u, 0u, 4u, c->period_us};
+            d->sdo_busy = true;
+            d->sdo_tries = 0u;
+            d->sdo_sent_us = now_us;
+            c->out.sdo[i] = true;
         }
         break;
     case PCW_CIA402_PHASE_FAILED:

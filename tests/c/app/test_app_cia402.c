@@ -191,8 +191,9 @@ static void drive_rx(rig_t *r, const pcw_can_frame_t *f)
         fake_drive_t *d = &r->d[i];
         if (f->id == PCW_CIA402_COB_SDO_RX + nodes[i]) {
             assert_int_equal(f->len, 8);
-            assert_true(d->pre_op); /* configuration only before NMT start */
             const uint16_t idx = rd16(&f->data[1]);
+            /* configuration before NMT start; while running only the SYNC period (0x1006) */
+            assert_true(d->pre_op || (d->operational && idx == 0x1006u));
             const uint8_t sub = f->data[3];
             uint8_t resp[8] = {0};
             resp[1] = f->data[1];
@@ -603,6 +604,35 @@ static void test_cia402_estop_quick_stops_every_axis(void **state)
     rig_free(r);
 }
 
+static void test_cia402_period_change_rewrites_the_sync_period(void **state)
+{
+    (void)state;
+    rig_t *r = rig_new();
+    boot_all(r);
+    uint32_t idx = 0;
+    while (pcw_app_param_name(idx) != NULL && strcmp(pcw_app_param_name(idx), "app_control_period") != 0) {
+        idx++;
+    }
+    assert_non_null(pcw_app_param_name(idx));
+    assert_int_equal(pcw_app_param_set(&r->fx->app, idx, 4000.0f), PCW_APP_PARAM_OK);
+    const uint32_t writes = r->d[2].n_writes;
+    cycles(r, 5);
+    for (int i = 0; i < 4; i++) {
+        bool found;
+        assert_int_equal(fake_last_write(&r->d[i], 0x1006, 0, &found), 4000u);
+        assert_true(found);
+        assert_int_equal(info(r, (uint32_t)i).phase, PCW_CIA402_PHASE_RUN);
+    }
+    assert_int_equal(r->d[2].n_writes, writes + 1u); /* once */
+    /* a drive that refuses it keeps running; the refusal is counted */
+    r->d[1].abort_index = 0x1006;
+    assert_int_equal(pcw_app_param_set(&r->fx->app, idx, 3000.0f), PCW_APP_PARAM_OK);
+    cycles(r, 5);
+    assert_int_equal(info(r, 1).phase, PCW_CIA402_PHASE_RUN);
+    assert_int_equal(r->fx->app.cia402.drive[1].sdo_runtime_failures, 1u);
+    rig_free(r);
+}
+
 static void test_cia402_native_mode_has_no_adapter_info(void **state)
 {
     (void)state;
@@ -633,6 +663,7 @@ int main(void)
         cmocka_unit_test(test_cia402_drive_leaving_operation_enabled_faults_disabled),
         cmocka_unit_test(test_cia402_sdo_abort_fails_the_drive),
         cmocka_unit_test(test_cia402_estop_quick_stops_every_axis),
+        cmocka_unit_test(test_cia402_period_change_rewrites_the_sync_period),
         cmocka_unit_test(test_cia402_native_mode_has_no_adapter_info),
     };
     return cmocka_run_group_tests_name("app_cia402", tests, NULL, NULL);

@@ -141,6 +141,8 @@ typedef struct {
     uint64_t enabling_since_us;
     uint8_t status;         /* the DriveStatus the application gets */
     uint32_t tpdos;
+    bool period_pending;    /* 0x1006 to be written again: the control period changed */
+    uint32_t sdo_runtime_failures; /* run-time SDO writes that were aborted or timed out */
 } pcw_cia402_drive_t;
 
 /* What this step asks TX to send (cleared by pcw_cia402_begin_step). */
@@ -246,6 +248,9 @@ bool pcw_cia402_apply(pcw_cia402_t *c, const pcw_cia402_event_t *ev, uint64_t no
 void pcw_cia402_tick(pcw_cia402_t *c, uint64_t now_us, pcw_cia402_demand_t demand,
                      const float torque[8]);
 pcw_cia402_state_t pcw_cia402_state_of(uint16_t statusword);
+/* The control period (= SYNC period) changed: running drives get 0x1006 written again over SDO
+ * (booting ones take it from their boot writes). No-op when unchanged. */
+void pcw_cia402_set_period(pcw_cia402_t *c, uint32_t period_us);
 /* Joint torque -> per mille of the motor's rated torque (0x6071), within the drive's limit. */
 int16_t pcw_cia402_torque_permille(float torque_nm, float nm_per_permille, int32_t max_permille);
 pcw_status_t pcw_cia402_get_info(const pcw_cia402_t *c, uint32_t drive, pcw_cia402_info_t *info);
