@@ -1,9 +1,10 @@
 """pytest set-up shared by the Python tests.
 
-Hypothesis: under CI (CI=true, as .ci/run is started) the examples are derandomized, so a CI run
-is reproducible and a red build points at a real change, not at a new random draw. Locally the
-default profile draws fresh examples on every run (and keeps failures in .hypothesis/), which is
-where new corner cases are found; `HYPOTHESIS_PROFILE=ci pytest` reproduces a CI run.
+Hypothesis: under `make test` (HYPOTHESIS_PROFILE=ci, set by mk/40-python.mk) and under CI=true
+the examples are derandomized, so a run is reproducible and a red build points at a real change,
+not at a new random draw. Plain `pytest` draws fresh examples on every run (and keeps failures in
+.hypothesis/), which is where new corner cases are found; `HYPOTHESIS_PROFILE=ci pytest`
+reproduces a `make test` run, `HYPOTHESIS_PROFILE=default make test` draws fresh ones.
 """
 import os
 
