@@ -460,10 +460,20 @@ class HostNode:
             self._hb_thread.join(timeout=2.0)
             self._hb_thread = None
 
+    def _robot_clock(self) -> Callable[[], float] | None:
+        """The robot's clock when the bus is a simulation with its own (pcwsim's ``sim_time``,
+        seconds), else None (a real robot: the wall clock is its clock)."""
+        if isinstance(getattr(type(self.bus), "sim_time", None), property):
+            return lambda: float(self.bus.sim_time)
+        return None
+
     def _heartbeat_loop(self) -> None:
         # At its period, never faster: a late beat is not made up by a burst (the controller's
-        # supervision counts frames per period).
-        next_t = time.monotonic()
+        # supervision counts frames per period). On a simulated robot the period is kept in the
+        # robot's clock: at realtime_factor 4, or catching up a lag, a wall-clock period would
+        # leave the controller's host timeout without heartbeats.
+        clock = self._robot_clock()
+        next_t = time.monotonic() if clock is None else clock()
         last = None
         while not self._hb_stop.is_set():
             with self._cv:
@@ -480,6 +490,13 @@ class HostNode:
                     self._hb_sent += 1
                 except Exception:  # noqa: BLE001 - a full TX queue must not end the heartbeat
                     pass
+            if clock is not None:
+                # a period after this beat in the robot's clock (polled: its steps are control
+                # cycles, and the thread may wake late on a loaded machine)
+                next_t = clock() + self._period
+                while not self._hb_stop.is_set() and clock() < next_t:
+                    self._hb_stop.wait(min(0.002, self._period / 8))
+                continue
             next_t += self._period
             now = time.monotonic()
             if next_t < now:

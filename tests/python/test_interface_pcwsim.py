@@ -73,6 +73,22 @@ def test_enable_needs_a_session_then_a_short_move_reaches_its_goal(bus):
         node.command("DISABLE", ("IDLE",), timeout=10)
 
 
+def test_heartbeat_keeps_its_period_in_the_robots_clock(bus):
+    """At realtime_factor 4 a wall-clock heartbeat (50 ms) would be 200 ms of the robot's time,
+    near its 250 ms host timeout: the node beats in the simulation's clock (failed before: the
+    session closed at once on the C plant, which keeps up with 4x)."""
+    with HostNode(bus) as node:
+        node.connect(timeout=10)
+        t0 = bus.sim_time
+        while bus.sim_time - t0 < 4.0:              # 4 s of the robot's time, ~1 s of ours
+            assert node.session_open, node.proto.session.lost
+            time.sleep(0.05)
+        page = node.wait_new("CtrlDiag.DRIVES", 5)
+        period_ms = 1e3 * pcwproto.cycle_s("HostHeartbeat")
+        assert int(page["HostHeartbeatAge"]) <= 2 * period_ms
+        assert node.session_open
+
+
 def test_heartbeat_loss_stops_the_robot(bus):
     node = HostNode(bus).__enter__()
     try:
