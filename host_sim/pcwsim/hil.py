@@ -251,6 +251,11 @@ class ScenarioHost:
                                           2.0 if self.enable_tries == 1 else 0.3, extra=flags)
                         break
                     except NodeError:
+                        # a try that timed out may have been taken late: do not send another
+                        # ENABLE into ENABLED (refused NOT_ALLOWED)
+                        st = self.wait(lambda st: True, 0.3, "CtrlStatus")
+                        if st["State"] == "ENABLED":
+                            break
                         if attempt + 1 == self.enable_tries:
                             raise
                 counter = node.send("HostMoveGoal", {"X": goal[0], "Y": goal[1],

@@ -537,6 +537,12 @@ class HostNode:
             if st is None or self._status_since_mark < 2:
                 return None
             state = choice_name(st["State"])
+            # Reaching the wanted state from another one is this command's doing (only frames of
+            # our session change the state), whatever else was rejected meanwhile: a status read
+            # before may not yet count an earlier rejected frame (a retried ENABLE whose first
+            # try was refused while the CiA 402 drives were booting).
+            if state in want_states and state != state_before:
+                return ("ok", st)
             if int(st["RxRejects"]) != rejects_before:
                 return ("rejected", st)
             if state in want_states:

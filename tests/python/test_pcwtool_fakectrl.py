@@ -20,6 +20,7 @@ import threading
 import time
 
 import can
+import pytest
 
 import pcwproto
 from pcwproto import e2e, fresh
@@ -384,3 +385,33 @@ def test_fake_ctrl_rejects_enable_without_session_or_heartbeat():
             time.sleep(0.1)
         assert ctrl.state == "IDLE" and ctrl.rejects["NOT_ALLOWED"] == 1 and ctrl.rx_rejects == 2
         assert ctrl.sessions_opened == 1 and ctrl.sessions_closed == 1  # given back at exit
+
+
+def test_a_command_that_reaches_its_state_is_not_taken_for_another_frames_reject():
+    """A frame rejected between the node's status read and its command (another sender's, or an
+    earlier ENABLE try whose reject was counted late: the HIL CiA 402 move, where ENABLE is
+    retried while the drives boot) must not turn the command's success into a refusal. Failed
+    before: "ENABLE rejected by the controller in state ENABLED"."""
+    from pcwproto.node import HostNode
+
+    channel = new_channel()
+    flags = {"Scheme": "MTN", "Compensation": 0, "TorqueLimits": 0}
+    with FakeCtrl(channel) as ctrl, can.Bus(interface="virtual", channel=channel) as host, \
+            HostNode(host) as node:
+        node.connect(timeout=1.0)
+        send = node.send
+
+        def foreign_frame_first(name, signals=None, **kw):
+            if name == "HostCommand":   # a sessionless ENABLE just before ours: NO_SESSION
+                host.send(pcwproto.encode("HostCommand", {"Command": "ENABLE", **flags}, 0))
+            return send(name, signals, **kw)
+
+        node.send = foreign_frame_first
+        st = node.command("ENABLE", ("ENABLED",), timeout=1.0, extra=flags)
+        assert st["State"] == "ENABLED"
+        assert ctrl.rejects["NO_SESSION"] == 1
+        # a command that is refused is still reported as refused
+        node.send = send
+        with pytest.raises(node.Refused, match="NOT_ALLOWED"):
+            node.command("ENABLE", ("ENABLED",), timeout=1.0, extra=flags)
+        node.command("DISABLE", ("IDLE",), timeout=1.0, extra=flags)
