@@ -61,11 +61,12 @@ def test_enable_needs_a_session_then_a_short_move_reaches_its_goal(bus):
         assert node.wait_for(lambda: node.reject_counts().get("NO_SESSION", 0) > 0, 10)
         assert node.latest["CtrlStatus"]["State"] == "IDLE"
         node.check_version()
-        node.command("ENABLE", ("ENABLED",), timeout=10, extra=cmd)   # opens the session
-        node.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0})
+        st = node.command("ENABLE", ("ENABLED",), timeout=10, extra=cmd)   # opens the session
+        node.send("HostMoveGoal", {"X": 0.3, "Y": 0.0, "Theta": 0.0, "Duration": 0.0},
+                  avoid_counter=int(st["GoalCounter"]))
         done = node.wait_for(lambda: (st := node.latest["CtrlStatus"])["GoalStatus"] == "DONE"
                              and st, 60)
-        assert done, "the goal did not finish"
+        assert done, f"the goal did not finish: {node.latest['CtrlStatus']}, rejects {node.reject_counts()}, session {node.session_open} {node.proto.session.lost}"
         assert done["FaultCode"] == "NONE"
         pose = node.wait_new("CtrlPose", 5)
         assert pose["X"] == pytest.approx(0.3, abs=0.01)

@@ -410,8 +410,10 @@ def test_a_command_that_reaches_its_state_is_not_taken_for_another_frames_reject
         st = node.command("ENABLE", ("ENABLED",), timeout=1.0, extra=flags)
         assert st["State"] == "ENABLED"
         assert ctrl.rejects["NO_SESSION"] == 1
-        # a command that is refused is still reported as refused
+        # a command that is refused is still reported as refused, with its reason (once the
+        # NO_SESSION above is on the reject pages, so that only NOT_ALLOWED changes)
         node.send = send
+        assert node.wait_for(lambda: node._reject_counts_locked().get("NO_SESSION") == 1, 2.0)
         with pytest.raises(node.Refused, match="NOT_ALLOWED"):
             node.command("ENABLE", ("ENABLED",), timeout=1.0, extra=flags)
         node.command("DISABLE", ("IDLE",), timeout=1.0, extra=flags)
