@@ -305,9 +305,14 @@ int main(int argc, char **argv)
             break;
         }
         /* Read everything available; run the loop whenever the ring is half full so a burst of
-         * frames is never dropped for want of draining. */
+         * frames is never dropped for want of draining. The drive bus first: two sockets keep
+         * no order between them, and in lockstep the plant sends a cycle's TPDOs before its
+         * SimTick on the protocol bus; read the other way round, a tick that ran before the
+         * TPDOs queued ahead of it got the drive states a cycle late, or two at once, and the
+         * plausibility checks found the steer angle or the response inconsistent. */
         pcw_can_frame_t f;
-        for (uint8_t bus = 0; bus < PCW_CAN_BUSES; bus++) {
+        for (uint8_t k = 0; k < PCW_CAN_BUSES; k++) {
+            const uint8_t bus = (uint8_t)(PCW_CAN_BUSES - 1u - k);
             if (pcw_linux_port_bus_fd(&port, bus) < 0) {
                 continue;
             }
