@@ -392,10 +392,11 @@ class HostNode:
         gap = min_gap_s("HostSession")
         for attempt in range(attempts):
             with self._cv:
+                if self.proto.session.granted:  # the last try's grant came during the pause:
+                    break                         # another request would replace it
                 can_id, data = self.proto.open_request()
             self._put(can_id, data)
-            key = self.wait_for(lambda: self.proto.session.key, max(timeout / attempts, 4 * gap))
-            if key is not None:
+            if self.wait_for(lambda: self.proto.session.key, max(timeout / attempts, 4 * gap)):
                 break
             time.sleep(gap * self.slowdown)
         else:
@@ -406,9 +407,23 @@ class HostNode:
         self._start_heartbeat()
         time.sleep(3 * self._period * self.slowdown)
         with self._cv:
-            if not self.proto.session.granted:
-                raise self.Refused(f"the host session ended at once: {self.proto.session.lost}")
-            return self.proto.session.key
+            if self.proto.session.granted:
+                return self.proto.session.key
+            lost = self.proto.session.lost
+        raise self.Refused(f"the host session ended at once: {lost}{self._supervision_note()}")
+
+    def _supervision_note(self, wait: float = 0.5) -> str:
+        """What CtrlDiag's SUPERVISION and DRIVES pages say about the host (the next pages)."""
+        sup = self.wait_new("CtrlDiag.SUPERVISION", wait)
+        drives = self.get("CtrlDiag.DRIVES")
+        if sup is None:
+            return ""
+        note = (f" (controller: host supervision {choice_name(sup['HostSup'])}, last finding "
+                f"{choice_name(sup['FaultStream'])}/{choice_name(sup['FaultCheck'])}, "
+                f"{int(sup['Masquerades'])} masquerades")
+        if drives is not None:
+            note += f", heartbeat age {int(drives['HostHeartbeatAge'])} ms"
+        return note + ")"
 
     # -- send -----------------------------------------------------------------------------------
     def _put(self, can_id: int, data: bytes) -> None:

@@ -90,6 +90,15 @@ def test_heartbeat_keeps_its_period_in_the_robots_clock(bus):
         assert node.session_open
 
 
+def test_a_session_that_ends_at_once_says_what_the_controller_saw(bus):
+    """A heartbeat slower than the host timeout (0.3 s against 250 ms): the controller closes
+    the session; the refusal names the host supervision and the heartbeat's age it reported."""
+    with HostNode(bus, heartbeat_period=0.3) as node:
+        with pytest.raises(node.Refused, match=r"ended at once: the controller closed .*"
+                                               r"host supervision \w+.*heartbeat age \d+ ms"):
+            node.connect(timeout=10)
+
+
 def test_heartbeat_loss_stops_the_robot(bus):
     node = HostNode(bus).__enter__()
     try:
