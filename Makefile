@@ -38,6 +38,7 @@ STEP_HELP_test-protocol      := E2E CRC/counter tests, generated C for host and 
 STEP_HELP_test-app           := the CAN application through a mock bus: states, watchdogs, rejects
 STEP_HELP_test-app-sanitize  := the same under ASan+UBSan
 STEP_HELP_test-app-purity    := the same purity checks for the application
+STEP_HELP_test-plant-c       := cmocka test of the plant in C (libpcw_plant.so API, a run) under ASan+UBSan
 STEP_HELP_test-python        := pytest: reference model, protocol, pcwtool, pcwsim serve, plant, SIL
 STEP_HELP_firmware           := the STM32F405 image with heap, image and stack checks
 STEP_HELP_test-target        := test-target-host (golden vectors on the host) + test-target-qemu (Cortex-M4F)

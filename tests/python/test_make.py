@@ -37,6 +37,11 @@ def test_help_lists_every_test_step():
     assert steps, "no test steps found in mk/*.mk"
     missing = sorted(s for s in steps if not re.search(rf"(^|\s){re.escape(s)}(\s|$)", text, re.M))
     assert not missing, f"make help does not list: {missing}"
+    # each step of TEST_STEPS has its own line in the list, with a description after the name
+    listed = {m.group(1): m.group(2).strip()
+              for m in re.finditer(r"^  ([\w-]+) +(.*)$", text, re.M)}
+    blank = sorted(s for s in steps if s in listed and not listed[s])
+    assert not blank, f"make help lists these steps without a description (STEP_HELP_<step>): {blank}"
 
 
 def test_serve_builds_the_libraries_and_runs_pcwsim_serve():

@@ -124,6 +124,13 @@ def test_unknown_bus_option_is_a_usage_error(capsys):
     assert usage_exit(["status", "-i", "virtual", "-c", "x", "-O", "bogus=1"]) == 2
 
 
+def test_unknown_interface_name_is_a_usage_error(capsys):
+    # python-can would say only 'Unknown interface type' once the bus opens (channel None)
+    assert usage_exit(["status", "-i", "bogus"]) == 2
+    err = capsys.readouterr().err
+    assert "-i bogus" in err and "socketcand" in err and "virtual" in err, err
+
+
 def test_unknown_monitor_filter_is_a_usage_error(capsys):
     assert usage_exit(["monitor", "--filter", "Bogus", "--duration", "0.1", "-i", "virtual"]) == 2
     err = capsys.readouterr().err

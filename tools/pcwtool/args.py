@@ -198,6 +198,11 @@ def finish_interface_args(args: argparse.Namespace) -> None:
     if args.channel is None:
         args.channel = DEFAULT_CHANNELS.get(args.interface)
     options = dict(args.bus_option or [])
+    import can
+
+    if args.interface not in can.interfaces.VALID_INTERFACES:
+        parser.error(f"-i {args.interface}: python-can has no interface {args.interface!r} (it "
+                     f"has: {', '.join(sorted(can.interfaces.VALID_INTERFACES))})")
     known = interface_options(args.interface)
     if known is not None:
         unknown = sorted(set(options) - known)
