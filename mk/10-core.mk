@@ -1,7 +1,7 @@
 # Control core (firmware/core), its ctypes FFI (firmware/ffi), C unit tests and the benchmark.
 #
 # build/host/libpcw_core.a     core objects, strict flags
-# build/host/libpcw_core.so    core + firmware/ffi (-fPIC) for host_sim/pcwsim/native.py
+# build/host/libpcw_core.so    core + firmware/ffi (-fPIC) for firmware/ffi/pcwffi/core.py
 # build/host/tests/core/*      cmocka tests, one binary per module (tests/c/core/test_<m>.c)
 # build/host/bench_core        host benchmark of one pcw_ctrl_step (JSON on stdout)
 # test-core                    run the cmocka tests

@@ -1,4 +1,4 @@
-"""The C core (float32, through pcwsim.native over build/host/libpcw_core.so) against the numpy
+"""The C core (float32, through pcwffi.core over build/host/libpcw_core.so) against the numpy
 reference (float64, written from MATH.md) on random configurations.
 
 The library is a prerequisite of `make test-python` (mk/15-reference.mk): a missing library is
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, assume, example, given, settings, strategies as st
 
-from pcwsim import native
+from pcwffi import core as native
 from pcwsim.reference import control as ctrl, distribution as dist, dynamics as dyn
 from pcwsim.reference import ground, kinematics as kin, nonslip, trajectory as tr
 from pcwsim.reference.params import Params

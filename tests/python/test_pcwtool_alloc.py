@@ -104,11 +104,11 @@ def test_human_readable_output(capsys):
     assert "Lambda*" in capsys.readouterr().out
 
 
-# ---- the binding under the CLI (pcwsim.native) ---------------------------------------------
+# ---- the binding under the CLI (pcwffi.core) ---------------------------------------------
 
 
 def test_binding_reports_a_missing_library_clearly(tmp_path):
-    code = ("import pcwsim.native as n\n"
+    code = ("import pcwffi.core as n\n"
             "try:\n    n.kin([0, 0, 0, 0])\nexcept FileNotFoundError as e:\n    print(e)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                          env={"PCW_CORE_LIB": str(tmp_path / "nope.so"), "PATH": "/usr/bin:/bin"}, cwd=REPO)
@@ -116,7 +116,7 @@ def test_binding_reports_a_missing_library_clearly(tmp_path):
 
 
 def test_binding_params_errors_and_controller():
-    from pcwsim import native
+    from pcwffi import core as native
 
     names = [d.name for d in native.param_descriptors()]
     assert names[:3] == ["r", "b", "h"] and "payload_mass" in names and len(set(names)) == len(names)

@@ -7,7 +7,7 @@ Three independent things meet here:
   ``Lambda*``, ``mu*``, ``J_I``, ``F_res``;
 - the simulated plant, with its slipping, regularised contacts, once the contact transient has
   settled: its acceleration must be ``Lambda*^-1 (J_I^T Gamma - mu* + F_res)``.
-The C core (through ``pcwsim.native``) joins when that binding exists.
+The C core (through ``pcwffi.core``) joins when that binding exists.
 """
 
 import numpy as np
@@ -144,7 +144,7 @@ def test_null_space_torques_do_not_accelerate_the_plant():
 
 def native_or_skip():
     """The C core through ctypes; skipped (with the reason) where the library is not built."""
-    native = pytest.importorskip("pcwsim.native")
+    native = pytest.importorskip("pcwffi.core")
     try:
         native.lib()
     except (OSError, FileNotFoundError) as exc:

@@ -7,7 +7,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from pcwsim import native
+from pcwffi import core as native
 from pcwsim.reference import distribution as dist, vectors
 from pcwsim.reference.tolerances import FLOOR_MU, TOL_DYN, TOL_KIN, TOL_MU
 

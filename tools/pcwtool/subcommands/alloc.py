@@ -1,6 +1,6 @@
 """pcwtool alloc: evaluate the C control core's torque distribution at one configuration.
 
-Loads build/host/libpcw_core.so through pcwsim.native (the firmware's float32 code, not the numpy
+Loads build/host/libpcw_core.so through pcwffi.core (the firmware's float32 code, not the numpy
 reference) and prints J_I, J_F, the eight joint torques in MATH.md order
 [rho_1, phi_1, ..., rho_4, phi_4], and the limit flags for a requested operational wrench.
 """
@@ -38,7 +38,7 @@ def _matrix(name: str, m, rows: list[str] | None = None) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pcwsim import native
+    from pcwffi import core as native
 
     kin = native.kin(args.phi)
     a = native.alloc(args.phi, args.force, args.scheme, limits=args.limits)

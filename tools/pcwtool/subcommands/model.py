@@ -1,6 +1,6 @@
 """pcwtool model: evaluate the C control core's dynamic model at one state.
 
-Loads build/host/libpcw_core.so through pcwsim.native and prints Lambda* (3x3, body by body),
+Loads build/host/libpcw_core.so through pcwffi.core and prints Lambda* (3x3, body by body),
 mu* (3), F_res (3, with the controller's smooth signs), the joint rates qa_dot = J_I xdot and the
 twist rates sigma_dot at steering angles phi and a base-frame twist.
 """
@@ -13,7 +13,7 @@ from pcwtool.subcommands.alloc import JOINTS, floats
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pcwsim import native
+    from pcwffi import core as native
 
     if args.payload is not None:
         from pcwtool.errors import UsageError

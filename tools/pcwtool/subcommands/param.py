@@ -3,7 +3,7 @@
 
 Parameters are addressed by index on the bus. Names and units come from the SIL library
 (pcw_sil_param_name/unit: the firmware's whole table) or the control core's descriptor table
-(pcw_params.h, through pcwsim.native) when those are built; without them pcwtool falls back to
+(pcw_params.h), both through pcwffi, when those are built; without them pcwtool falls back to
 indices. The controller itself answers the ranges and defaults (DESCRIBE), so those never depend
 on the host's copy. Values travel as IEEE-754 single precision and are shown as the shortest
 decimal that is the same single (0.055, not 0.0549999997).
@@ -33,35 +33,26 @@ def host_descriptors() -> list[Descriptor] | None:
     """Names and units by index, or None when no library that knows them is built.
 
     First the SIL library (libpcw_sil.so: the firmware's whole parameter service, core parameters
-    then app_*), else the core's descriptor table through pcwsim.native (the core parameters
+    then app_*), else the core's descriptor table through pcwffi.core (the core parameters
     only, which come first in the service)."""
     return _sil_descriptors() or _core_descriptors()
 
 
 def _sil_descriptors() -> list[Descriptor] | None:
-    import ctypes
-
     try:
-        from pcwsim import sil
+        from pcwffi import sil
 
-        lib = ctypes.CDLL(str(sil.find_library()))
-        lib.pcw_sil_param_count.restype = ctypes.c_uint32
-        lib.pcw_sil_param_name.restype = ctypes.c_char_p
-        lib.pcw_sil_param_name.argtypes = [ctypes.c_uint32]
-        lib.pcw_sil_param_unit.restype = ctypes.c_char_p
-        lib.pcw_sil_param_unit.argtypes = [ctypes.c_uint32]
-        return [Descriptor(lib.pcw_sil_param_name(i).decode(), lib.pcw_sil_param_unit(i).decode())
-                for i in range(int(lib.pcw_sil_param_count()))]
-    except Exception:  # noqa: BLE001 - not built or not importable: try the next source
+        return [Descriptor(p.name, p.unit) for p in sil.param_names()]
+    except Exception:  # noqa: BLE001 - not built or not loadable: try the next source
         return None
 
 
 def _core_descriptors() -> list[Descriptor] | None:
     try:
-        from pcwsim import native
+        from pcwffi import core
 
-        return [Descriptor(str(d.name), str(d.unit)) for d in native.param_descriptors()]
-    except Exception:  # noqa: BLE001 - not built or not importable: indices only
+        return [Descriptor(str(d.name), str(d.unit)) for d in core.param_descriptors()]
+    except Exception:  # noqa: BLE001 - not built or not loadable: indices only
         return None
 
 

@@ -23,7 +23,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]   # firmware/ffi/pcwffi/core.py
 DEFAULT_LIB = REPO / "build" / "host" / "libpcw_core.so"
 FFI_VERSION = 1
 
