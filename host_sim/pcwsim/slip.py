@@ -205,10 +205,24 @@ def table(res: dict) -> str:
     return "\n".join(lines)
 
 
-def figure(out: Path, run: MoveRun) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
+def _envelope(y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Running min and max over n samples (centred): a signal that chatters from cycle to cycle
+    drawn as the band it fills, so that what is drawn over it stays visible."""
+    from numpy.lib.stride_tricks import sliding_window_view
+    pad = np.pad(y, (n // 2, n - 1 - n // 2), mode="edge")
+    win = sliding_window_view(pad, n)
+    return win.min(axis=1), win.max(axis=1)
+
+
+FLAG_LANE = (0.90, 0.98)   # the SlipWheels lane, in axes fraction, above the curves
+
+
+def fig_slip(run: MoveRun):
+    """Per wheel: the plant's contact slip speed (band: it chatters at the control rate), the
+    firmware's residual |e_i| (CtrlSlip), slip_threshold, and the SlipWheels flag as a lane above
+    the curves; log speed axis (the threshold is 0.02 m/s, the slip reaches m/s)."""
     import matplotlib.pyplot as plt
+    from pcwplot import figure_legend
     a = run.arrays
     t = a["t"] - run.t_start
     tf, res = None, None
@@ -219,22 +233,44 @@ def figure(out: Path, run: MoveRun) -> None:
     ts, flags = flags_from_telemetry(run, "SlipWheels", 0.0)
     ts = ts - run.t_start
     thr = float(run.fw_params["slip_threshold"])
-    fig, axes = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    floor = thr / 20.0                      # the axis' bottom: below it is "no slip"
+    top = max(float(a["slip_speed"].max()), float(res.max()) if res is not None else 0.0, thr)
+    lo_log, hi_log = np.log10(floor), np.log10(top)
+    # keep the curves below the flag lane
+    ylim = (floor, 10 ** (lo_log + (hi_log - lo_log) / (FLAG_LANE[0] - 0.02)))
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True, layout="constrained")
+    period = float(np.median(np.diff(a["t"]))) if len(a["t"]) > 1 else 0.002
+    n = max(3, int(round(0.010 / period)))  # 10 ms band
     for i, ax in enumerate(axes):
-        ax.plot(t, a["slip_speed"][:, i], lw=0.8, label="plant: contact slip speed")
+        lo, hi = _envelope(np.maximum(a["slip_speed"][:, i], floor), n)
+        ax.fill_between(t, lo, hi, color="tab:blue", alpha=0.30, lw=0, zorder=1,
+                        label="plant: contact slip speed (10 ms min-max band)")
         if res is not None:
-            ax.step(tf, res[:, i], where="post", lw=0.8, label="firmware: residual |e_i| (CtrlSlip)")
-        ax.axhline(thr, color="r", ls="--", lw=0.8, label="slip_threshold")
-        top = max(float(a["slip_speed"][:, i].max()), thr * 2)
-        ax.fill_between(ts, 0, top * flags[:, i], step="post", color="orange", alpha=0.25,
-                        lw=0, label="SlipWheels flag (CtrlStatus)")
-        ax.set_ylabel(f"wheel {i + 1} [m/s]")
+            ax.step(tf, np.maximum(res[:, i], floor), where="post", lw=1.4, color="tab:red",
+                    zorder=4, label="firmware: residual |e_i| (CtrlSlip)")
+        ax.axhline(thr, color="k", ls="--", lw=1.0, zorder=3, label="slip_threshold")
+        # each flagged CtrlStatus sample holds until the next sample (one sample is 50 ms)
+        nxt = np.append(ts[1:], ts[-1] + (ts[-1] - ts[-2] if len(ts) > 1 else 0.05))
+        spans = [(t0, t1 - t0) for t0, t1, on in zip(ts, nxt, flags[:, i]) if on]
+        ax.broken_barh(spans, (FLAG_LANE[0], FLAG_LANE[1] - FLAG_LANE[0]), color="tab:orange",
+                       lw=0, transform=ax.get_xaxis_transform(), zorder=2,
+                       label="SlipWheels flag (CtrlStatus), lane at the top")
+        ax.set_yscale("log")
+        ax.set_ylim(*ylim)
+        ax.set_ylabel(f"wheel {i + 1} slip [m/s]")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=2)
-    axes[0].set_title(f"Slip on a mu = {run.spec.plant_params.get('mu')} floor "
-                      f"(firmware configured for mu = {run.fw_params['mu']:g})")
     axes[-1].set_xlabel("t since move start [s]")
-    fig.tight_layout()
+    fig.suptitle(f"Slip on a mu = {run.spec.plant_params.get('mu')} floor "
+                 f"(firmware configured for mu = {run.fw_params['mu']:g})")
+    figure_legend(fig, axes[:1], ncol=2)
+    return fig
+
+
+def figure(out: Path, run: MoveRun) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig = fig_slip(run)
     fig.savefig(out / "slip.png", dpi=110)
     plt.close(fig)
 

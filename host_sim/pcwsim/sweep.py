@@ -370,13 +370,19 @@ def summarise(samples: list) -> dict:
     return summary
 
 
-def figure(samples: list, path: Path, title: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
+SCHEME_MARKERS = {"MTN": ("o", "tab:orange"), "MIFDC": ("^", "tab:green"),
+                  "MIFDC_EQ28": ("s", "tab:purple")}
+
+
+def fig_sweep(samples: list, title: str):
+    """Final error (log: it spans 0.1 to 400 mm) and slip time against the floor's friction,
+    torque use against the payload (a marker per scheme, failed runs crossed), the outcomes.
+    Legends above their axes."""
     import matplotlib.pyplot as plt
+    from pcwplot import legend_outside
 
     ran = [s for s in samples if s["metrics"]]
-    fig, ax = plt.subplots(2, 2, figsize=(11, 8.5), constrained_layout=True)
+    fig, ax = plt.subplots(2, 2, figsize=(12, 9.5), layout="constrained")
     fig.suptitle(title)
     mu = np.array([s["inputs"]["mu"] for s in ran])
     pay = np.array([s["inputs"]["payload_kg"] for s in ran])
@@ -387,31 +393,34 @@ def figure(samples: list, path: Path, title: str) -> None:
     tr = np.array([s["metrics"]["max_torque_ratio"] for s in ran])
     scheme = np.array([s["inputs"]["scheme"] for s in ran])
     if ran:
-        sc = ax[0, 0].scatter(mu[ok & ~ice], fin[ok & ~ice], c=pay[ok & ~ice], cmap="viridis",
-                              vmin=0, vmax=max(1.0, pay.max()), s=18, label="done")
-        ax[0, 0].scatter(mu[ok & ice], fin[ok & ice], c=pay[ok & ice], cmap="viridis",
-                         vmin=0, vmax=max(1.0, pay.max()), s=30, marker="^",
-                         edgecolors="k", linewidths=0.5, label="done, icy strip")
+        cmap = dict(cmap="viridis", vmin=0, vmax=max(1.0, pay.max()))
+        sc = ax[0, 0].scatter(mu[ok & ~ice], fin[ok & ~ice], c=pay[ok & ~ice], s=18,
+                              label="done", **cmap)
+        ax[0, 0].scatter(mu[ok & ice], fin[ok & ice], c=pay[ok & ice], s=30, marker="^",
+                         edgecolors="k", linewidths=0.5, label="done, icy strip", **cmap)
         ax[0, 0].scatter(mu[~ok], fin[~ok], color="red", marker="x", s=30, label="failed")
         fig.colorbar(sc, ax=ax[0, 0], label="payload [kg]")
         ax[0, 0].set_yscale("log")
-        ax[0, 0].legend(loc="best", fontsize=8)
-        ax[0, 1].scatter(mu[ok], slip[ok], s=14, color="tab:blue", label="done")
+        ax[0, 1].scatter(mu[ok & ~ice], slip[ok & ~ice], s=14, color="tab:blue", label="done")
+        ax[0, 1].scatter(mu[ok & ice], slip[ok & ice], s=30, marker="^", facecolors="none",
+                         edgecolors="tab:blue", label="done, icy strip")
         ax[0, 1].scatter(mu[~ok], slip[~ok], s=30, color="red", marker="x", label="failed")
-        ax[0, 1].legend(loc="best", fontsize=8)
-        for name, colour in (("MTN", "tab:orange"), ("MIFDC", "tab:green"),
-                             ("MIFDC_EQ28", "tab:purple")):
+        for name, (marker, colour) in SCHEME_MARKERS.items():
             m = scheme == name
             if m.any():
-                ax[1, 0].scatter(pay[m], tr[m], s=14, color=colour, label=name)
-        ax[1, 0].axhline(1.0, color="k", lw=0.8, ls="--")
-        ax[1, 0].legend(loc="best", fontsize=8)
-    ax[0, 0].set(xlabel="floor mu [-]", ylabel="final position error [mm]",
-                 title="final error vs floor friction")
-    ax[0, 1].set(xlabel="floor mu [-]", ylabel="time with a wheel slipping [s]",
-                 title="slip time vs floor friction")
-    ax[1, 0].set(xlabel="undeclared payload [kg]", ylabel="max |Gamma| / T_lim [-]",
-                 title="torque use vs payload")
+                ax[1, 0].scatter(pay[m & ok], tr[m & ok], s=16, marker=marker, facecolors="none",
+                                 edgecolors=colour, linewidths=1.0, label=name)
+        if (~ok).any():
+            ax[1, 0].scatter(pay[~ok], tr[~ok], s=30, color="red", marker="x", label="failed")
+        ax[1, 0].axhline(1.0, color="k", lw=0.8, ls="--", label="T_lim")
+        for a_ in (ax[0, 0], ax[0, 1], ax[1, 0]):
+            legend_outside(a_, "top", ncol=4)
+    ax[0, 0].set(xlabel="floor mu [-]", ylabel="final position error [mm]")
+    ax[0, 0].set_title("final error vs floor friction", pad=24)
+    ax[0, 1].set(xlabel="floor mu [-]", ylabel="time with a wheel slipping [s]")
+    ax[0, 1].set_title("slip time vs floor friction", pad=24)
+    ax[1, 0].set(xlabel="undeclared payload [kg]", ylabel="max |Gamma| / T_lim [-]")
+    ax[1, 0].set_title("torque use vs payload", pad=24)
     counts: dict[str, int] = {}
     for s in samples:
         counts[s["outcome"]] = counts.get(s["outcome"], 0) + 1
@@ -420,9 +429,21 @@ def figure(samples: list, path: Path, title: str) -> None:
                   color=["tab:blue" if k == "DONE" else "tab:red" for k in names])
     ax[1, 1].set_yticks(range(len(names)), names, fontsize=8)
     ax[1, 1].invert_yaxis()
+    ax[1, 1].set_xlim(0, max(counts.values(), default=1) * 1.15)   # room for the counts
     for i, k in enumerate(names):
         ax[1, 1].text(counts[k], i, f" {counts[k]}", va="center", fontsize=8)
-    ax[1, 1].set(xlabel="runs [-]", title=f"outcomes of {len(samples)} runs")
+    ax[1, 1].set(xlabel="runs [-]", ylabel="outcome", title=f"outcomes of {len(samples)} runs")
+    for a_ in ax.ravel():
+        a_.grid(True, alpha=0.3)
+    return fig
+
+
+def figure(samples: list, path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = fig_sweep(samples, title)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,0 +1,129 @@
+"""The figures people show (issue 14 §3), checked where a machine can check them
+(pcwplot.check_figure): every axes with data has both axes labelled with a unit, no legend covers
+a data point. The slip figure is built from a real SIL run, the sweep's and `pcwtool plot`'s from
+their inputs.
+Looking at the PNGs stays a person's job (GUIDE.md); this keeps what was fixed fixed.
+"""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import pcwplot  # noqa: E402
+from pcwsim import slip  # noqa: E402
+from pcwsim.scenario import run_move  # noqa: E402
+
+
+def assert_clean(fig):
+    problems = pcwplot.check_figure(fig)
+    plt.close(fig)
+    assert not problems, "\n".join(problems)
+
+
+# ---- the checker itself: it does find what it is for ------------------------------------------
+
+def test_check_finds_a_legend_over_data_and_a_missing_unit():
+    fig, ax = plt.subplots()
+    t = np.linspace(0, 1, 200)
+    ax.plot(t, np.ones_like(t), label="flat at the top")
+    ax.set_ylim(0, 1.05)
+    ax.legend(loc="upper center")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("error")
+    problems = pcwplot.check_figure(fig)
+    assert any("covers" in p for p in problems), problems
+    assert any("no unit" in p for p in problems), problems
+    ax.set_ylabel("error [mm]")
+    pcwplot.legend_outside(ax)
+    assert pcwplot.check_figure(fig) == []
+    plt.close(fig)
+
+
+def test_check_sees_a_limit_line_under_a_legend():
+    # an axhline has two points, at the axes' edges: the check samples along the segment
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 0.2], label="data")
+    ax.axhline(0.95, color="r", label="limit")
+    ax.set_ylim(0, 1)
+    ax.set(xlabel="t [s]", ylabel="torque [N m]")
+    ax.legend(loc="upper right")
+    assert any("covers" in p for p in pcwplot.check_figure(fig))
+    plt.close(fig)
+
+
+def test_shared_x_label_on_the_bottom_row_is_enough():
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True)
+    a1.plot([0, 1], [0, 1])
+    a2.plot([0, 1], [1, 0])
+    a1.set_ylabel("x [m]")
+    a2.set_ylabel("y [m]")
+    assert pcwplot.unlabelled_axes(fig), "no x label anywhere: reported"
+    a2.set_xlabel("t [s]")
+    assert pcwplot.unlabelled_axes(fig) == []
+    plt.close(fig)
+
+
+# ---- the slip scenario's figure ------------------------------------------------------------
+
+def test_slip_figure_keeps_the_residual_visible():
+    run = run_move(slip.slip_spec(slip.SLIP_MU, (1.0, 0.5, 0.0), settle_s=0.3))
+    fig = slip.fig_slip(run)
+    for ax in fig.axes:
+        res = [ln for ln in ax.lines if "residual" in ln.get_label()]
+        assert res and res[0].get_zorder() > max(c.get_zorder() for c in ax.collections), \
+            "the residual is drawn under the band"
+    assert_clean(fig)
+
+
+# ---- the sweep's figure and pcwtool plot ---------------------------------------------------
+
+def _sample(i, mu, payload, outcome="DONE", scheme="MTN", ice=0.0):
+    return {"index": i, "outcome": outcome,
+            "inputs": {"mu": mu, "payload_kg": payload, "ice_width": ice, "scheme": scheme},
+            "metrics": {"final_pos_err_m": 1e-3 * (1 + i), "slip_time_s": 0.01 * i,
+                        "max_torque_ratio": 0.5 + 0.01 * i}}
+
+
+def test_sweep_figure():
+    from pcwsim import sweep
+    rng = np.random.default_rng(1)
+    samples = [_sample(i, float(rng.uniform(0.15, 0.8)), float(rng.uniform(0, 60)),
+                       outcome="DONE" if i % 7 else "ABORTED:DRIVE_FAULT",
+                       scheme=("MTN", "MIFDC")[i % 2], ice=0.3 * (i % 3 == 0)) for i in range(60)]
+    assert_clean(sweep.fig_sweep(samples, "test sweep"))
+
+
+def test_pcwtool_plot_figure(tmp_path):
+    import can
+
+    import pcwproto
+    from pcwtool.subcommands import plot
+
+    log = tmp_path / "run.asc"
+    with can.Logger(str(log)) as writer:
+        for k in range(200):
+            t = 0.02 * k
+            for name, sig in (
+                    ("CtrlPose", {"X": 0.002 * k, "Y": 0.001 * k, "Theta": 0.0}),
+                    ("CtrlTorque12", {"TorqueRoll1": np.sin(t), "TorqueSteer1": 0.5 * np.cos(t),
+                                      "TorqueRoll2": 9.5, "TorqueSteer2": -3.5}),
+                    ("CtrlTorque34", {"TorqueRoll3": -1.0, "TorqueSteer3": 0.2,
+                                      "TorqueRoll4": 2.0, "TorqueSteer4": 3.6}),
+                    ("CtrlSlip", {"Slip1": 0.001 * k, "Slip2": 0.0, "Slip3": 0.05, "Slip4": 0.0,
+                                  "Delivered": 1.0, "Scaled": 0})):
+                msg = pcwproto.encode(name, sig, counter=k % 16)
+                msg.timestamp = t
+                writer.on_message_received(msg)
+            if k % 3 == 0:
+                msg = pcwproto.encode("CtrlStatus", {
+                    "State": 3 if 20 < k < 150 else 1, "Scheme": 1, "Compensation": 1,
+                    "TorqueLimits": 1, "FaultCode": 0, "LimitedJoints": 0b100 if k > 100 else 0,
+                    "SlipWheels": 1 if 50 < k < 80 else 0, "GoalStatus": 2,
+                    "MoveProgress": k / 2, "RxRejects": 0, "GoalCounter": 1}, counter=k % 16)
+                msg.timestamp = t
+                writer.on_message_received(msg)
+    series, _ = plot.read_log(str(log))
+    assert_clean(plot.build_figure(series, str(log), plot.ROLL_LIMIT_NM, plot.STEER_LIMIT_NM))
