@@ -11,9 +11,7 @@ import json
 import subprocess
 import sys
 
-import pytest
-
-from test_serve import serve
+from test_serve import robot  # noqa: F401 - the fixture: pcwsim serve in its own process
 
 # Runs pcwtool's main() over each argv of argv[1] (JSON) with pcwsim unimportable; prints one
 # JSON line at the end: exit status per command, the parameter names the host knows, and every
@@ -77,16 +75,6 @@ def test_offline_commands_do_not_import_the_simulator(tmp_path):
     assert res["pcwsim"] == []
     # the whole table of the firmware's parameter service, named (core, then app_*)
     assert res["names"][:3] == ["r", "b", "h"] and "app_host_timeout" in res["names"], res["names"]
-
-
-@pytest.fixture
-def robot():
-    s = serve()
-    try:
-        yield s
-    finally:
-        s.proc.kill()
-        s.proc.wait(timeout=20)
 
 
 def test_bus_commands_against_a_served_robot_do_not_import_the_simulator(robot, tmp_path):
