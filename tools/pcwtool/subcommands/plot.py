@@ -1,4 +1,4 @@
-"""pcwtool plot LOG: decode a python-can log and plot pose, torques against limits, slip flags."""
+"""pcwtool plot LOG: decode a python-can log and plot path, state, torques against limits, slip, twist."""
 from __future__ import annotations
 
 import argparse
@@ -190,10 +190,11 @@ def _run(args: argparse.Namespace) -> int:
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "plot", help="plot a log (pose, torques against limits, slip flags) to PNG",
+        "plot", help="plot a log (path, state, torques against limits, slip, twist) to PNG",
         description="Read a python-can log (.asc, .blf, .log, .csv, ...), decode it with pcwproto "
-        "and plot the odometry path, the commanded torques against the torque limits, the slip "
-        "residuals and flags, and the torque-limited joints with the state.")
+        "and plot the odometry path, the state and the torque-limited joints, the commanded roll "
+        "and steer torques against their limits, the slip residuals with the slip flags, and the "
+        "base twist.")
     p.add_argument("log", metavar="LOG", help="the log file")
     p.add_argument("-o", "--output", help="PNG file (default: LOG with .png)")
     p.add_argument("--roll-limit", type=float, default=ROLL_LIMIT_NM,
