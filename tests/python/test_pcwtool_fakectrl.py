@@ -384,7 +384,11 @@ def test_fake_ctrl_rejects_enable_without_session_or_heartbeat():
                                       "TorqueLimits": 0})
             time.sleep(0.1)
         assert ctrl.state == "IDLE" and ctrl.rejects["NOT_ALLOWED"] == 1 and ctrl.rx_rejects == 2
-        assert ctrl.sessions_opened == 1 and ctrl.sessions_closed == 1  # given back at exit
+        # given back at exit (CLOSE_SESSION; the fake controller's thread takes it a moment later)
+        deadline = time.monotonic() + 1.0
+        while ctrl.sessions_closed == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert ctrl.sessions_opened == 1 and ctrl.sessions_closed == 1
 
 
 def test_a_command_that_reaches_its_state_is_not_taken_for_another_frames_reject():
