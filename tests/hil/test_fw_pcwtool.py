@@ -36,6 +36,12 @@ class Ticker:
                 ahead = t0 + self.rig.tick * PERIOD_US * 1e-6 - time.monotonic()
                 if ahead > 0:
                     self._stop.wait(ahead)
+                else:
+                    # Behind (pcwtool's start-up in the TCG guest): give the lag up. Catching
+                    # it up ran the robot's clock faster than the wall clock, so the host
+                    # timeout (250 ms = 5 ticks) could expire between two wall-clock heartbeats
+                    # ("the host session ended at once" in pcwtool enable).
+                    t0 -= ahead
         except BaseException as exc:  # reported by stop(); the test must not hang on it
             self.error = exc
 
