@@ -14,7 +14,7 @@
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_traj.h"
 
-#define FFI_VERSION 1
+#define FFI_VERSION 2
 
 #define TRY(expr)                          \
     do {                                   \
@@ -473,26 +473,108 @@ int pcw_ffi_redistribute(const float gp[8], const float N[64], const float t_lim
 }
 
 int pcw_ffi_alloc(const float *params, const float phi[4], const float F[3], int scheme, int limits,
-                  float gamma[8], int *limited, int *flags, float *delivered, float achieved[3])
+                  int redistribution, const float *t_lim, int circle, float gamma[8], int *limited,
+                  int *flags, float *delivered, float achieved[3], int *limit_reason, int *passes)
 {
     pcw_params_t p;
     pcw_kin_t k;
     pcw_blk8_t ma;
     pcw_dist_config_t cfg;
     pcw_dist_out_t o;
-    if (!scheme_ok(scheme) || F == NULL || phi == NULL) return PCW_ERR_ARG;
+    if (!scheme_ok(scheme) || F == NULL || phi == NULL || redistribution < -1 || redistribution > 1 ||
+        circle < -1 || circle > 1) {
+        return PCW_ERR_ARG;
+    }
     TRY(load_kin(params, phi, &p, &k));
     TRY(pcw_dyn_actuated_mass(&p, phi, &ma));
+    float q[4];
+    TRY(pcw_ground_wheel_loads(&p, &k, NULL, q)); /* static loads at these contacts */
     cfg.scheme = (pcw_dist_scheme_t)scheme;
     cfg.limits = limits != 0;
-    pcw_params_torque_limits(&p, cfg.t_lim);
+    cfg.redistribution = redistribution < 0 ? (p.redistribution != 0.0f ? PCW_DIST_REDIST_PAPER : PCW_DIST_REDIST_EXACT)
+                                            : (pcw_dist_redist_t)redistribution;
+    TRY(pcw_nonslip_limits(&p, q, &cfg.lim));
+    if (t_lim != NULL) {
+        /* an explicit box: exactly these limits, the circle only when asked for */
+        memcpy(cfg.lim.t_lim, t_lim, sizeof(cfg.lim.t_lim));
+        for (size_t j = 0; j < 8; j++) {
+            cfg.lim.reason[j] = PCW_DIST_REASON_ACTUATOR;
+        }
+        cfg.lim.circle = circle == 1;
+    } else if (circle >= 0) {
+        cfg.lim.circle = circle == 1;
+    }
     cfg.reg_fraction = p.reg_fraction;
     cfg.eq28_tol = p.eq28_tol;
     const pcw_vec3_t f = {{F[0], F[1], F[2]}};
-    const pcw_status_t st = pcw_dist_solve(&k, &ma, &cfg, &f, &o);
+    const pcw_status_t st = pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &o);
     copy_out(&o, gamma, limited, flags, delivered); /* flags carry EQ28_SINGULAR on error */
     if (achieved) memcpy(achieved, o.achieved.v, sizeof(o.achieved.v));
+    if (limit_reason) *limit_reason = o.limit_reason;
+    if (passes) *passes = o.passes;
     return (int)st;
+}
+
+int pcw_ffi_warm_size(void)
+{
+    return (int)sizeof(pcw_dist_warm_t);
+}
+
+int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], const float t_lim[8],
+                  const int reason[8], int circle, const float circle_force[4], float r, float b,
+                  void *warm, float gamma[8], int *limited, int *flags, float *delivered,
+                  int *limit_reason, int *passes)
+{
+    if (J_I == NULL || gp == NULL || F == NULL || t_lim == NULL) return PCW_ERR_ARG;
+    pcw_mat8x3_t j;
+    pcw_vec8_t g;
+    pcw_dist_limits_t lim;
+    pcw_dist_out_t o;
+    memcpy(&j.m[0][0], J_I, sizeof(j.m));
+    memcpy(g.v, gp, sizeof(g.v));
+    memcpy(lim.t_lim, t_lim, sizeof(lim.t_lim));
+    for (size_t a = 0; a < 8; a++) {
+        const int rs = reason != NULL ? reason[a] : (int)PCW_DIST_REASON_ACTUATOR;
+        if (rs < 0 || rs > 3) return PCW_ERR_RANGE;
+        lim.reason[a] = (uint8_t)rs;
+    }
+    lim.circle = circle != 0;
+    for (size_t i = 0; i < 4; i++) {
+        lim.circle_force[i] = circle_force != NULL ? circle_force[i] : 1.0f;
+    }
+    lim.r = r;
+    lim.b = b;
+    const pcw_vec3_t f = {{F[0], F[1], F[2]}};
+    TRY(pcw_dist_exact(&j, &g, &f, &lim, (pcw_dist_warm_t *)warm, &o));
+    copy_out(&o, gamma, limited, flags, delivered);
+    if (limit_reason) *limit_reason = o.limit_reason;
+    if (passes) *passes = o.passes;
+    return PCW_OK;
+}
+
+int pcw_ffi_wheel_loads(const float *params, const float phi[4], const float acc[2], float q[4])
+{
+    pcw_params_t p;
+    pcw_kin_t k;
+    if (phi == NULL || q == NULL) return PCW_ERR_ARG;
+    TRY(load_kin(params, phi, &p, &k));
+    return (int)pcw_ground_wheel_loads(&p, &k, acc, q);
+}
+
+int pcw_ffi_nonslip_limits(const float *params, const float q[4], float t_lim[8], int reason[8],
+                           float circle_force[4], int *circle)
+{
+    pcw_params_t p;
+    pcw_dist_limits_t lim;
+    TRY(load(params, &p));
+    TRY(pcw_nonslip_limits(&p, q, &lim));
+    if (t_lim) memcpy(t_lim, lim.t_lim, sizeof(lim.t_lim));
+    if (reason) {
+        for (size_t j = 0; j < 8; j++) reason[j] = lim.reason[j];
+    }
+    if (circle_force) memcpy(circle_force, lim.circle_force, sizeof(lim.circle_force));
+    if (circle) *circle = lim.circle ? 1 : 0;
+    return PCW_OK;
 }
 
 void pcw_ffi_traj_profile(float tau, float out[4])
@@ -613,9 +695,12 @@ int pcw_ffi_ctrl_step(void *state, const float *params, const float q[8], const 
     memcpy(out + 24, o.e_p.v, 3 * sizeof(float));
     memcpy(out + 27, o.slip_residual, 8 * sizeof(float));
     memcpy(out + 35, o.slip, 4 * sizeof(float));
+    memcpy(out + 39, o.wheel_load, 4 * sizeof(float));
+    memcpy(out + 43, o.t_lim, 8 * sizeof(float));
     iout[0] = o.limited;
     iout[1] = o.flags;
     iout[2] = o.slip_mask;
+    iout[3] = o.limit_reason;
     return (int)st;
 }
 

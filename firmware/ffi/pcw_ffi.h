@@ -25,9 +25,10 @@ extern "C" {
 #define PCW_FFI_BODY_STRIDE 31
 /* floats in pcw_ffi_ctrl_step()'s out: gamma[0..7], delivered[8], achieved[9..11],
  * f_star[12..14], f_comp[15..17], pose[18..20], twist[21..23], e_p[24..26],
- * slip_residual[27..34], slip[35..38]; iout: [limited, flags, slip_mask] */
-#define PCW_FFI_CTRL_OUT_LEN 39
-#define PCW_FFI_CTRL_IOUT_LEN 3
+ * slip_residual[27..34], slip[35..38], wheel_load[39..42], t_lim[43..50];
+ * iout: [limited, flags, slip_mask, limit_reason] */
+#define PCW_FFI_CTRL_OUT_LEN 51
+#define PCW_FFI_CTRL_IOUT_LEN 4
 
 int pcw_ffi_version(void); /* bumped when a signature changes */
 const char *pcw_ffi_status_str(int status);
@@ -87,9 +88,26 @@ int pcw_ffi_projector(const float *params, const float phi[4], int scheme, float
 /* the redistribution algorithm alone, on given Gp, N, limits and fraction */
 int pcw_ffi_redistribute(const float gp[8], const float N[64], const float t_lim[8], float reg_fraction,
                          float gamma[8], int *limited, int *flags, int *passes, float *delivered);
-/* the whole distribution as the controller runs it (T_lim and p from params) */
+/* The whole distribution as the controller runs it, with the static wheel loads at phi.
+ * redistribution: -1 = the parameter set's, 0 = exact, 1 = paper. t_lim (8, may be NULL): an
+ * explicit box instead of the parameter set's limits (reason ACTUATOR, friction circle only if
+ * circle == 1); circle: -1 = the parameter set's, 0 off, 1 on. limit_reason, passes may be NULL. */
 int pcw_ffi_alloc(const float *params, const float phi[4], const float F[3], int scheme, int limits,
-                  float gamma[8], int *limited, int *flags, float *delivered, float achieved[3]);
+                  int redistribution, const float *t_lim, int circle, float gamma[8], int *limited,
+                  int *flags, float *delivered, float achieved[3], int *limit_reason, int *passes);
+/* The exact allocation alone on given J_I (8x3), Gp, F, limits (reason: 8 PCW_DIST_REASON_*, NULL =
+ * actuator; circle_force NULL = 1 N) and an optional warm-start buffer of pcw_ffi_warm_size()
+ * bytes (zeroed before its first use; NULL: cold). */
+int pcw_ffi_warm_size(void);
+int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], const float t_lim[8],
+                  const int reason[8], int circle, const float circle_force[4], float r, float b,
+                  void *warm, float gamma[8], int *limited, int *flags, float *delivered,
+                  int *limit_reason, int *passes);
+/* Wheel loads with load transfer at phi for a base-frame acceleration acc (NULL: static). */
+int pcw_ffi_wheel_loads(const float *params, const float phi[4], const float acc[2], float q[4]);
+/* The allocation's limit set for loads q (NULL: the static Q): box, reasons, mu Q_i, circle switch. */
+int pcw_ffi_nonslip_limits(const float *params, const float q[4], float t_lim[8], int reason[8],
+                           float circle_force[4], int *circle);
 
 /* trajectory and planner; request 0 = shortest, 1 = reject, 2 = stretch */
 void pcw_ffi_traj_profile(float tau, float out[4]);

@@ -25,7 +25,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_LIB = REPO / "build" / "host" / "libpcw_core.so"
-FFI_VERSION = 1
+FFI_VERSION = 2
 
 SCHEMES = {"mtn": 0, "mifdc": 1, "mifdc-eq28": 2}
 REQUESTS = {"shortest": 0, "reject": 1, "stretch": 2}
@@ -37,8 +37,15 @@ FLAG_SCALED = 0x01
 FLAG_INFEASIBLE = 0x02
 FLAG_EQ28_SINGULAR = 0x04
 FLAG_SLIP = 0x08
+FLAG_ITER_CAP = 0x10
+FLAG_EXCEEDED = 0x20
+FLAG_WARM = 0x40
+REDISTRIBUTIONS = {"exact": 0, "paper": 1}
+# pcw_dist.h limit reasons, 2 bits per joint
+REASONS = {0: "none", 1: "actuator", 2: "non-slip", 3: "friction-circle"}
 BODY_STRIDE = 31
-CTRL_OUT_LEN = 39
+CTRL_OUT_LEN = 51
+CTRL_IOUT_LEN = 4
 
 _F = np.float32
 _FP = C.POINTER(C.c_float)
@@ -104,7 +111,13 @@ def lib() -> C.CDLL:
         "pcw_ffi_particular": (C.c_int, [_FP, _FP, C.c_int, _FP, _FP]),
         "pcw_ffi_projector": (C.c_int, [_FP, _FP, C.c_int, _FP]),
         "pcw_ffi_redistribute": (C.c_int, [_FP, _FP, _FP, C.c_float, _FP, _IP, _IP, _IP, _FP]),
-        "pcw_ffi_alloc": (C.c_int, [_FP, _FP, _FP, C.c_int, C.c_int, _FP, _IP, _IP, _FP, _FP]),
+        "pcw_ffi_alloc": (C.c_int, [_FP, _FP, _FP, C.c_int, C.c_int, C.c_int, _FP, C.c_int, _FP, _IP, _IP,
+                                    _FP, _FP, _IP, _IP]),
+        "pcw_ffi_warm_size": (C.c_int, []),
+        "pcw_ffi_exact": (C.c_int, [_FP, _FP, _FP, _FP, _IP, C.c_int, _FP, C.c_float, C.c_float, C.c_void_p,
+                                    _FP, _IP, _IP, _FP, _IP, _IP]),
+        "pcw_ffi_wheel_loads": (C.c_int, [_FP, _FP, _FP, _FP]),
+        "pcw_ffi_nonslip_limits": (C.c_int, [_FP, _FP, _FP, _IP, _FP, _IP]),
         "pcw_ffi_traj_profile": (None, [C.c_float, _FP]),
         "pcw_ffi_traj_eval": (C.c_int, [_FP, _FP, C.c_float, C.c_float, _FP, _FP, _FP]),
         "pcw_ffi_traj_check": (C.c_int, [_FP, C.c_int, _FP, _FP, _FP, C.c_float, _IP, _IP, _FP]),
@@ -439,9 +452,10 @@ class Allocation:
     limited_mask: int     # bit j = joint j
     flags: int            # FLAG_*
     delivered: float      # fraction of the wrench delivered
-    achieved: np.ndarray  # J_I^T gamma (zeros from pcw_ffi_redistribute, which has no J_I)
+    achieved: np.ndarray  # J_I^T gamma (zeros from pcw_ffi_redistribute / exact, which have no J_I)
     status: str           # "PCW_OK" or "PCW_ERR_SINGULAR" (Eq. 28 guard)
-    passes: int = -1      # redistribution passes (pcw_ffi_redistribute only)
+    passes: int = -1      # paper: passes; exact: active-set changes of a cold solve
+    limit_reason: int = 0 # 2 bits per joint (REASONS)
 
     @property
     def limited(self) -> list[bool]:
@@ -450,6 +464,10 @@ class Allocation:
     @property
     def scaled(self) -> bool:
         return bool(self.flags & FLAG_SCALED)
+
+    @property
+    def reasons(self) -> list[str]:
+        return [REASONS[(self.limit_reason >> (2 * j)) & 3] for j in range(8)]
 
 
 def particular(phi: Sequence[float], force: Sequence[float], scheme: str | int, params: Any = None) -> np.ndarray:
@@ -475,17 +493,81 @@ def redistribute(gp: Sequence[float], N: np.ndarray, t_lim: Sequence[float], reg
     return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), np.zeros(3), "PCW_OK", ps.value)
 
 
+def _redistribution(r: str | int | None) -> int:
+    if r is None:
+        return -1
+    if isinstance(r, str):
+        try:
+            return REDISTRIBUTIONS[r]
+        except KeyError:
+            raise ValueError(f"unknown redistribution {r!r}; one of {sorted(REDISTRIBUTIONS)}") from None
+    return int(r)
+
+
 def alloc(phi: Sequence[float], force: Sequence[float], scheme: str | int = "mifdc", limits: bool = False,
-          params: Any = None) -> Allocation:
-    """The distribution as the controller runs it. Eq. 28's singular case is returned (status
+          params: Any = None, redistribution: str | int | None = None, t_lim: Sequence[float] | None = None,
+          circle: bool | None = None) -> Allocation:
+    """The distribution as the controller runs it, with the static wheel loads at phi.
+    redistribution: None = the parameter set's, "exact" or "paper". t_lim (8): an explicit box
+    instead of the parameter set's limits (the friction circle then only with circle=True);
+    circle: None = the parameter set's. Eq. 28's singular case is returned (status
     PCW_ERR_SINGULAR, FLAG_EQ28_SINGULAR, zero torques), every other error raises CoreError."""
     g, lim, fl, dl, ach = _out(8), C.c_int(), C.c_int(), C.c_float(), _out(3)
+    rs, ps = C.c_int(), C.c_int()
+    tl = None if t_lim is None else _vec(t_lim, 8, "t_lim")
+    cc = -1 if circle is None else int(bool(circle))
     st = lib().pcw_ffi_alloc(_p(params_array(params)), _p(_vec(phi, 4, "phi")), _p(_vec(force, 3, "force")),
-                             _scheme(scheme), 1 if limits else 0, _p(g), C.byref(lim), C.byref(fl), C.byref(dl),
-                             _p(ach))
+                             _scheme(scheme), 1 if limits else 0, _redistribution(redistribution), _p(tl), cc,
+                             _p(g), C.byref(lim), C.byref(fl), C.byref(dl), _p(ach), C.byref(rs), C.byref(ps))
     if st not in (0, 4):  # PCW_ERR_SINGULAR = 4 is a reportable outcome here
         raise CoreError(st, "alloc")
-    return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), ach.astype(float), status_str(st))
+    return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), ach.astype(float), status_str(st),
+                      ps.value, rs.value)
+
+
+class WarmStart:
+    """A pcw_dist_warm_t buffer: the exact allocation's active set carried from call to call."""
+
+    def __init__(self) -> None:
+        self.buf = (C.c_uint8 * int(lib().pcw_ffi_warm_size()))()
+
+
+def exact(J_I: np.ndarray, gp: Sequence[float], force: Sequence[float], t_lim: Sequence[float],
+          reason: Sequence[int] | None = None, circle: bool = False,
+          circle_force: Sequence[float] | None = None, r: float = 0.055, b: float = 0.020,
+          warm: WarmStart | None = None) -> Allocation:
+    """pcw_dist_exact on given J_I (8x3), Gp, F and limits (the core's float32 code)."""
+    g, lim, fl, dl, rs, ps = _out(8), C.c_int(), C.c_int(), C.c_float(), C.c_int(), C.c_int()
+    rr = None if reason is None else np.asarray(reason, dtype=np.int32)
+    cf = None if circle_force is None else _vec(circle_force, 4, "circle_force")
+    st = lib().pcw_ffi_exact(_p(_vec(J_I, 24, "J_I")), _p(_vec(gp, 8, "gp")), _p(_vec(force, 3, "force")),
+                             _p(_vec(t_lim, 8, "t_lim")), None if rr is None else rr.ctypes.data_as(_IP),
+                             int(bool(circle)), _p(cf), float(r), float(b),
+                             None if warm is None else C.cast(warm.buf, C.c_void_p),
+                             _p(g), C.byref(lim), C.byref(fl), C.byref(dl), C.byref(rs), C.byref(ps))
+    _check(st, "exact")
+    return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), np.zeros(3), "PCW_OK", ps.value,
+                      rs.value)
+
+
+def wheel_loads(phi: Sequence[float], acc: Sequence[float] | None = None, params: Any = None) -> np.ndarray:
+    """Q_i (N) at phi with load transfer for the base-frame acceleration acc (None: static)."""
+    q = _out(4)
+    a = None if acc is None else _vec(acc, 2, "acc")
+    _check(lib().pcw_ffi_wheel_loads(_p(params_array(params)), _p(_vec(phi, 4, "phi")), _p(a), _p(q)),
+           "wheel_loads")
+    return q.astype(float)
+
+
+def nonslip_limits(q: Sequence[float] | None = None, params: Any = None) -> dict[str, Any]:
+    """The allocation's limit set for wheel loads q (None: static): t_lim, reason, circle_force, circle."""
+    t, cf, cc = _out(8), _out(4), C.c_int()
+    rs = np.zeros(8, dtype=np.int32)
+    qq = None if q is None else _vec(q, 4, "q")
+    _check(lib().pcw_ffi_nonslip_limits(_p(params_array(params)), _p(qq), _p(t), rs.ctypes.data_as(_IP), _p(cf),
+                                        C.byref(cc)), "nonslip_limits")
+    return {"t_lim": t.astype(float), "reason": rs.tolist(), "circle_force": cf.astype(float),
+            "circle": bool(cc.value)}
 
 
 # ---- trajectory and planner ---------------------------------------------------------------
@@ -551,6 +633,9 @@ class CtrlOut:
     limited_mask: int
     flags: int
     slip_mask: int
+    wheel_load: np.ndarray = None   # Q_i used for the limits, N
+    t_lim: np.ndarray = None        # the box limits of the step, N m
+    limit_reason: int = 0           # 2 bits per joint (REASONS)
 
 
 class Controller:
@@ -562,7 +647,7 @@ class Controller:
         self._buf = (C.c_double * ((size + 7) // 8))()  # 8-byte aligned
         self._params = params_array(params)
         self._out = _out(CTRL_OUT_LEN)
-        self._iout = np.zeros(3, dtype=np.int32)
+        self._iout = np.zeros(CTRL_IOUT_LEN, dtype=np.int32)
         _check(so.pcw_ffi_ctrl_init(self._buf), "ctrl_init")
 
     def set_pose(self, pose: Sequence[float]) -> None:
@@ -593,4 +678,5 @@ class Controller:
         _check(st, "ctrl_step")
         o = self._out.astype(float)
         return CtrlOut(o[0:8], float(o[8]), o[9:12], o[12:15], o[15:18], o[18:21], o[21:24], o[24:27], o[27:35],
-                       o[35:39], int(self._iout[0]), int(self._iout[1]), int(self._iout[2]))
+                       o[35:39], int(self._iout[0]), int(self._iout[1]), int(self._iout[2]), o[39:43], o[43:51],
+                       int(self._iout[3]))

@@ -105,6 +105,67 @@ def metrics(run: MoveRun) -> dict:
     }
 
 
+# Chatter: a reversal is a tick-to-tick sign change of one joint's torque step where both steps
+# exceed this (N m). Torque total variation alone is not a chatter measure: a quantised, sharply
+# smoothed command raises it without any limit being involved.
+REVERSAL_STEP_NM = 0.05
+
+
+def reversals(gamma: np.ndarray, step: float = REVERSAL_STEP_NM) -> int:
+    """Sign reversals of consecutive torque steps, both above `step`, summed over joints."""
+    d = np.diff(np.asarray(gamma, dtype=float), axis=0)
+    a, b = d[1:], d[:-1]
+    return int(((a * b < 0.0) & (np.abs(a) > step) & (np.abs(b) > step)).sum())
+
+
+def limit_metrics(run: MoveRun) -> dict:
+    """The limit experiments' metrics of one run, on top of metrics().
+
+    Limits: T_lim after the live parameters (what the allocation had to respect during the move).
+    `violations` counts cycles in which the allocation's output (the control core's torques,
+    before the application's actuator guard) exceeds T_lim on any joint by more than half a
+    DriveCmd LSB; `violations_drive` the same on what the drives received (after the guard, which
+    clips to the actuator limits). `reversals` on the drives' torques. Wrench errors from the
+    core's own F* and J_I^T Gamma: `force_error_max_n` = max |(J_I^T Gamma - F*)_xy| (N),
+    `moment_error_max_nm` the yaw part, `dir_error_max_n` the force error beyond the delivered
+    fraction, max |(J_I^T Gamma - delivered F*)_xy| (zero for a direction-preserving allocation).
+    """
+    a = run.arrays
+    w = window(run)
+    t_lim = np.asarray(run.t_lim, dtype=float)
+    ga, gd = a["alloc_gamma"][w], a["gamma"][w]
+    tol = TORQUE_LSB / 2
+    fs, ach, dl = a["f_star"][w], a["achieved"][w], a["delivered"][w]
+    err = ach - fs
+    derr = ach - dl[:, None] * fs
+    clamps = a["torque_clamps"][w]
+    m = metrics(run)
+    return {
+        "violations": int((np.abs(ga) > t_lim + tol).any(axis=1).sum()),
+        "violations_drive": int((np.abs(gd) > t_lim + tol).any(axis=1).sum()),
+        "reversals": reversals(gd),
+        "max_ratio": float((np.abs(ga) / t_lim).max()),
+        "max_ratio_drive": float((np.abs(gd) / t_lim).max()),
+        "scaled_cycles": int((dl < 1.0 - 1e-6).sum()),
+        "limited_cycles": int((a["limited"][w] != 0).sum()),
+        "min_delivered": float(dl.min()),
+        "force_error_max_n": float(np.hypot(err[:, 0], err[:, 1]).max()),
+        "moment_error_max_nm": float(np.abs(err[:, 2]).max()),
+        "dir_error_max_n": float(np.hypot(derr[:, 0], derr[:, 1]).max()),
+        "guard_clamps": int(clamps[-1] - clamps[0]) if len(clamps) else 0,
+        "aborted": run.goal_status != "DONE",
+        "goal_status": run.goal_status,
+        "fault": run.fault,
+        "rms_pos_mm": 1e3 * m["rms_pos_err_m"],
+        "max_pos_mm": 1e3 * m["max_pos_err_m"],
+        "rms_theta_mrad": 1e3 * m["rms_theta_err_rad"],
+        "final_pos_mm": 1e3 * m["final_pos_err_m"],
+        "payload_kg": float(run.spec.plant_params.get("m_payload", 0.0)),
+        "t_lim": t_lim[:2].tolist(),
+        "cycles": int(w.sum()),
+    }
+
+
 # ----- the runs --------------------------------------------------------------------------------
 
 def limit_setup() -> dict:

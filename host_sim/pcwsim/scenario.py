@@ -6,8 +6,11 @@
    SET, answered by CtrlParamResponse; a non-OK result aborts the scenario), then read back every
    parameter the metrics need (GET), so the record holds what the firmware really used;
 3. HostCommand ENABLE with the scheme, compensation and torque-limit flags; wait for ENABLED;
-4. HostMoveGoal (Duration 0 = the firmware's planner picks the shortest safe duration); wait
-   until GoalStatus is DONE (or the move fails), then `settle_s` more;
+4. HostMoveGoal (Duration 0 = the firmware's planner picks the shortest safe duration); once the
+   planner has accepted the goal, the spec's `live_params` (the actuator torque limits, which
+   the firmware accepts while driving) are SET: the move was planned with the limits in force
+   before, and runs under the new ones (how the limit experiments put the limits below what the
+   planned move needs); wait until GoalStatus is DONE (or the move fails), then `settle_s` more;
 5. HostCommand DISABLE.
 The host heartbeat runs all along in sim time. Everything the metrics use comes from the CAN
 frames, the plant's ground truth, and the firmware's read-only SIL status (for the reference
@@ -39,6 +42,7 @@ class MoveSpec:
     duration: float = 0.0                # 0 = the firmware's planner chooses
     settle_s: float = 1.0                # after GoalStatus DONE
     fw_params: dict = dataclasses.field(default_factory=dict)     # name -> value, via CAN
+    live_params: dict = dataclasses.field(default_factory=dict)   # SET once the goal is accepted
     plant_params: dict = dataclasses.field(default_factory=dict)  # PlantParams overrides
     timeout_s: float = 30.0              # sim time for the move before giving up
 
@@ -64,6 +68,8 @@ class MoveRun:
     frames: list
     sim_time_s: float
     fault: str = "NONE"     # CtrlStatus.FaultCode at the end (a TRACKING fault aborts a move)
+    t_live: float = float("nan")   # sim time the last live parameter took effect
+    t_lim_plan: np.ndarray | None = None   # T_lim the move was planned with (before live_params)
 
     @property
     def ok(self) -> bool:
@@ -115,6 +121,19 @@ def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
     def finished(s: SilRunner) -> bool:
         return s.info.goal_status_name in terminal or s.state() in ("FAULT", "ESTOP")
 
+    t_live = float("nan")
+    fw_plan = dict(fw)
+    if spec.live_params:
+        accepted = {"ACCEPTED", "STRETCHED"}
+        r.run(spec.timeout_s, until=lambda s: s.info.goal_status_name in accepted or finished(s),
+              progress=progress)
+        if r.info.goal_status_name in accepted:
+            for name, value in spec.live_params.items():
+                res, got = r.param("SET", r.param_index(name), value)
+                if res != "OK":
+                    raise RuntimeError(f"live parameter {name} = {value}: firmware answered {res}")
+                fw[name] = got
+            t_live = r.t
     r.run(spec.timeout_s, until=finished, progress=progress)
     t_end = r.t
     goal_status = r.info.goal_status_name
@@ -130,7 +149,7 @@ def run_move(spec: MoveSpec, progress: Callable[[int], None] | None = None,
                    t_lim=torque_limits(fw), t_goal=t_goal, t_start=t_start, t_end=t_end,
                    move_duration=float(r.info.move_duration), goal_status=goal_status,
                    final_state=str(r.state()), frames=r.rec.frames, sim_time_s=r.t,
-                   fault=fault)
+                   fault=fault, t_live=t_live, t_lim_plan=torque_limits(fw_plan))
 
 
 def fault_name(code: int) -> str:

@@ -91,7 +91,7 @@ class Codec:
 
 # ----- the firmware instance (firmware/ports/sil/pcw_sil.h) -------------------------------------
 
-SIL_API_VERSION = 1
+SIL_API_VERSION = 2
 _U32 = ctypes.c_uint32
 _F32 = ctypes.c_float
 
@@ -107,7 +107,10 @@ class SilStatus(ctypes.Structure):
                 ("now_us_lo", _U32), ("now_us_hi", _U32), ("move_progress", _F32),
                 ("move_duration", _F32), ("delivered", _F32), ("pose", _F32 * 3),
                 ("twist", _F32 * 3), ("ref_x", _F32 * 3), ("ref_xd", _F32 * 3),
-                ("ref_xdd", _F32 * 3), ("torque", _F32 * 8)]
+                ("ref_xdd", _F32 * 3), ("torque", _F32 * 8),
+                # API 2: the core's output before the application's actuator guard
+                ("alloc_gamma", _F32 * 8), ("f_star", _F32 * 3), ("achieved", _F32 * 3),
+                ("alloc_flags", _U32), ("limit_reason", _U32), ("out_valid", _U32)]
 
     # value tables of protocol/pcw.dbc (CtrlStatus.State / GoalStatus)
     STATES = ("BOOT", "IDLE", "ENABLED", "MOVING", "STOPPING", "FAULT", "ESTOP")
@@ -272,13 +275,17 @@ class Recording:
     truth), ``friction_ratio`` (4), ``internal_norm``, ``gamma`` (8, the torques the drives
     received in that cycle, decoded from DriveCmd12/34); from the firmware's status snapshot after
     its step: ``ref`` (its reference pose), ``odom`` (its odometry pose), ``fw_state``,
-    ``limited`` (joint mask), ``delivered``, ``slip_mask``, ``goal_status``.
+    ``limited`` (joint mask), ``delivered``, ``slip_mask``, ``goal_status``, and the core's own
+    output of that cycle: ``alloc_gamma`` (8, before the application's actuator guard),
+    ``f_star`` / ``achieved`` (3, requested and produced wrench), ``alloc_flags``,
+    ``limit_reason`` (2 bits per joint), ``torque_clamps`` (the guard's running count).
     ``telemetry[name]`` is a list of ``(t, signals)`` of every host-bound frame.
     """
 
     CHANNELS = ("t", "pose", "twist_world", "slip_speed", "slipping", "friction_ratio",
                 "internal_norm", "gamma", "ref", "odom", "fw_state", "limited", "delivered",
-                "slip_mask", "goal_status")
+                "slip_mask", "goal_status", "alloc_gamma", "f_star", "achieved", "alloc_flags",
+                "limit_reason", "torque_clamps")
 
     def __init__(self, keep_frames: bool = True):
         self.keep_frames = keep_frames
@@ -481,7 +488,10 @@ class SilRunner:
                      friction_ratio=tr["friction_ratio"], internal_norm=tr["internal_norm"],
                      gamma=self._gamma.copy(), ref=list(inf.ref_x), odom=list(inf.pose),
                      fw_state=inf.state, limited=inf.limited, delivered=inf.delivered,
-                     slip_mask=inf.slip_mask, goal_status=inf.goal_status)
+                     slip_mask=inf.slip_mask, goal_status=inf.goal_status,
+                     alloc_gamma=list(inf.alloc_gamma), f_star=list(inf.f_star),
+                     achieved=list(inf.achieved), alloc_flags=inf.alloc_flags,
+                     limit_reason=inf.limit_reason, torque_clamps=inf.torque_clamps)
 
     # -- blocking helpers on top of cycles (sim time only) --
     def wait_for(self, pred: Callable[["SilRunner"], bool], timeout_s: float, what: str) -> None:

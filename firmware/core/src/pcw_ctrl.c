@@ -6,6 +6,7 @@
 
 #include "pcw/pcw_ground.h"
 #include "pcw/pcw_mat.h"
+#include "pcw/pcw_nonslip.h"
 
 pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s)
 {
@@ -23,6 +24,7 @@ pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s)
     }
     memset(&s->integral, 0, sizeof(s->integral));
     s->last_scaled = false;
+    memset(&s->warm, 0, sizeof(s->warm));
     return PCW_OK;
 }
 
@@ -180,27 +182,36 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (!pcw_isfinite_n(fstar.v, 3)) {
         return PCW_ERR_NONFINITE;
     }
-    /* 6. distribution */
+    /* 6. wheel loads from the commanded acceleration of the centre (no rotating-frame term) */
+    const float acc_b[2] = {ct * aw[0] + sn * aw[1], -sn * aw[0] + ct * aw[1]};
+    float q[4];
+    st = pcw_ground_wheel_loads(p, &kin, acc_b, q);
+    if (st != PCW_OK) {
+        return st;
+    }
+    /* 7. distribution */
     pcw_dist_config_t cfg;
     cfg.scheme = mode->scheme;
     cfg.limits = mode->torque_limits;
-    pcw_params_torque_limits(p, cfg.t_lim);
+    cfg.redistribution = p->redistribution != 0.0f ? PCW_DIST_REDIST_PAPER : PCW_DIST_REDIST_EXACT;
+    (void)pcw_nonslip_limits(p, q, &cfg.lim);
     cfg.reg_fraction = p->reg_fraction;
     cfg.eq28_tol = p->eq28_tol;
     pcw_blk8_t ma;
     const pcw_blk8_t *map = NULL;
-    if (mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
+    if (mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 && cfg.redistribution == PCW_DIST_REDIST_PAPER) {
         (void)pcw_dyn_actuated_mass(p, phi, &ma);
         map = &ma;
     }
     pcw_dist_out_t d;
-    st = pcw_dist_solve(&kin, map, &cfg, &fstar, &d);
+    pcw_dist_warm_t warm = s->warm;
+    st = pcw_dist_solve(&kin, map, &cfg, &fstar, &warm, &d);
     uint8_t extra = 0;
     if (st == PCW_ERR_SINGULAR && mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
         /* the printed Eq. 28 has no projector here: use the consistent one this cycle */
         extra = PCW_CTRL_FLAG_EQ28_SINGULAR;
         cfg.scheme = PCW_DIST_SCHEME_MIFDC;
-        st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &d);
+        st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &warm, &d);
     }
     if (st != PCW_OK) {
         return st; /* d.gamma is not copied: out->gamma stays zero */
@@ -211,9 +222,13 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     s->last_scaled = (d.flags & PCW_DIST_FLAG_SCALED) != 0u;
     s->steps++;
     s->kin = kin;
+    s->warm = warm;
 
     memcpy(out->gamma, d.gamma, sizeof(out->gamma));
     out->limited = d.limited;
+    out->limit_reason = d.limit_reason;
+    memcpy(out->wheel_load, q, sizeof(q));
+    memcpy(out->t_lim, cfg.lim.t_lim, sizeof(out->t_lim));
     out->flags = (uint8_t)(d.flags | extra);
     out->delivered = d.delivered;
     out->achieved = d.achieved;

@@ -1,4 +1,5 @@
-/* pcw_dist.c - MTN, MIFDC, MIFDC_EQ28 and the torque-limit redistribution (pcw_dist.h). */
+/* pcw_dist.c - MTN, MIFDC, MIFDC_EQ28 and the paper's redistribution heuristic (pcw_dist.h);
+ * the exact allocation is in pcw_dist_exact.c. */
 #include "pcw/pcw_dist.h"
 
 #include <math.h>
@@ -233,8 +234,7 @@ static void redistribute_impl(const pcw_vec8_t *gp, const proj_t *pr, const floa
         if (passes > 0 && (v & (uint8_t)~s) == 0u) {
             /* No new violator: the algorithm stops. A regulated joint sits at p T_lim < T_lim in
              * exact arithmetic, so a violation here is rounding in an ill-conditioned solve; it
-             * is treated as infeasible so the output never exceeds T_lim (the numpy reference
-             * stops the same way). */
+             * counts as a failure (flagged; the numpy reference stops the same way). */
             infeasible = true;
             break;
         }
@@ -289,24 +289,10 @@ static void redistribute_impl(const pcw_vec8_t *gp, const proj_t *pr, const floa
     out->flags = 0;
     out->delivered = 1.0f;
     out->limited = s;
+    out->limit_reason = 0;
     if (infeasible) {
-        float k = 1.0f;
-        for (size_t j = 0; j < 8; j++) {
-            const float a = fabsf(g[j]);
-            if (a > t_lim[j] && t_lim[j] / a < k) {
-                k = t_lim[j] / a;
-            }
-        }
-        for (size_t j = 0; j < 8; j++) {
-            g[j] *= k;
-            /* rounding of k * g may land one ulp above the limit: clamp that ulp */
-            if (fabsf(g[j]) > t_lim[j]) {
-                g[j] = copysignf(t_lim[j], g[j]);
-            }
-        }
-        out->flags = (uint8_t)(PCW_DIST_FLAG_SCALED | PCW_DIST_FLAG_INFEASIBLE);
-        out->delivered = k;
-        out->limited = 0xFFu;
+        /* the paper's heuristic has no answer here: its last iterate, flagged (pcw_dist.h) */
+        out->flags = (uint8_t)(PCW_DIST_FLAG_INFEASIBLE | PCW_DIST_FLAG_EXCEEDED);
     }
     memcpy(out->gamma, g, sizeof(g));
 }
@@ -337,6 +323,7 @@ static void clear_out(pcw_dist_out_t *out)
     out->limited = 0;
     out->flags = 0;
     out->passes = 0;
+    out->limit_reason = 0;
     out->delivered = 0.0f;
     out->achieved.v[0] = 0.0f;
     out->achieved.v[1] = 0.0f;
@@ -344,9 +331,10 @@ static void clear_out(pcw_dist_out_t *out)
 }
 
 pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_dist_config_t *cfg,
-                            const pcw_vec3_t *f, pcw_dist_out_t *out)
+                            const pcw_vec3_t *f, pcw_dist_warm_t *warm, pcw_dist_out_t *out)
 {
-    if (k == NULL || cfg == NULL || f == NULL || out == NULL || !scheme_ok(cfg->scheme)) {
+    if (k == NULL || cfg == NULL || f == NULL || out == NULL || !scheme_ok(cfg->scheme) ||
+        (cfg->redistribution != PCW_DIST_REDIST_EXACT && cfg->redistribution != PCW_DIST_REDIST_PAPER)) {
         return PCW_ERR_ARG;
     }
     clear_out(out);
@@ -355,17 +343,23 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
     if (st != PCW_OK) {
         return st;
     }
+    const bool paper = cfg->redistribution == PCW_DIST_REDIST_PAPER;
     if (cfg->limits) {
-        st = check_limits(cfg->t_lim, cfg->reg_fraction);
+        st = paper ? check_limits(cfg->lim.t_lim, cfg->reg_fraction) : pcw_dist_limits_check(&cfg->lim);
         if (st != PCW_OK) {
             return st;
         }
     }
-    /* The projector is needed only when Gp violates a limit (step 1 of the redistribution),
-     * except for Eq. 28, whose singularity guard runs on every limited solve. */
-    const bool need_n = cfg->limits && (cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 ||
-                                        violations(gp.v, cfg->t_lim) != 0u);
-    if (need_n) {
+    if (cfg->limits && !paper) {
+        st = pcw_dist_exact(&k->J_I, &gp, f, &cfg->lim, warm, out);
+        if (st != PCW_OK) {
+            clear_out(out);
+            return st;
+        }
+    } else if (cfg->limits && (cfg->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 ||
+                               violations(gp.v, cfg->lim.t_lim) != 0u)) {
+        /* The projector is needed only when Gp violates a limit (step 1 of the heuristic),
+         * except for Eq. 28, whose singularity guard runs on every limited solve. */
         proj_factors_t fac;
         st = projector_factors(k, cfg->scheme, ma, cfg->eq28_tol, &fac);
         if (st != PCW_OK) {
@@ -387,7 +381,7 @@ pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_
                 pr.w[c][r] = acc;
             }
         }
-        redistribute_impl(&gp, &pr, cfg->t_lim, cfg->reg_fraction, out);
+        redistribute_impl(&gp, &pr, cfg->lim.t_lim, cfg->reg_fraction, out);
     } else {
         for (size_t j = 0; j < 8; j++) {
             out->gamma[j] = gp.v[j];

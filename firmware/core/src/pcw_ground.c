@@ -23,6 +23,48 @@ pcw_status_t pcw_ground_patch_radius(float a, float b, float *p)
     return PCW_OK;
 }
 
+pcw_status_t pcw_ground_wheel_loads(const pcw_params_t *p, const pcw_kin_t *k, const float acc[2],
+                                    float q[4])
+{
+    if (p == NULL || k == NULL || q == NULL) {
+        return PCW_ERR_ARG;
+    }
+    float ax = 0.0f, ay = 0.0f;
+    if (acc != NULL && p->load_transfer != 0.0f) {
+        if (!pcw_isfinite_n(acc, 2)) {
+            return PCW_ERR_NONFINITE;
+        }
+        ax = acc[0];
+        ay = acc[1];
+    }
+    const float w = pcw_params_total_mass(p) * p->g;
+    const float mz = pcw_params_mass_height(p);
+    /* Q_i = c0 + c1 x_i + c2 y_i with (sum [1 x y]^T [1 x y]) c = [W, -mz ax, -mz ay] */
+    pcw_mat3_t m = {{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}}};
+    for (size_t i = 0; i < 4; i++) {
+        const float v[3] = {1.0f, k->pc[i][0], k->pc[i][1]};
+        for (size_t a = 0; a < 3; a++) {
+            for (size_t b = 0; b < 3; b++) {
+                m.m[a][b] += v[a] * v[b];
+            }
+        }
+    }
+    pcw_mat3_t l;
+    pcw_status_t st = pcw_mat3_chol(&m, PCW_MAT_CHOL_RTOL, &l);
+    if (st != PCW_OK) {
+        return st;
+    }
+    const pcw_vec3_t rhs = {{w, -mz * ax, -mz * ay}};
+    pcw_vec3_t c;
+    pcw_mat3_chol_solve(&l, &rhs, &c);
+    const float q_min = 0.0025f * w;
+    for (size_t i = 0; i < 4; i++) {
+        const float qi = c.v[0] + c.v[1] * k->pc[i][0] + c.v[2] * k->pc[i][1];
+        q[i] = qi > q_min ? qi : q_min;
+    }
+    return PCW_OK;
+}
+
 pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out)
 {
     if (p == NULL || out == NULL) {

@@ -7,6 +7,48 @@
 #include "pcw/pcw_kin.h"
 #include "pcw/pcw_mat.h"
 
+pcw_status_t pcw_nonslip_limits(const pcw_params_t *p, const float q[4], pcw_dist_limits_t *lim)
+{
+    if (p == NULL || lim == NULL) {
+        return PCW_ERR_ARG;
+    }
+    const float q0 = pcw_params_wheel_load(p);
+    if (q != NULL && !pcw_isfinite_n(q, 4)) {
+        return PCW_ERR_NONFINITE;
+    }
+    for (size_t i = 0; i < 4; i++) {
+        const float qi = q != NULL ? q[i] : q0;
+        const float ns[2] = {p->mu * qi * p->r, p->mu * qi * p->b};
+        const float act[2] = {p->tau_roll_max, p->tau_steer_max};
+        for (size_t a = 0; a < 2; a++) {
+            const bool by_act = act[a] <= ns[a];
+            lim->t_lim[2 * i + a] = by_act ? act[a] : ns[a];
+            lim->reason[2 * i + a] = (uint8_t)(by_act ? PCW_DIST_REASON_ACTUATOR : PCW_DIST_REASON_NONSLIP);
+        }
+        lim->circle_force[i] = p->mu * qi;
+    }
+    lim->circle = p->friction_circle != 0.0f;
+    lim->r = p->r;
+    lim->b = p->b;
+    return PCW_OK;
+}
+
+pcw_status_t pcw_nonslip_circle_util(const pcw_params_t *p, const float q[4], const float gamma[8],
+                                     float util[4])
+{
+    if (p == NULL || gamma == NULL || util == NULL) {
+        return PCW_ERR_ARG;
+    }
+    const float q0 = pcw_params_wheel_load(p);
+    for (size_t i = 0; i < 4; i++) {
+        const float fmax = p->mu * (q != NULL ? q[i] : q0);
+        const float fl = gamma[2 * i] / p->r;
+        const float ft = gamma[2 * i + 1] / p->b;
+        util[i] = sqrtf(fl * fl + ft * ft) / fmax;
+    }
+    return PCW_OK;
+}
+
 pcw_status_t pcw_nonslip_eq12_limits(const pcw_params_t *p, float lim[8])
 {
     if (p == NULL || lim == NULL) {

@@ -49,6 +49,11 @@ void pcw_params_default(pcw_params_t *p)
     p->plan_margin = 0.8f;
     p->plan_t_max = 120.0f;
     p->eq28_tol = 1.0e-4f;
+    p->redistribution = 0.0f;
+    p->friction_circle = 0.0f;
+    p->com_height = 0.15f;
+    p->payload_com_height = 0.40f;
+    p->load_transfer = 1.0f;
 }
 
 /* One row per float field; the index into this table is the public parameter index. */
@@ -105,6 +110,11 @@ static const param_row_t k_rows[] = {
     ROW(plan_margin, "plan_margin", "-", 0.05f, 1.0f, 0.8f),
     ROW(plan_t_max, "plan_t_max", "s", 0.5f, 3600.0f, 120.0f),
     ROW(eq28_tol, "eq28_tol", "-", 1.0e-7f, 0.1f, 1.0e-4f),
+    ROW(redistribution, "redistribution", "-", 0.0f, 1.0f, 0.0f),
+    ROW(friction_circle, "friction_circle", "-", 0.0f, 1.0f, 0.0f),
+    ROW(com_height, "com_height", "m", 0.0f, 2.0f, 0.15f),
+    ROW(payload_com_height, "payload_com_height", "m", 0.0f, 3.0f, 0.40f),
+    ROW(load_transfer, "load_transfer", "-", 0.0f, 1.0f, 1.0f),
 };
 
 #define N_ROWS (sizeof(k_rows) / sizeof(k_rows[0]))
@@ -227,6 +237,16 @@ pcw_status_t pcw_params_validate(const pcw_params_t *p, const char **reason)
     if (!(pcw_params_wheel_load(p) > 0.0f)) {
         return fail(reason, "Q: wheel load not positive");
     }
+    /* switches: exactly 0 or 1 */
+    if (!(p->redistribution == 0.0f || p->redistribution == 1.0f)) {
+        return fail(reason, "redistribution: 0 (exact) or 1 (paper)");
+    }
+    if (!(p->friction_circle == 0.0f || p->friction_circle == 1.0f)) {
+        return fail(reason, "friction_circle: 0 or 1");
+    }
+    if (!(p->load_transfer == 0.0f || p->load_transfer == 1.0f)) {
+        return fail(reason, "load_transfer: 0 or 1");
+    }
     return PCW_OK;
 }
 
@@ -240,6 +260,17 @@ float pcw_params_patch_radius(const pcw_params_t *p)
     float r = 0.0f;
     (void)pcw_ground_patch_radius(p->patch_a, p->patch_b, &r);
     return r;
+}
+
+float pcw_params_total_mass(const pcw_params_t *p)
+{
+    return 4.0f * (p->m_wheel + p->m_fork + p->m_base) + p->payload_mass;
+}
+
+float pcw_params_mass_height(const pcw_params_t *p)
+{
+    return 4.0f * (p->m_wheel + p->m_fork + p->m_base) * p->com_height +
+           p->payload_mass * p->payload_com_height;
 }
 
 void pcw_params_torque_limits(const pcw_params_t *p, float t_lim[8])

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "pcw/pcw_ctrl.h"
+#include "pcw/pcw_ground.h"
 #include "pcw/pcw_kin.h"
 #include "pcw/pcw_mat.h"
 #include "pcw/pcw_nonslip.h"
@@ -184,34 +185,46 @@ static bool check_point(pcw_traj_check_t *c, const pcw_params_t *p, pcw_dist_sch
     pcw_kin_t k;
     pcw_vec3_t f;
     pcw_vec8_t g;
-    uint8_t v12 = 0, vc = 0;
+    float q[4];
+    pcw_dist_limits_t lim;
+    /* the physical acceleration of the centre in B (no rotating-frame term): load transfer */
+    const float acc_b[2] = {ab.v[0] - xb.v[2] * xb.v[1], ab.v[1] + xb.v[2] * xb.v[0]};
     if (pcw_kin_update(&k, p, c->phi) != PCW_OK ||
         pcw_ctrl_inverse_dynamics(p, &k, &xb, &ab, true, &f) != PCW_OK ||
         pcw_dist_particular(&k, scheme, &f, &g) != PCW_OK ||
-        pcw_nonslip_eq12_check(p, g.v, m, &v12) != PCW_OK) {
+        pcw_ground_wheel_loads(p, &k, acc_b, q) != PCW_OK ||
+        pcw_nonslip_limits(p, q, &lim) != PCW_OK) {
         note_fail(c, PCW_TRAJ_FAIL_NUMERIC);
         c->worst_util = INFINITY;
         return false;
     }
-    if (v12 != 0u) {
+    /* Eq. 12 with the wheel's own load */
+    bool v12 = false;
+    for (size_t i = 0; i < 4; i++) {
+        const float ns[2] = {p->mu * q[i] * p->r, p->mu * q[i] * p->b};
+        for (size_t a = 0; a < 2; a++) {
+            v12 = v12 || fabsf(g.v[2 * i + a]) > m * ns[a];
+        }
+    }
+    if (v12) {
         note_fail(c, PCW_TRAJ_FAIL_EQ12);
         c->worst_util = fmaxf(c->worst_util, 1.0f + FLT_EPSILON);
         ok = false;
     }
     float util[4];
-    (void)pcw_nonslip_circle_check(p, g.v, m, util, &vc);
+    (void)pcw_nonslip_circle_util(p, q, g.v, util);
+    bool vc = false;
     for (size_t i = 0; i < 4; i++) {
         c->worst_util = fmaxf(c->worst_util, util[i] / m);
+        vc = vc || util[i] > m;
     }
-    if (vc != 0u) {
+    if (vc) {
         note_fail(c, PCW_TRAJ_FAIL_CIRCLE);
         ok = false;
     }
-    float tl[8];
-    pcw_params_torque_limits(p, tl);
     bool tok = true;
     for (size_t j = 0; j < 8; j++) {
-        const float u = fabsf(g.v[j]) / (m * tl[j]);
+        const float u = fabsf(g.v[j]) / (m * lim.t_lim[j]);
         c->worst_util = fmaxf(c->worst_util, u);
         tok = tok && !(u > 1.0f);
     }

@@ -16,6 +16,8 @@
 #include "pcw_e2e.h"
 
 #define SIL_MAGIC 0x5053494Cu /* "PSIL" */
+/* The per-joint limit reason of the core's output (pcw_ctrl_out_t.limit_reason). */
+#define PCW_SIL_LIMIT_REASON(o) ((uint32_t)(o)->limit_reason)
 
 typedef struct {
     uint32_t magic;
@@ -24,7 +26,7 @@ typedef struct {
 } sil_t;
 
 _Static_assert(alignof(sil_t) <= 16, "instances must fit malloc/ctypes alignment");
-_Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u),
+_Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u + 8u + 6u + 3u),
                "pcw_sil_status_t must stay a flat array of 4-byte fields");
 
 static sil_t *as_sil(void *mem)
@@ -206,6 +208,20 @@ int pcw_sil_get_status(const void *mem, pcw_sil_status_t *out)
     }
     for (size_t j = 0; j < 8u; j++) {
         out->torque[j] = i.torque[j];
+    }
+    /* the core's own output (pcw_app_t is caller-visible): what the allocation asked for */
+    const pcw_ctrl_out_t *o = &s->app.out;
+    out->out_valid = s->app.out_valid ? 1u : 0u;
+    if (s->app.out_valid) {
+        for (size_t j = 0; j < 8u; j++) {
+            out->alloc_gamma[j] = o->gamma[j];
+        }
+        for (size_t a = 0; a < 3u; a++) {
+            out->f_star[a] = o->f_star.v[a];
+            out->achieved[a] = o->achieved.v[a];
+        }
+        out->alloc_flags = o->flags;
+        out->limit_reason = PCW_SIL_LIMIT_REASON(o);
     }
     return PCW_OK;
 }

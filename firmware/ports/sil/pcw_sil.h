@@ -32,7 +32,7 @@ extern "C" {
 #endif
 
 /* Layout version of pcw_sil_status_t (bumped when fields change). */
-#define PCW_SIL_API_VERSION 1
+#define PCW_SIL_API_VERSION 2
 
 /* Bytes to allocate per instance. */
 size_t pcw_sil_sizeof(void);
@@ -95,6 +95,15 @@ typedef struct {
     float ref_xd[3];         /* reference velocity (world) */
     float ref_xdd[3];        /* reference acceleration (world) */
     float torque[8];         /* torques sent to the drives, qa order */
+    /* API 2: the control core's output of the last cycle (pcw_ctrl_out_t), before the
+     * application's actuator guard; zero when no valid step ran. */
+    float alloc_gamma[8];    /* torques the allocation produced, qa order */
+    float f_star[3];         /* requested wrench F*, base frame */
+    float achieved[3];       /* J_I^T gamma, base frame */
+    uint32_t alloc_flags;    /* PCW_CTRL_FLAG_* */
+    uint32_t limit_reason;   /* 2 bits per joint j at bits 2j: 0 none, 1 actuator, 2 non-slip
+                                (Eq. 12), 3 friction circle (pcw_dist.h) */
+    uint32_t out_valid;      /* 1 when the fields above come from a valid step */
 } pcw_sil_status_t;
 
 size_t pcw_sil_status_sizeof(void);

@@ -9,8 +9,11 @@ One step, from the measured joint state (angles phi, rates qa_dot):
     term: xdd_B = R^T a_w,xy + w [vy, -vx], wdot = a_w,theta;
  5. F* = Lambda* xdd_B + mu*(phi, xhat) + F_comp, F_comp = -F_res with the measured rho_dot
     and sigma_dot = what - phi_dot (smooth signs), or 0 with compensation off;
- 6. distribution with the scheme, with or without limits; a singular Eq. 28 matrix falls back to
-    the consistent MIFDC projector for that step and is flagged.
+ 6. wheel loads from the commanded acceleration of the centre, R^T a_w,xy (load transfer,
+    MATH.md §4a), and the per-wheel limits T_j = min(actuator, mu Q_i r | b);
+ 7. distribution with the scheme, with or without limits, exact or the paper's heuristic; a
+    singular Eq. 28 matrix (paper only) falls back to the consistent MIFDC projector for that
+    step and is flagged.
 The integral term (K_i) is how this controller gets past the Coulomb dead band at rest (§4).
 """
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 
 from . import distribution as dist
 from .dynamics import model
-from .ground import F_res, F_res_joints
+from .ground import F_res, F_res_joints, limits as ground_limits, wheel_loads
 from .kinematics import J_F, J_I, odometry_step, slip_residual, wrap_angle
 from .params import Params
 
@@ -74,6 +77,8 @@ class CtrlOutput:
     slip_residual: np.ndarray
     slip: np.ndarray
     slip_mask: int
+    wheel_load: np.ndarray = None   # Q_i used for the limits, N
+    t_lim: np.ndarray = None        # the step's box limits, N m
 
 
 def inverse_dynamics(p: Params, phi, xdot_b, xdd_b, compensation: bool = True) -> np.ndarray:
@@ -112,19 +117,23 @@ def step(p: Params, state: CtrlState, phi, qa_dot, dt: float, ref_pose, ref_vel,
     if compensation:
         f_comp = -F_res_joints(p, phi, qa_dot[0::2], xhat[2] - qa_dot[1::2])
         F = F + f_comp
+    c, s = np.cos(th), np.sin(th)
+    acc_b = np.array([c * a_w[0] + s * a_w[1], -s * a_w[0] + c * a_w[1]])
+    q = wheel_loads(p, phi, acc_b)
+    T = ground_limits(p, q)["t_lim"]
     flags = 0
     try:
-        res = dist.distribute(p, phi, F, scheme, limits)
+        res = dist.distribute(p, phi, F, scheme, limits, T_lim=T)
     except dist.SingularError:
         flags |= dist.FLAG_EQ28_SINGULAR
-        res = dist.distribute(p, phi, F, dist.Scheme.MIFDC, limits)
+        res = dist.distribute(p, phi, F, dist.Scheme.MIFDC, limits, T_lim=T)
     flags |= res.flags
     if slip_mask:
         flags |= FLAG_SLIP
     state.last_scaled = res.scaled
     state.steps += 1
     return CtrlOutput(res.gamma, res.limited, flags, res.delivered, res.achieved, F, f_comp,
-                      state.pose.copy(), xhat, e_p, xdd, e, slip, slip_mask)
+                      state.pose.copy(), xhat, e_p, xdd, e, slip, slip_mask, q, T)
 
 
 def _inv3(M: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -331,9 +340,17 @@ class Workspace:
                         np.matmul(self.JF.T, self.JI.T, out=self.N)
                         np.subtract(np.eye(8), self.N, out=self.N)
         gamma, limited, delivered, scaled = self.gp, 0, 1.0, False
-        if limits and np.any(np.abs(self.gp) > self.T_lim):
-            gamma, limited, delivered, scaled, _ = dist.redistribute(self.gp, self.N, self.T_lim,
-                                                                     p.reg_fraction)
+        if limits:
+            acc_b = np.array([ct * a[0] + st * a[1], -st * a[0] + ct * a[1]])
+            T = ground_limits(p, wheel_loads(p, phi, acc_b))["t_lim"]
+            if np.any(np.abs(self.gp) > T):
+                if int(p.redistribution) == dist.EXACT:
+                    gamma, limited, delivered = dist.exact(self.JI, self.gp, self.F, T)
+                    scaled = delivered < 1.0
+                else:
+                    gamma, limited, failed, _ = dist.redistribute(self.gp, self.N, T, p.reg_fraction)
+                    if failed:
+                        flags |= dist.FLAG_INFEASIBLE | dist.FLAG_EXCEEDED
         if scaled:
             flags |= dist.FLAG_SCALED | dist.FLAG_INFEASIBLE
         if slip_mask:

@@ -1,5 +1,11 @@
-"""Torque distribution (MATH.md §6) and the torque-limit redistribution of
-docs/ARCHITECTURE.md ("Torque-limit redistribution"), float64.
+"""Torque distribution (MATH.md §6), the exact allocation at the limits (MATH.md §6a) and the
+paper's redistribution heuristic (docs/ARCHITECTURE.md), float64.
+
+The exact allocation here is written from its definition, by a different method than the C core's
+homotopy: the largest deliverable fraction from the facets of the zonotope J_I^T box (every facet
+normal is the cross product of two generators J_j), and the closest allocation by enumerating
+active sets (free / at +T / at -T) and keeping the KKT point. Box limits only (the friction
+polygon is checked against the C core by the tests' KKT oracle, not here).
 
 Every scheme is a particular solution Gp of F = J_I^T Gamma and a null projector N (8x8):
   MTN          Gp = J_I (J_I^T J_I)^-1 F,  N = E - J_I (J_I^T J_I)^-1 J_I^T
@@ -28,6 +34,8 @@ NULL_RANK = 5           # rank of every scheme's N
 FLAG_SCALED = 0x01
 FLAG_INFEASIBLE = 0x02
 FLAG_EQ28_SINGULAR = 0x04
+FLAG_EXCEEDED = 0x20
+EXACT, PAPER = 0, 1     # redistribution
 
 
 class Scheme(enum.IntEnum):
@@ -110,15 +118,18 @@ def particular_and_null(p: Params, phi, F, scheme: Scheme):
 @dataclass
 class Result:
     gamma: np.ndarray        # (8) joint torques, MATH.md order
-    limited: int             # bit j: joint j regulated (all bits when scaled)
-    delivered: float         # scale factor k applied (1 unless scaled)
-    scaled: bool             # infeasible: scaled down to the limits (flags SCALED|INFEASIBLE)
+    limited: int             # bit j: joint j at a limit (exact) / regulated (paper)
+    delivered: float         # fraction of the wrench delivered (exact: alpha; paper: 1)
+    scaled: bool             # exact: delivered < 1 (flags SCALED|INFEASIBLE)
     achieved: np.ndarray     # (3) J_I^T gamma: the wrench actually produced
-    passes: int              # redistribution passes used
-    info: dict = field(default_factory=dict)  # redistribute()'s conditioning diagnostics
+    passes: int              # paper: redistribution passes
+    info: dict = field(default_factory=dict)  # conditioning diagnostics (paper)
+    failed: bool = False     # paper: the heuristic failed (flags INFEASIBLE|EXCEEDED)
 
     @property
     def flags(self) -> int:
+        if self.failed:
+            return FLAG_INFEASIBLE | FLAG_EXCEEDED
         return FLAG_SCALED | FLAG_INFEASIBLE if self.scaled else 0
 
     @property
@@ -127,18 +138,20 @@ class Result:
 
 
 def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
-    """The redistribution algorithm of docs/ARCHITECTURE.md, step by step.
-    Returns (gamma, limited bitmask, delivered, scaled, passes). info (if given) receives what
-    decides how close a float32 run is to taking another branch: 'cond', the largest condition
-    number of the N_S N_S^T solved; 'pivot', the smallest Cholesky pivot ratio; 'margin', the
-    smallest | |G_j| - T_j | / T_j over the limit checks made."""
+    """The paper's heuristic of docs/ARCHITECTURE.md, step by step, without a fallback.
+    Returns (gamma, limited bitmask, failed, passes): when it fails (more than 5 violators, a
+    singular N_S N_S^T, passes exhausted, or rounding leaving a regulated joint above its limit)
+    gamma is its last iterate as it is. info (if given) receives what decides how close a float32
+    run is to taking another branch: 'cond', the largest condition number of the N_S N_S^T
+    solved; 'pivot', the smallest Cholesky pivot ratio; 'margin', the smallest
+    | |G_j| - T_j | / T_j over the limit checks made."""
     Gp = np.asarray(Gp, dtype=float)
     T = np.asarray(T_lim, dtype=float)
     G = Gp.copy()
     if info is not None:
         info["margin"] = float(np.min(np.abs(np.abs(G) - T) / T))
     if np.all(np.abs(G) <= T):                                      # step 1
-        return G, 0, 1.0, False, 0
+        return G, 0, False, 0
     S = np.zeros(8, dtype=bool)
     feasible = False
     passes = 0
@@ -148,8 +161,8 @@ def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
             free = ~S
             if np.any(free):
                 info["margin"] = min(info["margin"], float(np.min(np.abs(np.abs(G[free]) - T[free]) / T[free])))
-        if passes > 0 and not np.any(viol & ~S):                   # no new violators: done
-            feasible = True
+        if passes > 0 and not np.any(viol & ~S):                   # no new violators
+            feasible = not np.any(viol)
             break
         S |= viol                                                   # step 2, S only grows
         if np.count_nonzero(S) > NULL_RANK:
@@ -166,28 +179,132 @@ def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
         G = Gp + N @ (NS.T @ y)                                      # step 3
         passes += 1
     else:
-        feasible = not np.any((np.abs(G) > T) & ~S)
+        feasible = not np.any(np.abs(G) > T)
     limited = int(np.sum(1 << np.flatnonzero(S)))
-    if feasible:
-        return G, limited, 1.0, False, passes
-    # Step 4: infeasible, scale the current G into the box and flag it.
-    a = np.abs(G)
-    nz = a > 0.0
-    k = float(np.min(T[nz] / a[nz])) if np.any(nz) else 1.0
-    k = min(k, 1.0)
-    return G * k, 0xFF, k, True, passes
+    return G, limited, not feasible, passes
 
 
-def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None) -> Result:
+# ---- the exact allocation (MATH.md §6a) ----------------------------------------------------------
+
+def max_fraction(J: np.ndarray, F, T) -> tuple[float, np.ndarray | None]:
+    """(alpha*, n): the largest alpha in [0, 1] with alpha F in J^T box, from the facets of the
+    zonotope Z = sum_j [-T_j, T_j] J_j: every facet normal is n = J_a x J_b (a != b, not
+    parallel), its support value h(n) = sum_j T_j |n . J_j|, and alpha* = min over the normals
+    with n . F > 0 of h(n) / (n . F). n: the minimising normal (None when alpha* = 1 is capped
+    with no facet binding)."""
+    F = np.asarray(F, dtype=float)
+    T = np.asarray(T, dtype=float)
+    a, b = np.triu_indices(8, 1)
+    n = np.cross(J[a], J[b])                                         # (28, 3)
+    ok = np.linalg.norm(n, axis=1) > 1e-12 * np.linalg.norm(J[a], axis=1) * np.linalg.norm(J[b], axis=1)
+    n = n[ok]
+    nF = n @ F
+    n = n * np.sign(nF)[:, None]
+    nF = np.abs(nF)
+    h = np.abs(n @ J.T) @ T
+    with np.errstate(divide="ignore"):
+        al = np.where(nF > 1e-300, h / np.where(nF > 1e-300, nF, 1.0), np.inf)
+    k = int(np.argmin(al))
+    if al[k] >= 1.0:
+        return 1.0, None
+    return float(al[k]), n[k]
+
+
+def enum_qp(J: np.ndarray, g0, b, T, rank: int = 3):
+    """argmin |G - g0|^2 s.t. J^T G = b, |G| <= T (J: m x k, k = rank of the equations) by
+    enumerating every pattern of joints free / at +T / at -T with at most m - rank at a bound;
+    the unique KKT point (strictly convex), or None if there is none (infeasible)."""
+    g0 = np.asarray(g0, dtype=float)
+    b = np.asarray(b, dtype=float)
+    T = np.asarray(T, dtype=float)
+    m = J.shape[0]
+    P = _patterns(m, max(m - rank, 0))
+    fixed = P != 0.0
+    free = ~fixed
+    Gfix = P * T
+    JJ = np.einsum("ja,jb->jab", J, J)
+    M = np.einsum("pj,jab->pab", free.astype(float), JJ)
+    rhs = b[None, :] - Gfix @ J - (free * g0[None, :]) @ J
+    w, V = np.linalg.eigh(M)
+    tol = 1e-10 * np.maximum(w[:, -1:], 1e-300)
+    good = (w > tol).sum(axis=1) >= rank
+    winv = np.where(w > tol, 1.0 / np.where(w > tol, w, 1.0), 0.0)
+    lam = np.einsum("pab,pb,pcb,pc->pa", V, winv, V, rhs)
+    G = np.where(free, g0[None, :] + lam @ J.T, Gfix)
+    eq_ok = np.linalg.norm(G @ J - b[None, :], axis=1) <= 1e-7 * (1.0 + np.linalg.norm(b))
+    box_ok = np.all(np.abs(G) <= T * (1.0 + 1e-9) + 1e-12, axis=1)
+    mu = (g0[None, :] + lam @ J.T - G) * P                          # bound multipliers, >= 0
+    dual_ok = np.all(mu >= -1e-8 * (1.0 + np.abs(mu).max(axis=1))[:, None], axis=1)
+    hit = np.flatnonzero(good & eq_ok & box_ok & dual_ok)
+    return None if hit.size == 0 else G[hit[0]]
+
+
+_PATTERN_CACHE: dict = {}
+
+
+def _patterns(m: int, kmax: int) -> np.ndarray:
+    key = (m, kmax)
+    if key not in _PATTERN_CACHE:
+        import itertools
+        rows = []
+        for k in range(kmax + 1):
+            for idx in itertools.combinations(range(m), k):
+                for sg in itertools.product((-1.0, 1.0), repeat=k):
+                    r = np.zeros(m)
+                    r[list(idx)] = sg
+                    rows.append(r)
+        _PATTERN_CACHE[key] = np.array(rows).reshape(-1, m)
+    return _PATTERN_CACHE[key]
+
+
+def exact(J: np.ndarray, Gp, F, T):
+    """(gamma, limited mask, alpha): the exact allocation with box limits T (MATH.md §6a).
+    Feasible: argmin |G - Gp|^2 with J^T G = F in the box. Otherwise alpha = max_fraction() and,
+    on the facet with normal n (every joint with n . J_j != 0 at sgn(n . J_j) T_j), the closest
+    G to alpha Gp among the remaining joints with the in-plane equations."""
+    Gp = np.asarray(Gp, dtype=float)
+    F = np.asarray(F, dtype=float)
+    T = np.asarray(T, dtype=float)
+    if np.all(np.abs(Gp) <= T):
+        return Gp.copy(), 0, 1.0
+    alpha, n = max_fraction(J, F, T)
+    if n is None:
+        G = enum_qp(J, Gp, F, T)
+        if G is None:
+            raise ArithmeticError("exact allocation: no KKT point although the facets say feasible")
+    else:
+        d = J @ n
+        on = np.abs(d) <= 1e-9 * np.linalg.norm(J, axis=1) * np.linalg.norm(n)
+        G = np.where(on, 0.0, np.sign(d) * T)
+        K = np.flatnonzero(on)
+        if K.size:
+            rhs = alpha * F - J[~on].T @ G[~on]
+            U = np.linalg.svd(J[K].T)[0][:, :min(2, K.size)]          # the facet's plane
+            GK = enum_qp(J[K] @ U, alpha * Gp[K], rhs @ U, T[K], rank=min(2, K.size))
+            if GK is None:
+                raise ArithmeticError("exact allocation: empty face")
+            G[K] = GK
+    at = np.abs(np.abs(G) - T) <= 1e-9 * T
+    return G, int(np.sum(1 << np.flatnonzero(at))), alpha
+
+
+def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None,
+               redistribution: int | None = None) -> Result:
     """Gamma for wrench F (base frame) with scheme, with or without torque limits.
-    T_lim defaults to p.T_lim (min of actuator and Eq. 12 limits). Without limits no projector
-    is formed, so only the limited Eq. 28 case can raise SingularError."""
+    T_lim defaults to p.T_lim (min of actuator and Eq. 12 limits, static Q); pass the per-wheel
+    limits of ground.limits(p, q) for loads q. redistribution: EXACT or PAPER (default: the
+    parameter set's). Without limits no projector is formed, so only the limited Eq. 28 case of
+    PAPER can raise SingularError (EXACT uses no projector: Eq. 28's Gp is MIFDC's)."""
     Gp = particular(p, phi, F, scheme)
     JI = _J_I(p, phi)
     if not limits:
         return Result(Gp, 0, 1.0, False, JI.T @ Gp, 0)
-    N = projector(p, phi, scheme)
     T = p.T_lim if T_lim is None else np.asarray(T_lim, dtype=float)
+    red = int(p.redistribution) if redistribution is None else int(redistribution)
+    if red == EXACT:
+        G, lim, alpha = exact(JI, Gp, F, T)
+        return Result(G, lim, alpha, alpha < 1.0, JI.T @ G, 0)
+    N = projector(p, phi, scheme)
     info: dict = {}
-    G, lim, k, scaled, passes = redistribute(Gp, N, T, p.reg_fraction, info)
-    return Result(G, lim, k, scaled, JI.T @ G, passes, info)
+    G, lim, failed, passes = redistribute(Gp, N, T, p.reg_fraction, info)
+    return Result(G, lim, 1.0, False, JI.T @ G, passes, info, failed)

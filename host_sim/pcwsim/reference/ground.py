@@ -18,6 +18,32 @@ from .kinematics import J_I, geometry
 from .params import Params, patch_radius  # noqa: F401  (re-exported)
 
 
+def wheel_loads(p: Params, phi, acc=None) -> np.ndarray:
+    """Q_i (4,), N, MATH.md §4a: rigid chassis on four equally compliant contacts, so the loads are
+    affine in the contact position, Q_i = c0 + c . p_C,i (the minimum-norm loads), with
+    sum Q_i = m g and sum Q_i p_C,i = -m z_c acc (moments about the ground; centre of mass at the
+    robot centre, acc its horizontal acceleration in B). acc None or load_transfer off: static.
+    Loads below 0.25 % of m g are held there (a wheel about to lift)."""
+    pC = geometry(p, phi)[4]
+    a = np.zeros(2) if acc is None or not p.load_transfer else np.asarray(acc, dtype=float)
+    W = p.total_mass * p.g
+    A = np.vstack([np.ones(4), pC[:, 0], pC[:, 1]])           # (3, 4)
+    rhs = np.array([W, -p.mass_height * a[0], -p.mass_height * a[1]])
+    q = A.T @ np.linalg.solve(A @ A.T, rhs)
+    return np.maximum(q, 0.0025 * W)
+
+
+def limits(p: Params, q=None) -> dict:
+    """The allocation's limit set for wheel loads q (None: the static Q for every wheel):
+    per-joint box T_j = min(actuator, mu Q_i r | b), which one governs (1 actuator, 2 non-slip),
+    and the friction-circle force mu Q_i per wheel."""
+    qq = np.full(4, p.Q) if q is None else np.asarray(q, dtype=float)
+    ns = np.stack([p.mu * qq * p.r, p.mu * qq * p.b], axis=1).reshape(8)
+    act = p.actuator_limits
+    return {"t_lim": np.minimum(act, ns), "reason": np.where(act <= ns, 1, 2),
+            "circle": bool(p.friction_circle), "circle_force": p.mu * qq}
+
+
 def coeffs(p: Params) -> dict:
     """Magnitudes of the resistances: Q, p, F_R = f_o Q, M_R = f_o Q r, M_T = mu_o Q p."""
     return dict(Q=p.Q, p=p.p_patch, F_R=p.F_R, M_R=p.M_R, M_T=p.M_T)

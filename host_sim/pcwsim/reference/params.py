@@ -73,6 +73,13 @@ class Params:
     plan_t_max: float = 120.0   # s
     # Eq. 28: J_F M_a J_I singular when |det| <= eq28_tol * product of its row norms.
     eq28_tol: float = 1.0e-4
+    # Allocation at the limits: 0 = exact (MATH.md §6a), 1 = the paper's heuristic (no fallback).
+    redistribution: float = 0.0
+    friction_circle: float = 0.0        # 1: the inscribed 24-gon of mu Q_i joins the limits
+    # Load transfer (MATH.md §4a): centre-of-mass heights above the ground (assumptions).
+    com_height: float = 0.15            # robot without payload, m
+    payload_com_height: float = 0.40    # the payload's own centre of mass, m
+    load_transfer: float = 1.0          # 1: wheel loads from the commanded acceleration
 
     # ---- derived -------------------------------------------------------------------------
     @property
@@ -90,6 +97,11 @@ class Params:
     @property
     def total_mass(self) -> float:
         return self.robot_mass + self.payload_mass
+
+    @property
+    def mass_height(self) -> float:
+        """sum m_k z_k of robot and payload, kg m (the tipping moment per m/s^2)."""
+        return self.robot_mass * self.com_height + self.payload_mass * self.payload_com_height
 
     @property
     def Q(self) -> float:

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import distribution as dist
 from .control import inverse_dynamics, world_to_base_accel, world_to_base_vel
-from .nonslip import eq12_ok, friction_use
+from .ground import limits as ground_limits, wheel_loads
 from .params import Params
 
 CHECKS = 128           # PCW_TRAJ_CHECKS: checked at CHECKS + 1 instants
@@ -83,7 +83,6 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
     n = n_steps(p, traj)
     every = n // CHECKS
     h = traj.T / n
-    tl = margin * p.T_lim
     worst = 0.0
 
     # The base-frame twist at every step and half step, vectorised: th = x0 + d s(tau).
@@ -109,11 +108,16 @@ def check(p: Params, traj: Trajectory, phi0, scheme: dist.Scheme = dist.Scheme.M
             xdd = world_to_base_accel(pose[2], xd, acc)
             F = inverse_dynamics(p, phi, xd, xdd, compensation)
             Gp = dist.particular(p, phi, F, scheme)        # no limits: never singular
+            # wheel loads with load transfer from the planned acceleration (B, physical)
+            q = wheel_loads(p, phi, xdd[:2] - np.array([xd[2] * xd[1], -xd[2] * xd[0]]))
+            tl = margin * ground_limits(p, q)["t_lim"]
+            use = np.hypot(Gp[0::2] / p.r, Gp[1::2] / p.b) / (p.mu * q)
             used = max(float(np.max(np.abs(Gp) / tl)),
-                       float(np.max(friction_use(p, Gp))) / margin,
+                       float(np.max(use)) / margin,
                        math.hypot(acc[0], acc[1]) / (margin * p.mu * p.g))
             worst = max(worst, used)
-            if not np.all(eq12_ok(p, Gp, margin)):
+            ns = np.stack([p.mu * q * p.r, p.mu * q * p.b], axis=1).reshape(8)
+            if not np.all(np.abs(Gp) <= margin * ns):
                 worst = max(worst, 1.0 + 1e-12)
         if k < n:
             k1 = phidot(2 * k, phi)

@@ -1,16 +1,25 @@
-/* test_dist.c - wrench identity of every scheme, null spaces (and the Eq. 28 leak), the
- * torque-limit redistribution, the Eq. 28 singularity guard. */
+/* test_dist.c - wrench identity of every scheme, null spaces (and the Eq. 28 leak), the exact
+ * allocation at the limits (never beyond a limit, direction-preserving, warm = cold), the paper's
+ * heuristic and what it does when it fails, the Eq. 28 singularity guard. The exact allocation
+ * against independent solvers (HiGHS LP, exhaustive enumeration): tests/python/test_alloc_exact.py. */
 #include "core_test_util.h"
 
 static const pcw_dist_scheme_t k_schemes[3] = {PCW_DIST_SCHEME_MTN, PCW_DIST_SCHEME_MIFDC, PCW_DIST_SCHEME_MIFDC_EQ28};
 
-static void setup_config(const pcw_params_t *p, pcw_dist_scheme_t s, bool limits, pcw_dist_config_t *cfg)
+static void setup_config_r(const pcw_params_t *p, pcw_dist_scheme_t s, bool limits, pcw_dist_redist_t red,
+                           pcw_dist_config_t *cfg)
 {
     cfg->scheme = s;
     cfg->limits = limits;
-    pcw_params_torque_limits(p, cfg->t_lim);
+    cfg->redistribution = red;
+    pcw_nonslip_limits(p, NULL, &cfg->lim);
     cfg->reg_fraction = p->reg_fraction;
     cfg->eq28_tol = p->eq28_tol;
+}
+
+static void setup_config(const pcw_params_t *p, pcw_dist_scheme_t s, bool limits, pcw_dist_config_t *cfg)
+{
+    setup_config_r(p, s, limits, PCW_DIST_REDIST_EXACT, cfg);
 }
 
 static void test_dist_wrench_identity_without_limits(void **state)
@@ -30,7 +39,7 @@ static void test_dist_wrench_identity_without_limits(void **state)
             pcw_dist_config_t cfg;
             setup_config(&p, k_schemes[s], false, &cfg);
             pcw_dist_out_t o;
-            assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, &o), PCW_OK);
+            assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &o), PCW_OK);
             for (int j = 0; j < 3; j++)
                 assert_near(o.achieved.v[j], f.v[j], 1e-4, max_abs3(&f), "J_I^T gamma = F");
             assert_true(o.delivered == 1.0f && o.limited == 0 && o.flags == 0);
@@ -107,15 +116,18 @@ static void test_dist_null_spaces_and_eq28_leak(void **state)
     assert_true(m > N * 9 / 10);
 }
 
-/* Over many random wrenches up to far beyond what the wheels can deliver: no joint ever exceeds
- * T_lim, anything infeasible is scaled and flagged, and the consistent schemes deliver the exact
- * wrench whenever they do not scale. */
-static void test_dist_limits_never_exceeded(void **state)
+/* Exact allocation, many random wrenches up to far beyond what the wheels can deliver: no joint
+ * ever exceeds T_lim; feasible: the exact wrench; infeasible: a fraction 0 < alpha < 1 of the wrench
+ * in its own direction (flags SCALED | INFEASIBLE); the iteration cap is never reached. Eq. 28's
+ * Gp is MIFDC's, so with the exact allocation it gives MIFDC's torques. */
+static void test_dist_exact_limits_never_exceeded(void **state)
 {
     (void)state;
     pcw_params_t p = default_params();
     rng_t r = rng_seed(42);
-    int counts[3][3] = {{0}}; /* scheme x {within, redistributed, scaled} */
+    int counts[3][3] = {{0}}; /* scheme x {within, at a limit, scaled} */
+    int max_passes = 0, loose = 0;
+    double worst_dev = 0.0;
     for (int n = 0; n < 4000; n++) {
         float phi[4];
         rng_phi(&r, phi);
@@ -125,45 +137,195 @@ static void test_dist_limits_never_exceeded(void **state)
         pcw_dyn_actuated_mass(&p, phi, &ma);
         const double mag = (n % 4 == 0) ? 3000.0 : (n % 4 == 1 ? 600.0 : 250.0);
         pcw_vec3_t f = rng_vec3(&r, mag, mag, mag / 10);
+        pcw_dist_out_t mif;
         for (int s = 0; s < 3; s++) {
             pcw_dist_config_t cfg;
             setup_config(&p, k_schemes[s], true, &cfg);
             pcw_dist_out_t o;
-            const pcw_status_t st = pcw_dist_solve(&k, &ma, &cfg, &f, &o);
-            if (st == PCW_ERR_SINGULAR) {
-                assert_int_equal(k_schemes[s], PCW_DIST_SCHEME_MIFDC_EQ28);
-                assert_true(o.flags & PCW_DIST_FLAG_EQ28_SINGULAR);
-                continue;
-            }
-            assert_int_equal(st, PCW_OK);
+            assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &o), PCW_OK);
             for (int j = 0; j < 8; j++)
-                assert_true(fabsf(o.gamma[j]) <= cfg.t_lim[j]);
+                assert_true(fabsf(o.gamma[j]) <= cfg.lim.t_lim[j]);
+            assert_false(o.flags & PCW_DIST_FLAG_ITER_CAP);
+            max_passes = o.passes > max_passes ? o.passes : max_passes;
             if (o.flags & PCW_DIST_FLAG_SCALED) {
                 assert_true(o.flags & PCW_DIST_FLAG_INFEASIBLE);
                 assert_true(o.delivered > 0.0f && o.delivered < 1.0f);
-                assert_int_equal(o.limited, 0xFF);
+                assert_true(o.limited != 0);
                 counts[s][2]++;
             } else {
                 assert_true(o.delivered == 1.0f);
-                if (o.limited) {
-                    counts[s][1]++;
-                    for (int j = 0; j < 8; j++)
-                        if (o.limited & (1u << j))
-                            assert_near(fabsf(o.gamma[j]), p.reg_fraction * cfg.t_lim[j], 1e-3, 1, "regulated joint at p T_lim");
-                } else {
-                    counts[s][0]++;
-                }
-                if (k_schemes[s] != PCW_DIST_SCHEME_MIFDC_EQ28)
-                    for (int j = 0; j < 3; j++)
-                        assert_near(o.achieved.v[j], f.v[j], 2e-4, max_abs3(&f), "unscaled: exact wrench");
+                counts[s][o.limited ? 1 : 0]++;
             }
+            /* direction-preserving: J_I^T gamma = delivered F* (float32: 1e-3 of |F*| but on
+             * near-degenerate faces of the limit zonotope, counted and bounded below) */
+            double dev = 0.0;
+            for (int j = 0; j < 3; j++)
+                dev = fmax(dev, fabs((double)o.achieved.v[j] - (double)o.delivered * f.v[j]) / max_abs3(&f));
+            assert_true(dev < 3e-2);
+            if (dev > 1e-3)
+                loose++;
+            worst_dev = fmax(worst_dev, dev);
+            if (k_schemes[s] == PCW_DIST_SCHEME_MIFDC)
+                mif = o;
+            if (k_schemes[s] == PCW_DIST_SCHEME_MIFDC_EQ28)
+                assert_memory_equal(o.gamma, mif.gamma, sizeof(o.gamma));
         }
     }
     for (int s = 0; s < 3; s++) {
-        print_message("%-10s within %4d  redistributed %4d  scaled %4d\n", pcw_dist_scheme_name(k_schemes[s]),
+        print_message("%-10s within %4d  at a limit %4d  scaled %4d\n", pcw_dist_scheme_name(k_schemes[s]),
                       counts[s][0], counts[s][1], counts[s][2]);
         assert_true(counts[s][1] > 0 && counts[s][2] > 0 && counts[s][0] > 0); /* every branch hit */
     }
+    print_message("exact allocation: at most %d active-set changes (cap %d); |J_I^T G - alpha F*| / |F*| "
+                  "above 1e-3 in %d of 12000 solves (worst %.1e)\n",
+                  max_passes, PCW_DIST_EXACT_MAX_ITER, loose, worst_dev);
+    assert_true(loose <= 24); /* 0.2 %: measured 13 (the EQ28 rows repeat MIFDC's) */
+}
+
+/* Along slowly changing wrenches the warm start gives what a cold solve gives (to rounding) and
+ * is accepted most of the time; with the friction polygon too. */
+static void test_dist_exact_warm_equals_cold(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    rng_t r = rng_seed(44);
+    int warm_hits = 0, total = 0, differ = 0;
+    for (int circle = 0; circle < 2; circle++) {
+        for (int run = 0; run < 40; run++) {
+            float phi[4];
+            rng_phi(&r, phi);
+            pcw_kin_t k;
+            pcw_kin_update(&k, &p, phi);
+            pcw_dist_limits_t lim;
+            pcw_nonslip_limits(&p, NULL, &lim);
+            lim.circle = circle != 0;
+            pcw_dist_warm_t warm;
+            memset(&warm, 0, sizeof(warm));
+            const pcw_vec3_t f0 = rng_vec3(&r, 700, 700, 70), f1 = rng_vec3(&r, 700, 700, 70);
+            for (int t = 0; t <= 100; t++) {
+                const float a = (float)t / 100.0f;
+                pcw_vec3_t f;
+                for (int j = 0; j < 3; j++)
+                    f.v[j] = (1.0f - a) * f0.v[j] + a * f1.v[j];
+                pcw_vec8_t gp;
+                pcw_dist_particular(&k, PCW_DIST_SCHEME_MTN, &f, &gp);
+                pcw_dist_out_t ow, oc;
+                assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, &warm, &ow), PCW_OK);
+                assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &oc), PCW_OK);
+                /* equal to rounding, except on near-degenerate faces where float32 may pick
+                 * another of the nearly equivalent solutions (counted, bounded, alpha close) */
+                float d = 0.0f;
+                for (int j = 0; j < 8; j++)
+                    d = fmaxf(d, fabsf(ow.gamma[j] - oc.gamma[j]));
+                if (d > 1e-3f) {
+                    differ++;
+                    assert_near(ow.delivered, oc.delivered, 2e-3, 1.0, "warm ~ cold (alpha)");
+                } else {
+                    assert_near(ow.delivered, oc.delivered, 1e-5, 1.0, "warm = cold (alpha)");
+                }
+                assert_false(oc.flags & PCW_DIST_FLAG_ITER_CAP);
+                if (ow.limited) {
+                    total++;
+                    warm_hits += (ow.flags & PCW_DIST_FLAG_WARM) ? 1 : 0;
+                }
+            }
+        }
+    }
+    print_message("warm start accepted in %d of %d limited solves; %d differ from cold by > 1e-3 N m\n", warm_hits,
+                  total, differ);
+    assert_true(warm_hits > total / 2);
+    assert_true(differ <= total / 100);
+}
+
+/* Limit reasons: an actuator limit below the non-slip one is reported as ACTUATOR, the non-slip
+ * one as NONSLIP, a friction-polygon row as CIRCLE on both joints of its wheel. */
+static void test_dist_exact_limit_reasons(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    p.tau_roll_max = 2.0f; /* roll: actuator-limited; steer stays at mu Q b */
+    const float phi[4] = {0.3f, -0.2f, 0.5f, 0.1f};
+    pcw_kin_t k;
+    pcw_kin_update(&k, &p, phi);
+    pcw_dist_limits_t lim;
+    pcw_nonslip_limits(&p, NULL, &lim);
+    for (int j = 0; j < 8; j++)
+        assert_int_equal(lim.reason[j], (j % 2 == 0) ? PCW_DIST_REASON_ACTUATOR : PCW_DIST_REASON_NONSLIP);
+    const pcw_vec3_t f = {{400.0f, 0.0f, 0.0f}};
+    pcw_vec8_t gp;
+    pcw_dist_particular(&k, PCW_DIST_SCHEME_MIFDC, &f, &gp);
+    pcw_dist_out_t o;
+    assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &o), PCW_OK);
+    assert_true(o.limited != 0);
+    for (int j = 0; j < 8; j++) {
+        const unsigned rs = (o.limit_reason >> (2 * j)) & 3u;
+        if (o.limited & (1u << j))
+            assert_int_equal(rs, lim.reason[j]);
+        else
+            assert_int_equal(rs, PCW_DIST_REASON_NONE);
+    }
+    /* the friction polygon: default actuator limits, a large wrench, circle on */
+    pcw_params_default(&p);
+    pcw_nonslip_limits(&p, NULL, &lim);
+    lim.circle = true;
+    const pcw_vec3_t g = {{600.0f, 300.0f, 20.0f}};
+    pcw_dist_particular(&k, PCW_DIST_SCHEME_MIFDC, &g, &gp);
+    assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &g, &lim, NULL, &o), PCW_OK);
+    bool circle_seen = false;
+    for (size_t i = 0; i < 4; i++) {
+        const float fl = o.gamma[2 * i] / p.r, ft = o.gamma[2 * i + 1] / p.b;
+        assert_true(sqrtf(fl * fl + ft * ft) <= lim.circle_force[i] * (1.0f + 1e-5f)); /* inside the circle */
+        const unsigned r0 = (o.limit_reason >> (4 * i)) & 3u, r1 = (o.limit_reason >> (4 * i + 2)) & 3u;
+        if (r0 == PCW_DIST_REASON_CIRCLE) {
+            circle_seen = true;
+            assert_int_equal(r1, PCW_DIST_REASON_CIRCLE);
+        }
+    }
+    assert_true(circle_seen);
+}
+
+/* The paper's heuristic: within the limits with every regulated joint at p T_lim when it
+ * succeeds; when it fails, its last iterate, flagged INFEASIBLE | EXCEEDED, delivered 1. */
+static void test_dist_paper_heuristic(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    rng_t r = rng_seed(45);
+    int ok = 0, failed = 0, exceeded = 0;
+    for (int n = 0; n < 2000; n++) {
+        float phi[4];
+        rng_phi(&r, phi);
+        pcw_kin_t k;
+        pcw_kin_update(&k, &p, phi);
+        pcw_vec3_t f = rng_vec3(&r, 600, 600, 60);
+        pcw_dist_config_t cfg;
+        setup_config_r(&p, PCW_DIST_SCHEME_MIFDC, true, PCW_DIST_REDIST_PAPER, &cfg);
+        pcw_dist_out_t o;
+        assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_OK);
+        assert_true(o.delivered == 1.0f);
+        if (o.flags & PCW_DIST_FLAG_EXCEEDED) {
+            assert_true(o.flags & PCW_DIST_FLAG_INFEASIBLE);
+            failed++;
+            for (int j = 0; j < 8; j++)
+                if (fabsf(o.gamma[j]) > cfg.lim.t_lim[j]) {
+                    exceeded++;
+                    break;
+                }
+            continue;
+        }
+        assert_int_equal(o.flags, 0);
+        for (int j = 0; j < 8; j++) {
+            assert_true(fabsf(o.gamma[j]) <= cfg.lim.t_lim[j]);
+            if (o.limited & (1u << j))
+                assert_near(fabsf(o.gamma[j]), p.reg_fraction * cfg.lim.t_lim[j], 1e-3, 1, "regulated joint at p T_lim");
+        }
+        for (int j = 0; j < 3; j++)
+            assert_near(o.achieved.v[j], f.v[j], 2e-4, max_abs3(&f), "consistent projector: exact wrench");
+        ok += o.limited ? 1 : 0;
+    }
+    print_message("paper heuristic: %d regulated within limits, %d failed (%d of them beyond T_lim)\n", ok, failed,
+                  exceeded);
+    assert_true(ok > 0 && failed > 0 && exceeded > 0);
 }
 
 static void test_dist_huge_wrench_scaled_and_small_untouched(void **state)
@@ -177,11 +339,13 @@ static void test_dist_huge_wrench_scaled_and_small_untouched(void **state)
     setup_config(&p, PCW_DIST_SCHEME_MIFDC, true, &cfg);
     pcw_vec3_t f = {{5000.0f, -3000.0f, 400.0f}};
     pcw_dist_out_t o;
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_OK);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_OK);
     assert_true(o.flags & PCW_DIST_FLAG_SCALED);
     assert_true(o.delivered < 0.5f);
+    for (int j = 0; j < 3; j++)
+        assert_near(o.achieved.v[j], o.delivered * f.v[j], 2e-4, max_abs3(&f), "direction kept");
     pcw_vec3_t small = {{20.0f, -10.0f, 1.0f}};
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &small, &o), PCW_OK);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &small, NULL, &o), PCW_OK);
     assert_int_equal(o.limited, 0);
     assert_int_equal(o.passes, 0);
     pcw_vec8_t gp;
@@ -233,12 +397,13 @@ static void test_dist_eq28_singular_guard(void **state)
     pcw_mat8_t nn;
     assert_int_equal(pcw_dist_projector(&k, PCW_DIST_SCHEME_MIFDC_EQ28, &ma, p.eq28_tol, &nn), PCW_ERR_SINGULAR);
     pcw_dist_config_t cfg;
-    setup_config(&p, PCW_DIST_SCHEME_MIFDC_EQ28, true, &cfg);
+    setup_config_r(&p, PCW_DIST_SCHEME_MIFDC_EQ28, true, PCW_DIST_REDIST_PAPER, &cfg);
     pcw_vec3_t f = {{100, 50, 5}};
     pcw_dist_out_t o;
-    assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, &o), PCW_ERR_SINGULAR);
+    assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &o), PCW_ERR_SINGULAR);
     assert_int_equal(o.flags, PCW_DIST_FLAG_EQ28_SINGULAR);
     /* the controller falls back to the consistent projector for that step */
+    p.redistribution = 1.0f;
     pcw_ctrl_state_t s;
     pcw_ctrl_init(&s);
     pcw_ctrl_joints_t js;
@@ -267,21 +432,30 @@ static void test_dist_rejects_invalid(void **state)
     pcw_kin_t k;
     pcw_kin_update(&k, &p, phi);
     pcw_dist_config_t cfg;
-    setup_config(&p, PCW_DIST_SCHEME_MTN, true, &cfg);
+    setup_config_r(&p, PCW_DIST_SCHEME_MTN, true, PCW_DIST_REDIST_PAPER, &cfg);
     pcw_dist_out_t o;
     pcw_vec3_t f = {{NAN, 0, 0}};
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_ERR_NONFINITE);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_NONFINITE);
     f.v[0] = 1e4f;
     cfg.reg_fraction = 1.0f;
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_ERR_RANGE);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_RANGE);
     cfg.reg_fraction = 0.9f;
-    cfg.t_lim[3] = 0.0f;
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_ERR_RANGE);
-    cfg.t_lim[3] = 1.0f;
+    cfg.lim.t_lim[3] = 0.0f;
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_RANGE);
+    cfg.redistribution = PCW_DIST_REDIST_EXACT;
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_RANGE);
+    cfg.lim.t_lim[3] = 1.0f;
+    cfg.lim.circle = true;
+    cfg.lim.circle_force[2] = -1.0f;
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_RANGE);
+    cfg.lim.circle = false;
+    cfg.redistribution = (pcw_dist_redist_t)5;
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_ARG);
+    cfg.redistribution = PCW_DIST_REDIST_PAPER;
     cfg.scheme = (pcw_dist_scheme_t)7;
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_ERR_ARG);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_ARG);
     cfg.scheme = PCW_DIST_SCHEME_MIFDC_EQ28; /* needs M_a with limits */
-    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, &o), PCW_ERR_ARG);
+    assert_int_equal(pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &o), PCW_ERR_ARG);
     assert_null(pcw_dist_scheme_name((pcw_dist_scheme_t)7));
     assert_string_equal(pcw_dist_scheme_name(PCW_DIST_SCHEME_MIFDC_EQ28), "mifdc-eq28");
 }
@@ -291,7 +465,10 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_dist_wrench_identity_without_limits),
         cmocka_unit_test(test_dist_null_spaces_and_eq28_leak),
-        cmocka_unit_test(test_dist_limits_never_exceeded),
+        cmocka_unit_test(test_dist_exact_limits_never_exceeded),
+        cmocka_unit_test(test_dist_exact_warm_equals_cold),
+        cmocka_unit_test(test_dist_exact_limit_reasons),
+        cmocka_unit_test(test_dist_paper_heuristic),
         cmocka_unit_test(test_dist_huge_wrench_scaled_and_small_untouched),
         cmocka_unit_test(test_dist_eq28_singular_guard),
         cmocka_unit_test(test_dist_rejects_invalid),

@@ -11,10 +11,14 @@
  *     including the rotating-frame term: xdd_b = R^T a_w,xy + [w vy, -w vx], wdot = a_w,theta;
  *  5. F* = Lambda*(phi) xdd_b + mu*(phi, xhat) + F_comp (if compensation on), in B;
  *     F_comp = -F_res with measured rho_dot_i and sigma_dot_i = what - phi_dot_i, smooth signs;
- *  6. distribution with the scheme, with or without limits (T_lim = min(actuator, Eq. 12)).
- *     If MIFDC_EQ28 finds J_F M_a J_I singular, that step falls back to the consistent MIFDC
- *     projector and reports PCW_CTRL_FLAG_EQ28_SINGULAR (the step still returns PCW_OK: the
- *     torques are valid and within limits).
+ *  6. wheel loads Q_i from the commanded acceleration of the centre, R^T a_w,xy (load transfer,
+ *     pcw_ground_wheel_loads(); static with load_transfer = 0);
+ *  7. distribution with the scheme, with or without limits: T_j = min(actuator, Eq. 12 with Q_i),
+ *     the friction circle mu Q_i if friction_circle; redistribution exact (default, warm-started
+ *     from the last step's active set) or paper (pcw_dist.h).
+ *     If MIFDC_EQ28 finds J_F M_a J_I singular (paper redistribution only), that step falls back
+ *     to the consistent MIFDC projector and reports PCW_CTRL_FLAG_EQ28_SINGULAR (the step still
+ *     returns PCW_OK).
  * The integral is reset by pcw_ctrl_init, pcw_ctrl_reset_integral, pcw_ctrl_set_pose and
  * pcw_ctrl_reset_odometry (a pose jump would otherwise dump a stale integral into the command).
  * On any non-OK status out->gamma is all zero and the other fields of *out are unspecified;
@@ -37,6 +41,9 @@ extern "C" {
 #define PCW_CTRL_FLAG_INFEASIBLE PCW_DIST_FLAG_INFEASIBLE
 #define PCW_CTRL_FLAG_EQ28_SINGULAR PCW_DIST_FLAG_EQ28_SINGULAR
 #define PCW_CTRL_FLAG_SLIP 0x08u /* at least one wheel's slip residual above the threshold */
+#define PCW_CTRL_FLAG_ITER_CAP PCW_DIST_FLAG_ITER_CAP
+#define PCW_CTRL_FLAG_EXCEEDED PCW_DIST_FLAG_EXCEEDED
+#define PCW_CTRL_FLAG_WARM PCW_DIST_FLAG_WARM
 
 /* Longest accepted control period (s). */
 #define PCW_CTRL_DT_MAX 0.1f
@@ -44,7 +51,7 @@ extern "C" {
 typedef struct {
     pcw_dist_scheme_t scheme;
     bool compensation;  /* add F_comp = -F_res (MTN-1 / MIF-1); off: MTN-2 / MIF-2 */
-    bool torque_limits; /* run the redistribution with T_lim */
+    bool torque_limits; /* allocate within the limits (the redistribution of p->redistribution) */
 } pcw_ctrl_mode_t;
 
 typedef struct {
@@ -64,6 +71,7 @@ typedef struct {
     bool last_scaled;    /* previous step's output was scaled (freezes the integral) */
     uint32_t steps;      /* steps since init */
     pcw_kin_t kin;       /* kinematics of the last step (telemetry / diagnostics) */
+    pcw_dist_warm_t warm; /* the exact allocation's last active set */
 } pcw_ctrl_state_t;
 
 typedef struct {
@@ -80,6 +88,9 @@ typedef struct {
     float slip_residual[8];   /* e = B qa_dot - A J_F qa_dot, m/s */
     float slip[4];            /* per-wheel |e_i|, m/s */
     uint8_t slip_mask;        /* bit i = wheel i above slip_threshold */
+    uint16_t limit_reason;    /* 2 bits per joint, PCW_DIST_REASON_* */
+    float wheel_load[4];      /* Q_i used for the limits, N */
+    float t_lim[8];           /* the box limits of this step, N m */
 } pcw_ctrl_out_t;
 
 /* Zero pose, zero integral. */

@@ -10,15 +10,36 @@
  *               Its null space LEAKS operational force (J_I^T N != 0); kept for comparison.
  *               J_F M_a J_I singular (|det| <= eq28_tol * product of row norms) ->
  *               PCW_ERR_SINGULAR and PCW_DIST_FLAG_EQ28_SINGULAR.
- * Without limits Gamma = Gp (Gamma_o = 0). With limits, the redistribution:
+ * Without limits Gamma = Gp (Gamma_o = 0). With limits, one of two redistributions:
+ *
+ * EXACT (the default; pcw_dist_exact.c, MATH.md §6a). Per joint T_j = min(actuator, non-slip with
+ * the wheel's load Q_i); optionally per wheel the friction circle, as the inscribed polygon of
+ * PCW_DIST_POLY_SIDES sides (radius error 1 - cos(pi/24) = 0.86 %). With C that limit set:
+ *   if some G in C has J_I^T G = F*: G = argmin |G - Gp|^2 over them (for MTN: the minimum-norm
+ *   solution within the limits), delivered = 1;
+ *   else: alpha = the largest fraction in [0, 1] with alpha F* in J_I^T C, and G = argmin
+ *   |G - alpha Gp|^2 with J_I^T G = alpha F*, G in C (direction-preserving), delivered = alpha,
+ *   flags SCALED | INFEASIBLE.
+ *   The method: a parametric active-set homotopy in the limit scale (see the .c file), at most
+ *   PCW_DIST_EXACT_MAX_ITER active-set changes, no allocation, no recursion, warm-started from
+ *   the last step's active set (pcw_dist_warm_t; accepted only when its KKT conditions, or its
+ *   infeasibility certificate, hold). If the cap were reached the output is still within C and
+ *   in the direction of F* (flag ITER_CAP; never seen in the tests, which count iterations).
+ *   Float32 tolerances: feasibility 1e-5 relative to each bound, multipliers 1e-6; the output is
+ *   clamped to the box, so |G_j| <= T_j holds exactly.
+ * PAPER (the paper's Sec. V-B heuristic, for comparison):
  *   1. G = Gp; done if every |G_j| <= T_lim_j.
  *   2. S |= {j : |G_j| > T_lim_j}; t_j = sgn(G_j) p T_lim_j; G_o = N_S^T (N_S N_S^T)^-1 (t - Gp)_S.
  *   3. G = Gp + N G_o; repeat 2 while new joints violate, at most PCW_DIST_MAX_PASSES passes.
- *      (A regulated joint is at p T_lim < T_lim; if rounding alone leaves one above T_lim with no
- *      new violator, that counts as infeasible, so the output never exceeds T_lim.)
- *   4. Infeasible (|S| > 5, N_S N_S^T singular to PCW_DIST_REDIST_RTOL, passes exhausted):
- *      G *= k = min_j T_lim_j / |G_j|, flags SCALED | INFEASIBLE, limited = all joints,
- *      delivered = k. Otherwise limited = mask of S, delivered = 1.
+ *   4. When it fails (|S| > 5 = rank N, N_S N_S^T singular to PCW_DIST_REDIST_RTOL, passes
+ *      exhausted, or rounding leaves a regulated joint above T_lim): it returns its last iterate
+ *      G as it is, flags INFEASIBLE | EXCEEDED: joints may then exceed T_lim (by any amount: the
+ *      last solve can be ill-conditioned) and nothing is scaled. The application's guard clips
+ *      each torque to its actuator limit before the bus; the non-slip limits are not enforced.
+ *   It uses T_lim only (no friction circle). delivered = 1.
+ * limited: bit j = joint j at a limit (EXACT: an active constraint; a friction-polygon row marks
+ * both joints of its wheel) or regulated (PAPER). limit_reason: 2 bits per joint j at bit 2j,
+ * PCW_DIST_REASON_* (actuator / non-slip Eq. 12 / friction circle), like moteus's limit codes.
  */
 #ifndef PCW_DIST_H
 #define PCW_DIST_H
@@ -42,26 +63,67 @@ typedef enum {
 /* Relative Cholesky pivot tolerance for N_S N_S^T. */
 #define PCW_DIST_REDIST_RTOL 1.0e-4f
 
+typedef enum {
+    PCW_DIST_REDIST_EXACT = 0, /* the exact allocation (default) */
+    PCW_DIST_REDIST_PAPER = 1  /* the paper's heuristic, no fallback */
+} pcw_dist_redist_t;
+
+/* Exact allocation: friction polygon sides, cos(pi / sides), active-set changes per solve. */
+#define PCW_DIST_POLY_SIDES 24
+#define PCW_DIST_POLY_COS 0.99144486f
+#define PCW_DIST_ROWS_MAX (4 + PCW_DIST_POLY_SIDES)
+#define PCW_DIST_EXACT_MAX_ITER 24
+#define PCW_DIST_WARM_MAX 8
+
 /* flags */
-#define PCW_DIST_FLAG_SCALED 0x01u        /* gamma was scaled down to fit the limits */
-#define PCW_DIST_FLAG_INFEASIBLE 0x02u    /* redistribution could not meet the limits */
+#define PCW_DIST_FLAG_SCALED 0x01u        /* delivered < 1: less than the requested wrench */
+#define PCW_DIST_FLAG_INFEASIBLE 0x02u    /* F* is outside what the limits allow */
 #define PCW_DIST_FLAG_EQ28_SINGULAR 0x04u /* J_F M_a J_I singular (Eq. 28 only) */
+/* 0x08 is PCW_CTRL_FLAG_SLIP */
+#define PCW_DIST_FLAG_ITER_CAP 0x10u      /* exact: iteration cap reached (still within limits) */
+#define PCW_DIST_FLAG_EXCEEDED 0x20u      /* paper: the heuristic failed, joints may exceed T_lim */
+#define PCW_DIST_FLAG_WARM 0x40u          /* exact: the warm start's active set was optimal */
+
+/* limit reasons, 2 bits per joint */
+#define PCW_DIST_REASON_NONE 0u
+#define PCW_DIST_REASON_ACTUATOR 1u /* the actuator limit (tau_roll_max / tau_steer_max) */
+#define PCW_DIST_REASON_NONSLIP 2u  /* Eq. 12: mu Q_i r or mu Q_i b */
+#define PCW_DIST_REASON_CIRCLE 3u   /* the wheel's friction circle (both of its joints) */
+
+/* The limit set of the exact allocation (pcw_params_dist_limits() fills it). */
+typedef struct {
+    float t_lim[8];        /* per joint box limit, qa order, > 0 */
+    uint8_t reason[8];     /* why t_lim[j] is what it is: ACTUATOR or NONSLIP */
+    bool circle;           /* add the friction polygon per wheel */
+    float circle_force[4]; /* mu Q_i, N (read when circle) */
+    float r, b;            /* wheel radius and caster offset (read when circle) */
+} pcw_dist_limits_t;
+
+/* The last step's active set (the exact allocation's warm start). Zero-initialise. */
+typedef struct {
+    uint8_t n;
+    uint8_t act[PCW_DIST_WARM_MAX]; /* wheel << 5 | row */
+    uint8_t block;                  /* infeasible: the row that could not enter */
+    bool infeasible;
+} pcw_dist_warm_t;
 
 typedef struct {
     pcw_dist_scheme_t scheme;
-    bool limits;          /* run the redistribution */
-    float t_lim[8];       /* per joint, qa order, > 0 (pcw_params_torque_limits()) */
-    float reg_fraction;   /* p, 0 < p < 1 */
-    float eq28_tol;       /* see above */
+    bool limits;                     /* apply the limits */
+    pcw_dist_redist_t redistribution;
+    pcw_dist_limits_t lim;           /* t_lim as before; circle for EXACT only */
+    float reg_fraction;              /* p, 0 < p < 1 (PAPER) */
+    float eq28_tol;                  /* see above */
 } pcw_dist_config_t;
 
 typedef struct {
     float gamma[8];
-    uint8_t limited;      /* bit j = joint j regulated (all bits when scaled) */
-    uint8_t flags;        /* PCW_DIST_FLAG_* */
-    uint8_t passes;       /* redistribution passes used */
-    float delivered;      /* fraction of the wrench delivered: k when scaled, else 1 */
-    pcw_vec3_t achieved;  /* J_I^T gamma */
+    uint8_t limited;       /* bit j = joint j at a limit / regulated */
+    uint8_t flags;         /* PCW_DIST_FLAG_* */
+    uint8_t passes;        /* PAPER: passes; EXACT: active-set changes of a cold solve */
+    uint16_t limit_reason; /* 2 bits per joint, PCW_DIST_REASON_* */
+    float delivered;       /* fraction of the wrench delivered (EXACT: alpha; PAPER: 1) */
+    pcw_vec3_t achieved;   /* J_I^T gamma */
 } pcw_dist_out_t;
 
 /* "mtn", "mifdc", "mifdc-eq28" (NULL for an unknown value). */
@@ -76,19 +138,30 @@ pcw_status_t pcw_dist_particular(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
 pcw_status_t pcw_dist_projector(const pcw_kin_t *k, pcw_dist_scheme_t scheme,
                                 const pcw_blk8_t *ma, float eq28_tol, pcw_mat8_t *n);
 
-/* The redistribution steps 1-4 on a given Gp and N (fills gamma, limited, flags, passes,
- * delivered; not achieved). */
+/* The paper's heuristic (steps 1-4 above) on a given Gp and N (fills gamma, limited, flags,
+ * passes, delivered; not achieved, limit_reason 0). */
 pcw_status_t pcw_dist_redistribute(const pcw_vec8_t *gp, const pcw_mat8_t *n, const float t_lim[8],
                                    float reg_fraction, pcw_dist_out_t *out);
 
-/* The whole distribution: Gp, and with cfg->limits the redistribution. The projector's factors
- * (N = E - U Vt, U and Vt 8x3 / 3x8) are formed only when Gp violates a limit, except for
- * MIFDC_EQ28, whose factors (and singularity guard) are formed on every limited solve; N itself
- * is never formed here: the redistribution needs only the columns of N N^T of the regulated
- * joints, e_a - Vt^T U_a + U (Vt Vt^T U_a - Vt_a), about 60 multiply-adds each. MIFDC_EQ28 with limits needs ma; on a singular J_F M_a J_I
- * returns PCW_ERR_SINGULAR with out->flags = PCW_DIST_FLAG_EQ28_SINGULAR and gamma zero. */
+/* PCW_OK if the limit set is usable (finite, t_lim > 0, reasons known; r, b, forces > 0 with
+ * circle), else PCW_ERR_NONFINITE / PCW_ERR_RANGE / PCW_ERR_ARG. */
+pcw_status_t pcw_dist_limits_check(const pcw_dist_limits_t *lim);
+
+/* The exact allocation on given J_I, Gp (J_I^T Gp = F), F and limits. warm may be NULL (cold
+ * every time); otherwise it is read and updated. Fills gamma, limited, flags, passes,
+ * limit_reason, delivered; not achieved. */
+pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
+                            const pcw_dist_limits_t *lim, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
+
+/* The whole distribution: Gp, and with cfg->limits the chosen redistribution. PAPER forms the
+ * projector's factors (N = E - U Vt) only when Gp violates a limit, except for MIFDC_EQ28, whose
+ * factors (and singularity guard) are formed on every limited solve; N itself is never formed:
+ * the heuristic needs only the columns of N N^T of the regulated joints. MIFDC_EQ28 with PAPER
+ * limits needs ma; on a singular J_F M_a J_I returns PCW_ERR_SINGULAR with out->flags =
+ * PCW_DIST_FLAG_EQ28_SINGULAR and gamma zero. EXACT needs no projector (for MIFDC_EQ28 its Gp is
+ * MIFDC's, so the result is MIFDC's). warm: as for pcw_dist_exact (EXACT only; may be NULL). */
 pcw_status_t pcw_dist_solve(const pcw_kin_t *k, const pcw_blk8_t *ma, const pcw_dist_config_t *cfg,
-                            const pcw_vec3_t *f, pcw_dist_out_t *out);
+                            const pcw_vec3_t *f, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
 
 #ifdef __cplusplus
 }

@@ -29,6 +29,17 @@ typedef struct {
     float m_t;    /* turning resistance moment, N m */
 } pcw_ground_coeffs_t;
 
+/* Vertical wheel loads Q_i, N (MATH.md §4a, load transfer). Rigid chassis on four contacts with
+ * equal vertical compliance, so the loads are affine in the contact position (the minimum-norm
+ * loads: for the square layout, equal sharing between the diagonals), centre of mass at the
+ * robot centre at the height z_c of pcw_params_mass_height() / pcw_params_total_mass():
+ *   sum_i Q_i = m g,  sum_i Q_i p_C,i = -m z_c acc   (moments about the ground),
+ * p_C,i the contact points of k, acc the horizontal acceleration of the centre of mass in B
+ * (m/s^2). acc NULL or p->load_transfer == 0: acc = 0 (the static loads at these contacts).
+ * A load below 1 % of m g / 4 (a wheel about to lift) is held there. */
+pcw_status_t pcw_ground_wheel_loads(const pcw_params_t *p, const pcw_kin_t *k, const float acc[2],
+                                    float q[4]);
+
 /* Magnitudes of the resistances for the parameter set. */
 pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out);
 

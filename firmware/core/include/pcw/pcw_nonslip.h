@@ -11,12 +11,22 @@
 #ifndef PCW_NONSLIP_H
 #define PCW_NONSLIP_H
 
+#include "pcw/pcw_dist.h"
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_types.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* The allocation's limit set with the wheel loads q[4] (pcw_ground_wheel_loads(); NULL: the static
+ * Q of every wheel): t_lim_j = min(actuator, mu Q_i r) for rho, min(actuator, mu Q_i b) for phi,
+ * with the reason that governs; the friction circle mu Q_i when p->friction_circle. */
+pcw_status_t pcw_nonslip_limits(const pcw_params_t *p, const float q[4], pcw_dist_limits_t *lim);
+
+/* Friction-circle use per wheel with loads q (NULL: static): |(Gamma_rho/r, Gamma_phi/b)| / (mu Q_i). */
+pcw_status_t pcw_nonslip_circle_util(const pcw_params_t *p, const float q[4], const float gamma[8],
+                                     float util[4]);
 
 /* Eq. 12 bounds per joint, qa order: mu Q r (rho) and mu Q b (phi). */
 pcw_status_t pcw_nonslip_eq12_limits(const pcw_params_t *p, float lim[8]);

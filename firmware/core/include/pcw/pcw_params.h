@@ -60,6 +60,14 @@ typedef struct {
     float plan_t_max;  /* longest duration the planner considers, 120 s */
     /* Eq. 28: J_F M_a J_I is treated as singular when |det| <= tol * product of its row norms */
     float eq28_tol; /* 1e-4 */
+    /* torque allocation at the limits (pcw_dist.h): 0 = exact (default), 1 = the paper's heuristic */
+    float redistribution;
+    /* 1 = the per-wheel friction circle (inscribed 24-gon) joins the exact allocation's limits */
+    float friction_circle; /* default 0 */
+    /* load transfer (MATH.md §4a): centre-of-mass heights above the ground, m */
+    float com_height;         /* the robot without payload, 0.15 (an assumption: not in the paper) */
+    float payload_com_height; /* the payload's own centre of mass, 0.40 (an assumption) */
+    float load_transfer;      /* 1 = wheel loads from the commanded acceleration (default), 0 = static */
 } pcw_params_t;
 
 /* Table I defaults plus MATH.md's modelling choices (see the field comments). */
@@ -73,8 +81,12 @@ pcw_status_t pcw_params_validate(const pcw_params_t *p, const char **reason);
 /* Derived quantities (valid parameters assumed). */
 float pcw_params_wheel_load(const pcw_params_t *p); /* Q, N */
 float pcw_params_patch_radius(const pcw_params_t *p); /* p of MATH.md §4, m */
-/* T_lim per joint in qa order: min(tau_roll_max, mu Q r) and min(tau_steer_max, mu Q b). */
+/* T_lim per joint in qa order: min(tau_roll_max, mu Q r) and min(tau_steer_max, mu Q b), with the
+ * static load Q. */
 void pcw_params_torque_limits(const pcw_params_t *p, float t_lim[8]);
+/* Robot mass (with payload) and its first moment of height, m z_c = sum m_k z_k, kg m. */
+float pcw_params_total_mass(const pcw_params_t *p);
+float pcw_params_mass_height(const pcw_params_t *p);
 
 /* Descriptor table. */
 typedef struct {
