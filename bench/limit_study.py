@@ -141,6 +141,10 @@ def cmd_offline(args) -> int:
     kw = {}
     if args.redistribution:
         kw["redistribution"] = args.redistribution
+    if native.FFI_VERSION >= 2:
+        # the branch's core uses per-wheel loads at the contacts; the study compares with the LP on
+        # the box of the static Q, which is exactly what main's core uses: pass it explicitly
+        kw["t_lim"] = T
     cases = []
     while len(cases) < args.n:
         phi = rng.uniform(-np.pi, np.pi, 4)

@@ -210,25 +210,64 @@ def near_branch(res: dist.Result) -> bool:
     return info.get("cond", 1.0) > COND_MAX
 
 
-def compare_alloc(par, phi, F, scheme, limits):
-    if scheme == dist.Scheme.MIFDC_EQ28 and limits:
+def exact_near_branch(par, phi, F, T, r: dist.Result, g32=None) -> bool:
+    """True when float32 may legitimately differ from float64 in the exact allocation: a joint
+    (of either result) within 1e-3 of the at-limit threshold, alpha within 1e-3 of 1 (the
+    feasible set is a sliver there), or (alpha < 1) a face of the limit zonotope with a generator
+    within 1e-3 rad of its plane (there the optimum itself moves by N m for 1e-4 of alpha;
+    MATH.md §6a)."""
+    for g in (r.gamma, g32):
+        if g is None:
+            continue
+        u = np.abs(g) / T
+        if np.any((u > 1 - 1e-3) & (u < 1 - 1e-6)):
+            return True
+    JI = kin.J_I(par, phi)
+    alpha, n = dist.max_fraction(JI, F, T)
+    if abs(alpha - 1.0) < 1e-3:
+        return True
+    if n is not None:
+        c = np.abs(JI @ n) / (np.linalg.norm(JI, axis=1) * np.linalg.norm(n))
+        if np.any((c > 1e-9) & (c < 1e-3)):
+            return True
+    return False
+
+
+def compare_alloc(par, phi, F, scheme, limits, redistribution=dist.EXACT):
+    """The C core's allocation against the reference's, with the same per-wheel limits (static
+    loads at phi's contact points)."""
+    paper = redistribution == dist.PAPER
+    red = "paper" if paper else "exact"
+    T = ground.limits(par, ground.wheel_loads(par, phi))["t_lim"]
+    if scheme == dist.Scheme.MIFDC_EQ28 and limits and paper:
         ratio = eq28_ratio(par, phi)
         if par.eq28_tol / DET_BAND < ratio < par.eq28_tol * DET_BAND:
             return "near"
         if ratio <= par.eq28_tol:
-            a = native.alloc(phi, F, int(scheme), limits, params=par)
+            a = native.alloc(phi, F, int(scheme), limits, params=par, redistribution=red)
             assert a.status == "PCW_ERR_SINGULAR" and a.flags & native.FLAG_EQ28_SINGULAR
             with pytest.raises(dist.SingularError):
-                dist.distribute(par, phi, F, scheme, limits)
+                dist.distribute(par, phi, F, scheme, limits, T_lim=T, redistribution=redistribution)
             return "singular"
-    r = dist.distribute(par, phi, F, scheme, limits)
-    a = native.alloc(phi, F, int(scheme), limits, params=par)
-    if limits and near_branch(r):
-        assert np.all(np.abs(a.gamma) <= par.T_lim * (1 + 1e-5))
+    r = dist.distribute(par, phi, F, scheme, limits, T_lim=T, redistribution=redistribution)
+    a = native.alloc(phi, F, int(scheme), limits, params=par, redistribution=red)
+    if limits and (near_branch(r) if paper else exact_near_branch(par, phi, F, T, r, a.gamma)):
+        if not paper:
+            assert np.all(np.abs(a.gamma) <= T * (1 + 1e-6))
         return "near"
     assert a.status == "PCW_OK"
-    assert a.limited_mask == r.limited, (a.limited_mask, r.limited)
     assert a.flags == r.flags, (a.flags, r.flags)
+    if not (limits and not paper and r.delivered < 1.0):
+        # (alpha < 1: a joint can sit a hair inside its bound in float32, see exact_near_branch)
+        assert a.limited_mask == r.limited, (a.limited_mask, r.limited)
+    if limits and not paper:
+        # exact: float32 tolerances stated in pcw_dist.h (measured: feasible 1e-5 of max |G|,
+        # alpha 1e-6 relative, infeasible G 1e-5 median)
+        tol = 2e-4 if r.delivered == 1.0 else 2e-3
+        close(a.gamma, r.gamma, tol, what=f"gamma {scheme.name} exact")
+        assert a.delivered == pytest.approx(r.delivered, rel=1e-4)
+        close(a.achieved, r.achieved, tol, 1.0, what="achieved wrench")
+        return "ok"
     tol = TOL_DIST if not limits else TOL_PER_COND * max(1.0, r.info.get("cond", 1.0))
     close(a.gamma, r.gamma, tol, what=f"gamma {scheme.name} limits={limits}")
     close(a.achieved, r.achieved, tol, 1.0, what="achieved wrench")
@@ -241,6 +280,7 @@ def compare_alloc(par, phi, F, scheme, limits):
 def test_distribution(phi, F, scheme):
     phi, F = f32(phi), f32(F)
     outcomes = [compare_alloc(P, phi, F, scheme, lim) for lim in (False, True)]
+    outcomes.append(compare_alloc(P, phi, F, scheme, True, dist.PAPER))
     assume("near" not in outcomes)
 
 
@@ -248,7 +288,8 @@ def test_distribution(phi, F, scheme):
 @given(phis, wrenches, st.sampled_from(SCHEMES), payloads)
 def test_distribution_with_payload(phi, F, scheme, par):
     phi, F = f32(phi), f32(F)
-    assume("near" not in [compare_alloc(par, phi, F, scheme, lim) for lim in (False, True)])
+    assume("near" not in [compare_alloc(par, phi, F, scheme, lim) for lim in (False, True)]
+           + [compare_alloc(par, phi, F, scheme, True, dist.PAPER)])
 
 
 @MANY
@@ -265,16 +306,14 @@ def test_particular_projector_and_redistribution_alone(phi, F, scheme):
     # The algorithm on identical float32 inputs (the C projector, the C Gp).
     gp32 = f32(native.particular(phi, F, int(scheme)))
     info: dict = {}
-    g, lim, k, scaled, passes = dist.redistribute(gp32, Nc, f32(P.T_lim), float(np.float32(P.reg_fraction)), info)
+    g, lim, failed, passes = dist.redistribute(gp32, Nc, f32(P.T_lim), float(np.float32(P.reg_fraction)), info)
     a = native.redistribute(gp32, Nc, f32(P.T_lim), P.reg_fraction)
-    r = dist.Result(g, lim, k, scaled, np.zeros(3), passes, info)
+    r = dist.Result(g, lim, 1.0, False, np.zeros(3), passes, info, failed)
     assume(not near_branch(r))
-    assert (a.limited_mask, a.scaled, a.passes) == (lim, scaled, passes)
+    assert (a.limited_mask, a.flags, a.passes) == (lim, r.flags, passes)
     tol_cond = TOL_PER_COND * max(1.0, info.get("cond", 1.0))
     close(a.gamma, g, tol_cond, what="redistributed gamma")
-    # delivered = min T_lim / |G_j| of the pre-scale torques: as conditioned as gamma itself
-    # (a case with cond(N_S N_S^T) = 6e3 differed by 2.1e-4 relative, gamma by 1.5e-4).
-    assert a.delivered == pytest.approx(k, rel=tol_cond, abs=1e-4)
+    assert a.delivered == 1.0
 
 
 # ---- controller -----------------------------------------------------------------------------
@@ -312,12 +351,14 @@ def test_controller_steps(phi, xd, pose0, ref, scheme, comp, limits, dt, slip_no
         # F* is large when the (random) reference is far away: relative comparison.
         close(o.f_star, r.f_star, TOL_MU, FLOOR_MU, what="F*", atol=ATOL_FRES)
         assert o.slip_mask == r.slip_mask
-        if limits and near_branch(r_dist := dist.distribute(par, phi, r.f_star, scheme, limits)
-                                  if not (r.flags & dist.FLAG_EQ28_SINGULAR) else
-                                  dist.distribute(par, phi, r.f_star, dist.Scheme.MIFDC, limits)):
-            return
-        assert o.flags == r.flags and o.limited_mask == r.limited
-        tol = TOL_DIST if not limits else TOL_PER_COND * max(1.0, r_dist.info.get("cond", 1.0))
+        if limits:
+            r_dist = dist.distribute(par, phi, r.f_star, scheme, limits, T_lim=r.t_lim)
+            if exact_near_branch(par, phi, r.f_star, r.t_lim, r_dist, o.gamma):
+                return
+            close(o.t_lim, r.t_lim, 1e-5, what="per-wheel limits (load transfer)")
+        assert (o.flags & ~native.FLAG_WARM) == r.flags
+        assert o.limited_mask == r.limited or r.delivered < 1.0
+        tol = TOL_DIST if not limits else (2e-4 if r.delivered == 1.0 else 2e-3)
         # F* carries the float32 error of the law; gamma is compared relative to it.
         close(o.gamma, r.gamma, max(tol, 2 * TOL_MU), FLOOR_MU * 0.1, what="gamma", atol=ATOL_FRES * 0.1)
         close(c.integral, s.integral, 1e-4, 1e-4, what="integral")

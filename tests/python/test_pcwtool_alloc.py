@@ -53,15 +53,46 @@ def test_alloc_without_limits_delivers_the_wrench(capsys, scheme):
 def test_alloc_with_limits_scales_and_flags_an_infeasible_wrench(capsys):
     d = run_json(capsys, "alloc", "--phi", "0.2,1.0,-2.0,0.5", "--force=5000,-3000,400", "--scheme", "mifdc",
                  "--limits")
-    g, t_lim = np.asarray(d["gamma"]), np.asarray(d["T_lim"])
+    g, t_lim, ji = np.asarray(d["gamma"]), np.asarray(d["T_lim"]), np.asarray(d["J_I"])
     assert np.all(np.abs(g) <= t_lim)
-    assert d["delivered"] < 0.5 and all(d["limited"])
-    assert "scaled" in d["flags"]
-    # a moderate wrench is delivered exactly, possibly with some joints regulated
+    assert d["delivered"] < 0.5 and any(d["limited"]) and d["redistribution"] == "exact"
+    assert "scaled" in d["flags"] and "infeasible" in d["flags"]
+    # the exact allocation keeps the wrench's direction: J_I^T gamma = delivered F*
+    np.testing.assert_allclose(ji.T @ g, d["delivered"] * np.array([5000, -3000, 400]), atol=0.05)
+    assert all(r in ("non-slip", "none") for r in d["limit_reason"])
+    assert any(r == "non-slip" for r, lim in zip(d["limit_reason"], d["limited"]) if lim)
+    # a moderate wrench is delivered exactly, possibly with some joints at a limit
     d = run_json(capsys, "alloc", "--phi", "0,0,0,0", "--force", "150,80,4", "--scheme", "mtn", "--limits")
     ji, g = np.asarray(d["J_I"]), np.asarray(d["gamma"])
     assert d["delivered"] == 1.0
     np.testing.assert_allclose(ji.T @ g, [150, 80, 4], atol=0.05)
+
+
+def test_alloc_t_lim_box_and_redistribution_options(capsys):
+    phi, f = "0.3,-0.2,0.5,0.1", "900,300,20"
+    d = run_json(capsys, "alloc", "--phi", phi, "--force", f, "--limits", "--t-lim=3,1")
+    assert d["T_lim"] == [3.0, 1.0] * 4 and d["friction_circle"] is False
+    g, ji = np.asarray(d["gamma"]), np.asarray(d["J_I"])
+    assert np.all(np.abs(g) <= [3.0, 1.0] * 4) and 0 < d["delivered"] < 1
+    assert all(r in ("actuator", "none") for r in d["limit_reason"])
+    np.testing.assert_allclose(ji.T @ g, d["delivered"] * np.array([900, 300, 20]), atol=0.05)
+    # the same box with the paper's heuristic: no scaling; when it fails, it says so
+    p = run_json(capsys, "alloc", "--phi", phi, "--force", f, "--limits", "--t-lim=3,1",
+                 "--redistribution", "paper")
+    assert p["redistribution"] == "paper" and p["delivered"] == 1.0
+    if "limit-exceeded" not in p["flags"]:
+        assert np.all(np.abs(np.asarray(p["gamma"])) <= [3.0, 1.0] * 4)
+    # the friction circle on top of a box that does not bind: every wheel inside mu Q_i
+    c = run_json(capsys, "alloc", "--phi", phi, "--force", "700,300,20", "--limits", "--t-lim=20,10",
+                 "--friction-circle")
+    g = np.asarray(c["gamma"])
+    use = np.hypot(g[0::2] / 0.055, g[1::2] / 0.020) / (0.6 * np.asarray(c["wheel_load"]))
+    assert c["friction_circle"] is True and np.all(use <= 1.0 + 1e-5)
+    assert "friction-circle" in c["limit_reason"]
+    with pytest.raises(SystemExit):
+        main(["alloc", "--phi", phi, "--force", f, "--limits", "--t-lim=3"])
+    with pytest.raises(SystemExit):
+        main(["alloc", "--phi", phi, "--force", f, "--limits", "--redistribution", "scale"])
 
 
 def test_model_check_values_and_consistency(capsys):

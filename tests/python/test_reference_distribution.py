@@ -99,7 +99,10 @@ def test_eq28_near_singular_configuration_is_rejected():
         same = np.sign(np.linalg.det(dist.eq28_matrix(P, mid * phi1))) == np.sign(d0)
         lo, hi = (mid, hi) if same else (lo, mid)
     with pytest.raises(dist.SingularError):
-        dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, True)
+        dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, True,
+                        redistribution=dist.PAPER)
+    # The exact allocation needs no projector (Eq. 28's Gp is MIFDC's): defined there too.
+    dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, True)
     # Without limits Eq. 28 needs no projector: Gp = J_F^T F is always defined.
     r = dist.distribute(P, lo * phi1, np.array([10.0, 0.0, 0.0]), dist.Scheme.MIFDC_EQ28, False)
     np.testing.assert_allclose(kin.J_I(P, lo * phi1).T @ r.gamma, [10.0, 0.0, 0.0], atol=1e-9)
@@ -110,28 +113,40 @@ def test_eq28_near_singular_configuration_is_rejected():
 
 @settings(max_examples=400, deadline=None)
 @given(phis, wrenches, st.sampled_from(SCHEMES))
-def test_limits_are_never_exceeded(phi, F, scheme):
-    assume(nonsingular(phi, scheme))
+def test_exact_limits_are_never_exceeded_and_the_direction_kept(phi, F, scheme):
     r = dist.distribute(P, phi, F, scheme, limits=True)
     T = P.T_lim
     assert np.all(np.abs(r.gamma) <= T * (1 + 1e-12))
     JIt = kin.J_I(P, phi).T
     np.testing.assert_allclose(r.achieved, JIt @ r.gamma, atol=1e-9)
-    Gp, N = dist.particular_and_null(P, phi, F, scheme)
+    Gp = dist.particular(P, phi, F, scheme)
     if np.all(np.abs(Gp) <= T):
         np.testing.assert_array_equal(r.gamma, Gp)
         assert r.limited == 0 and not r.scaled
-    elif r.scaled:
-        assert r.limited == 0xFF and 0 <= r.delivered < 1
-        assert np.isclose(np.max(np.abs(r.gamma) / T), 1.0)   # scaled onto the box
-        if scheme != dist.Scheme.MIFDC_EQ28:
-            np.testing.assert_allclose(r.achieved, r.delivered * F, atol=1e-8 * (1 + np.abs(F).max()))
-    else:
-        assert r.limited != 0 and r.delivered == 1.0
+    np.testing.assert_allclose(r.achieved, r.delivered * F, atol=1e-7 * (1 + np.abs(F).max()))
+    assert 0.0 <= r.delivered <= 1.0 and r.scaled == (r.delivered < 1.0)
+
+
+@settings(max_examples=400, deadline=None)
+@given(phis, wrenches, st.sampled_from(SCHEMES))
+def test_paper_heuristic_within_limits_when_it_succeeds(phi, F, scheme):
+    assume(nonsingular(phi, scheme))
+    r = dist.distribute(P, phi, F, scheme, limits=True, redistribution=dist.PAPER)
+    T = P.T_lim
+    Gp, N = dist.particular_and_null(P, phi, F, scheme)
+    assert r.delivered == 1.0 and not r.scaled
+    if np.all(np.abs(Gp) <= T):
+        np.testing.assert_array_equal(r.gamma, Gp)
+        assert r.limited == 0 and not r.failed
+    elif not r.failed:
+        assert np.all(np.abs(r.gamma) <= T * (1 + 1e-12))
+        assert r.limited != 0
         S = np.array(r.limited_mask)
         np.testing.assert_allclose(np.abs(r.gamma[S]), P.reg_fraction * T[S], rtol=1e-9)
         if scheme != dist.Scheme.MIFDC_EQ28:
             np.testing.assert_allclose(r.achieved, F, atol=1e-8 * (1 + np.abs(F).max()))
+    else:
+        assert r.flags == dist.FLAG_INFEASIBLE | dist.FLAG_EXCEEDED
 
 
 def test_infeasible_request_is_scaled_and_flagged():
@@ -139,8 +154,9 @@ def test_infeasible_request_is_scaled_and_flagged():
     F = np.array([3000.0, -1000.0, 50.0])           # far beyond 4 * mu Q
     for s in SCHEMES:
         r = dist.distribute(P, phi, F, s, limits=True)
-        assert r.scaled and r.limited == 0xFF and 0 < r.delivered < 0.5
+        assert r.scaled and r.limited != 0 and 0 < r.delivered < 0.5
         assert np.all(np.abs(r.gamma) <= P.T_lim * (1 + 1e-12))
+        np.testing.assert_allclose(r.achieved, r.delivered * F, atol=1e-6)
 
 
 @pytest.mark.parametrize("phi, F, passes", [
@@ -151,8 +167,8 @@ def test_violations_are_regulated_and_the_wrench_kept(phi, F, passes):
     phi, F = np.array(phi), np.array(F)
     r0 = dist.distribute(P, phi, F, dist.Scheme.MIFDC, limits=False)
     assert np.count_nonzero(np.abs(r0.gamma) > P.T_lim) == 1
-    r = dist.distribute(P, phi, F, dist.Scheme.MIFDC, limits=True)
-    assert not r.scaled and r.limited != 0 and r.passes == passes
+    r = dist.distribute(P, phi, F, dist.Scheme.MIFDC, limits=True, redistribution=dist.PAPER)
+    assert not r.failed and r.limited != 0 and r.passes == passes
     np.testing.assert_allclose(r.achieved, F, atol=1e-9)
     S = np.array(r.limited_mask)
     assert np.count_nonzero(S) >= passes              # each pass adds at least one joint
@@ -166,18 +182,19 @@ def test_redistribution_follows_the_written_algorithm_on_a_hand_case():
     N[0, 0] = 0.0
     Gp = np.array([1.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     T = np.full(8, 2.0)
-    g, lim, k, scaled, passes = dist.redistribute(Gp, N, T, 0.5)
+    g, lim, failed, passes = dist.redistribute(Gp, N, T, 0.5)
     np.testing.assert_allclose(g, [1.0, 1.0, 0, 0, 0, 0, 0, 0])
-    assert lim == 0b10 and k == 1.0 and not scaled and passes == 1
-    # A joint outside the range of N cannot be regulated: singular -> scaled.
+    assert lim == 0b10 and not failed and passes == 1
+    # A joint outside the range of N cannot be regulated: singular -> the heuristic fails and
+    # returns its last iterate (here Gp) as it is.
     Gp = np.array([5.0, 1.0, 0, 0, 0, 0, 0, 0])
-    g, lim, k, scaled, _ = dist.redistribute(Gp, N, T, 0.5)
-    assert scaled and lim == 0xFF and np.isclose(k, 0.4)
-    np.testing.assert_allclose(g, 0.4 * Gp)
-    # Six violators exceed rank N = 5: scaled.
+    g, lim, failed, _ = dist.redistribute(Gp, N, T, 0.5)
+    assert failed
+    np.testing.assert_allclose(g, Gp)
+    # Six violators exceed rank N = 5: fails.
     Gp = np.array([0.0, 0.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0])
-    g, lim, k, scaled, _ = dist.redistribute(Gp, np.eye(8), T, 0.5)
-    assert scaled and np.isclose(k, 2.0 / 3.0)
+    g, lim, failed, _ = dist.redistribute(Gp, np.eye(8), T, 0.5)
+    assert failed and np.max(np.abs(g)) == 3.0
 
 
 def test_eq28_is_the_consistent_projector_when_M_a_is_a_multiple_of_E(monkeypatch):

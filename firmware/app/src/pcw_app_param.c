@@ -6,6 +6,8 @@
  * allowed only in IDLE; it writes one value into a copy of the whole set (core parameters and
  * application configuration), validates the copy with every cross rule, and commits it only if
  * valid, so a set is never half-applied. Integer-valued entries must be given integral values.
+ * Exception: the core's live parameters (pcw_params_is_live(): the actuator torque limits) may
+ * also be SET while ENABLED or MOVING (same validation; the running plan keeps its limits).
  */
 #include <math.h>
 #include <stddef.h>
@@ -204,7 +206,9 @@ pcw_app_param_result_t pcw_app_param_set(pcw_app_t *app, uint32_t index, float v
     if (index >= pcw_app_param_count()) {
         return PCW_APP_PARAM_BAD_INDEX;
     }
-    if (app->state != PCW_APP_STATE_IDLE) {
+    const bool live = index < n_core && pcw_params_is_live(index) &&
+                      (app->state == PCW_APP_STATE_ENABLED || app->state == PCW_APP_STATE_MOVING);
+    if (app->state != PCW_APP_STATE_IDLE && !live) {
         return PCW_APP_PARAM_REJECTED_STATE;
     }
     if (!isfinite(value)) {

@@ -600,26 +600,22 @@ static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float *s_out, size_t
     return true;
 }
 
-static uint16_t reasons(const ws_t *ws, const pcw_dist_limits_t *lim, uint8_t *limited, bool block,
-                        size_t bw, size_t bk)
+/* limited: joints at their box bound (within PCW_DIST_AT_LIMIT_RTOL of it) with the bound's
+ * reason, and both joints of every wheel with an active friction-polygon row (CIRCLE). The same
+ * rule as the reference's, so the masks compare. */
+static uint16_t reasons(const ws_t *ws, const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited)
 {
     uint16_t rs = 0;
     uint8_t mask = 0;
+    for (size_t j = 0; j < 8; j++) {
+        if (fabsf(g[j]) >= lim->t_lim[j] * (1.0f - PCW_DIST_AT_LIMIT_RTOL)) {
+            rs = (uint16_t)(rs | ((unsigned)lim->reason[j] << (2 * j)));
+            mask = (uint8_t)(mask | (1u << j));
+        }
+    }
     for (size_t i = 0; i < 4; i++) {
-        for (size_t m = 0; m <= ws->n_act[i]; m++) {
-            size_t k;
-            if (m < ws->n_act[i]) {
-                k = ws->act[i][m];
-            } else if (block && bw == i) {
-                k = bk;
-            } else {
-                continue;
-            }
-            if (k < 4) {
-                const size_t j = 2 * i + (k >= 2 ? 1u : 0u);
-                rs = (uint16_t)(rs | ((unsigned)lim->reason[j] << (2 * j)));
-                mask = (uint8_t)(mask | (1u << j));
-            } else {
+        for (size_t m = 0; m < ws->n_act[i]; m++) {
+            if (ws->act[i][m] >= 4u) {
                 for (size_t j = 2 * i; j <= 2 * i + 1; j++) {
                     rs = (uint16_t)((rs & ~(3u << (2 * j))) | ((unsigned)PCW_DIST_REASON_CIRCLE << (2 * j)));
                     mask = (uint8_t)(mask | (1u << j));
@@ -685,6 +681,7 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
     const float s0 = gauge(&ws);
     if (s0 <= 1.0f) {
         memcpy(out->gamma, gp->v, sizeof(out->gamma));
+        out->limit_reason = reasons(&ws, lim, out->gamma, &out->limited);
         if (warm != NULL) {
             memset(warm, 0, sizeof(*warm));
         }
@@ -803,7 +800,7 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
     if (capped) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_ITER_CAP);
     }
-    out->limit_reason = reasons(&ws, lim, &out->limited, infeasible, bw, bk);
+    out->limit_reason = reasons(&ws, lim, out->gamma, &out->limited);
     if (warm != NULL) {
         if (capped) {
             memset(warm, 0, sizeof(*warm));

@@ -135,6 +135,12 @@ size_t pcw_params_count(void)
     return N_ROWS;
 }
 
+bool pcw_params_is_live(size_t index)
+{
+    return index < N_ROWS && (k_rows[index].offset == offsetof(pcw_params_t, tau_roll_max) ||
+                              k_rows[index].offset == offsetof(pcw_params_t, tau_steer_max));
+}
+
 pcw_status_t pcw_params_describe(size_t index, pcw_param_desc_t *out)
 {
     if (out == NULL || index >= N_ROWS) {

@@ -266,7 +266,7 @@ def exact(J: np.ndarray, Gp, F, T):
     F = np.asarray(F, dtype=float)
     T = np.asarray(T, dtype=float)
     if np.all(np.abs(Gp) <= T):
-        return Gp.copy(), 0, 1.0
+        return Gp.copy(), at_limit_mask(Gp, T), 1.0
     alpha, n = max_fraction(J, F, T)
     if n is None:
         G = enum_qp(J, Gp, F, T)
@@ -284,8 +284,17 @@ def exact(J: np.ndarray, Gp, F, T):
             if GK is None:
                 raise ArithmeticError("exact allocation: empty face")
             G[K] = GK
-    at = np.abs(np.abs(G) - T) <= 1e-9 * T
-    return G, int(np.sum(1 << np.flatnonzero(at))), alpha
+    G = np.clip(G, -T, T)
+    return G, at_limit_mask(G, T), alpha
+
+
+AT_LIMIT_RTOL = 1e-5   # PCW_DIST_AT_LIMIT_RTOL
+
+
+def at_limit_mask(G, T) -> int:
+    """Bit j: |G_j| within AT_LIMIT_RTOL of T_j (the exact allocation's `limited`)."""
+    at = np.abs(G) >= np.asarray(T) * (1.0 - AT_LIMIT_RTOL)
+    return int(np.sum(1 << np.flatnonzero(at)))
 
 
 def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None,

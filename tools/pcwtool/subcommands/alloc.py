@@ -26,7 +26,8 @@ def floats(n: int, what: str):
 
 
 JOINTS = ["rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4"]
-FLAG_NAMES = {0x01: "scaled", 0x02: "infeasible", 0x04: "eq28-singular"}
+FLAG_NAMES = {0x01: "scaled", 0x02: "infeasible", 0x04: "eq28-singular", 0x10: "iteration-cap",
+              0x20: "limit-exceeded", 0x40: "warm-start"}
 
 
 def _matrix(name: str, m, rows: list[str] | None = None) -> list[str]:
@@ -37,13 +38,31 @@ def _matrix(name: str, m, rows: list[str] | None = None) -> list[str]:
     return lines
 
 
+def _t_lim(args) -> list[float] | None:
+    if args.t_lim is None:
+        return None
+    roll, steer = args.t_lim
+    if not (roll > 0 and steer > 0):
+        raise SystemExit("pcwtool alloc: --t-lim: both limits must be > 0 N m")
+    return [roll, steer] * 4
+
+
 def _run(args: argparse.Namespace) -> int:
     from pcwsim import native
 
     kin = native.kin(args.phi)
-    a = native.alloc(args.phi, args.force, args.scheme, limits=args.limits)
+    t_box = _t_lim(args)
+    circle = True if args.friction_circle else (False if t_box is not None else None)
+    a = native.alloc(args.phi, args.force, args.scheme, limits=args.limits,
+                     redistribution=args.redistribution, t_lim=t_box, circle=circle)
     flags = [name for bit, name in FLAG_NAMES.items() if a.flags & bit]
-    t_lim = native.torque_limits()
+    if t_box is not None:
+        t_lim = t_box
+        loads = native.wheel_loads(args.phi)
+    else:
+        loads = native.wheel_loads(args.phi)
+        t_lim = native.nonslip_limits(loads)["t_lim"].tolist()
+    reasons = a.reasons
     if args.json:
         print(json.dumps({
             "J_I": kin.J_I.tolist(),
@@ -56,21 +75,33 @@ def _run(args: argparse.Namespace) -> int:
             "status": a.status,
             "scheme": args.scheme,
             "limits": bool(args.limits),
-            "T_lim": t_lim.tolist(),
+            "T_lim": list(t_lim),
+            "redistribution": args.redistribution,
+            "limit_reason": reasons,
+            "friction_circle": bool(circle) if circle is not None else None,
+            "wheel_load": loads.tolist(),
+            "iterations": a.passes,
         }))
         return 0
     print(f"phi = {args.phi} rad, F* = {args.force} (N, N, N m), scheme {args.scheme}, "
-          f"limits {'on' if args.limits else 'off'}")
+          f"limits {'on (' + args.redistribution + ')' if args.limits else 'off'}"
+          + (f", box {args.t_lim[0]:g} / {args.t_lim[1]:g} N m" if t_box is not None else ""))
     print("\n".join(_matrix("J_I", kin.J_I.tolist(), JOINTS)))
     print("\n".join(_matrix("J_F", kin.J_F.tolist(), ["vx", "vy", "w"])))
     print(f"{'joint':>5} {'gamma N m':>10} {'T_lim':>8}  limited")
     for j in range(8):
-        print(f"{JOINTS[j]:>5} {a.gamma[j]:>10.4f} {t_lim[j]:>8.3f}  {'yes' if a.limited[j] else ''}")
+        why = f" ({reasons[j]})" if a.limited[j] and reasons[j] != "none" else ""
+        print(f"{JOINTS[j]:>5} {a.gamma[j]:>10.4f} {t_lim[j]:>8.3f}  {'yes' + why if a.limited[j] else ''}")
     print(f"achieved J_I^T gamma = [{a.achieved[0]:.3f}, {a.achieved[1]:.3f}, {a.achieved[2]:.4f}], "
           f"delivered {a.delivered:.4f}, flags: {', '.join(flags) if flags else 'none'}")
     if a.status != "PCW_OK":
         print(f"status: {a.status} (Eq. 28's J_F M_a J_I is singular here: no projector, torques zero)")
     return 0
+
+
+def _pair(text: str) -> tuple[float, float]:
+    vals = floats(2, "--t-lim")(text)
+    return vals[0], vals[1]
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -81,7 +112,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "[Fx, Fy, Mz] in the base frame (N, N, N m): prints J_I, J_F, the eight joint torques in "
         "the order rho_1, phi_1, ..., rho_4, phi_4, and the limit flags. --limits runs the "
         "torque-limit redistribution with T_lim = min(actuator, non-slip) and the default "
-        "parameters.")
+        "parameters (per-wheel loads at these steering angles, no acceleration). The default "
+        "redistribution is the exact allocation (the closest torques to the scheme's own within the "
+        "limits, or the largest deliverable fraction of the wrench in its direction); --t-lim R,S "
+        "replaces the limits by exactly that box (friction circle off unless --friction-circle).")
     p.add_argument("--phi", required=True, type=floats(4, "--phi"), metavar="P1,P2,P3,P4",
                    help="steering angles in rad (0 = wheel pointing radially outward); write --phi=-0.5,0,0,0 when the list starts with a minus sign")
     p.add_argument("--force", required=True, type=floats(3, "--force"), metavar="FX,FY,MZ",
@@ -89,8 +123,17 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheme", choices=["mtn", "mifdc", "mifdc-eq28"], default="mifdc",
                    help="mtn (minimum torque norm), mifdc (consistent projector), mifdc-eq28 "
                    "(the paper's Eq. 28 as printed); default mifdc")
-    p.add_argument("--limits", action="store_true", help="apply the torque-limit redistribution")
+    p.add_argument("--limits", action="store_true", help="allocate within the torque limits")
+    p.add_argument("--redistribution", choices=["exact", "paper"], default="exact",
+                   help="with --limits: exact (default; MATH.md §6a) or the paper's heuristic "
+                   "(Sec. V-B, no fallback: when it fails its torques may exceed the limits)")
+    p.add_argument("--t-lim", type=_pair, metavar="R,S",
+                   help="roll and steer limit in N m for every wheel, instead of the parameter "
+                   "set's min(actuator, non-slip); the limits are then exactly this box")
+    p.add_argument("--friction-circle", action="store_true",
+                   help="add each wheel's friction circle mu Q_i (inscribed 24-gon) to the limits")
     p.add_argument("--json", action="store_true",
                    help="one JSON object: J_I, J_F, gamma, limited (8 booleans), delivered, plus "
-                   "achieved, flags, status, T_lim")
+                   "achieved, flags, status, T_lim, redistribution, limit_reason (8: none, "
+                   "actuator, non-slip, friction-circle), friction_circle, wheel_load, iterations")
     p.set_defaults(func=_run)

@@ -37,8 +37,8 @@
  *      last solve can be ill-conditioned) and nothing is scaled. The application's guard clips
  *      each torque to its actuator limit before the bus; the non-slip limits are not enforced.
  *   It uses T_lim only (no friction circle). delivered = 1.
- * limited: bit j = joint j at a limit (EXACT: an active constraint; a friction-polygon row marks
- * both joints of its wheel) or regulated (PAPER). limit_reason: 2 bits per joint j at bit 2j,
+ * limited: bit j = joint j at a limit (EXACT: |G_j| within PCW_DIST_AT_LIMIT_RTOL of T_j, or an
+ * active friction-polygon row on its wheel, which marks both of its joints) or regulated (PAPER). limit_reason: 2 bits per joint j at bit 2j,
  * PCW_DIST_REASON_* (actuator / non-slip Eq. 12 / friction circle), like moteus's limit codes.
  */
 #ifndef PCW_DIST_H
@@ -74,6 +74,8 @@ typedef enum {
 #define PCW_DIST_ROWS_MAX (4 + PCW_DIST_POLY_SIDES)
 #define PCW_DIST_EXACT_MAX_ITER 24
 #define PCW_DIST_WARM_MAX 8
+/* a joint within this fraction of its box limit counts as at the limit (limited, limit_reason) */
+#define PCW_DIST_AT_LIMIT_RTOL 1.0e-5f
 
 /* flags */
 #define PCW_DIST_FLAG_SCALED 0x01u        /* delivered < 1: less than the requested wrench */

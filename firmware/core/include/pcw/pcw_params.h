@@ -98,6 +98,10 @@ typedef struct {
 } pcw_param_desc_t;
 
 size_t pcw_params_count(void);
+/* Live parameters may be changed while the robot is enabled or moving (the actuator torque
+ * limits, like a drive's runtime torque limit): the plan in progress keeps the values it was
+ * planned with, the allocation uses the new ones from the next step on. */
+bool pcw_params_is_live(size_t index);
 pcw_status_t pcw_params_describe(size_t index, pcw_param_desc_t *out);
 /* Index of a name, PCW_ERR_ARG if unknown. */
 pcw_status_t pcw_params_find(const char *name, size_t *index);
