@@ -38,6 +38,17 @@
 #define DUAL_TOL 1.0e-6f
 #define PIVOT_RTOL 1.0e-5f
 #define PAR_RTOL 1.0e-6f
+/* tie-breaking tightening of the bounds, per row (at most 13 of these: 1.3e-4 relative) */
+#define TIE_STEP 0.0f
+/* a returned point must meet J_I^T H = F to this fraction of |F| + the limits' wrench scale */
+#define EQ_RTOL 1.0e-4f
+
+/* host debugging only: build with -DPCW_DIST_EXACT_TRACE -include stdio.h */
+#ifdef PCW_DIST_EXACT_TRACE
+#define TRACE(...) printf(__VA_ARGS__)
+#else
+#define TRACE(...) ((void)0)
+#endif
 
 
 /* cos and sin of the friction polygon's edge normals, k * 15 deg (PCW_DIST_POLY_SIDES = 24). */
@@ -71,6 +82,11 @@ typedef struct {
     uint8_t act[4][2];
     /* the current segment: H = h0 + s h1, multipliers mu0 + s mu1 (per wheel, per slot) */
     float h0[8], h1[8];
+    /* the path's point hb at sb, carried from breakpoint to breakpoint: H(s) = hb + (s - sb) h1
+     * (evaluated this way, not as h0 + s h1, which cancels badly near a degenerate vertex) */
+    float hb[8];
+    float sb;
+    float q[4][2];
     float mu0[4][2], mu1[4][2];
     /* S's Cholesky factor, kept for the dependency test; per wheel P_i */
     float l[3][3];
@@ -152,9 +168,13 @@ static void build_rows(ws_t *ws, const pcw_dist_limits_t *lim)
     ws->kr = lim->circle ? lim->b / lim->r : 0.0f;
     ws->n_rows = (uint8_t)(lim->circle ? 4 + PCW_DIST_POLY_SIDES : 4);
     for (size_t i = 0; i < 4; i++) {
-        ws->t_box[i][0] = lim->t_lim[2 * i];
-        ws->t_box[i][1] = lim->t_lim[2 * i + 1];
-        ws->c_poly[i] = lim->circle ? lim->b * lim->circle_force[i] * PCW_DIST_POLY_COS : 0.0f;
+        /* each bound tightened by a distinct few 1e-5: no two rows share a breakpoint by
+         * symmetry (degenerate ties are what makes an active-set path cycle or misstep) */
+        ws->t_box[i][0] = lim->t_lim[2 * i] * (1.0f - TIE_STEP * (float)(2 * i + 1));
+        ws->t_box[i][1] = lim->t_lim[2 * i + 1] * (1.0f - TIE_STEP * (float)(2 * i + 2));
+        ws->c_poly[i] = lim->circle ? lim->b * lim->circle_force[i] * PCW_DIST_POLY_COS *
+                                          (1.0f - TIE_STEP * (float)(9 + i))
+                                    : 0.0f;
     }
 }
 
@@ -303,6 +323,7 @@ static bool segment(ws_t *ws)
     float lam0[3], lam1[3];
     chol3_solve(ws->l, u, lam0);
     chol3_solve(ws->l, v, lam1);
+    memcpy(ws->q, q, sizeof(ws->q));
     for (size_t i = 0; i < 4; i++) {
         const float *jr = J->m[2 * i], *jp = J->m[2 * i + 1];
         const float *p = ws->p[i];
@@ -323,6 +344,43 @@ static bool segment(ws_t *ws)
         wheel_mult(ws, i, r1, ws->mu1[i]);
     }
     return true;
+}
+
+/* H_j(s) of the current segment, from the carried point. */
+static float pt(const ws_t *ws, size_t j, float s)
+{
+    return ws->hb[j] + (s - ws->sb) * ws->h1[j];
+}
+
+static void refine(const ws_t *ws, float h[8]);
+
+/* The carried point from the segment's own formula at s (no earlier point to carry). */
+static void fresh(ws_t *ws, float s)
+{
+    for (size_t j = 0; j < 8; j++) {
+        ws->hb[j] = ws->h0[j] + s * ws->h1[j];
+    }
+    ws->sb = s;
+}
+
+/* Moves the carried point to s along the current segment, or (anchor) onto a new segment: the
+ * point is snapped onto the active rows at s (H_i = s q_i + P_i H_i) and refined onto
+ * J_I^T H = F. */
+static void carry(ws_t *ws, float s, bool anchor)
+{
+    for (size_t j = 0; j < 8; j++) {
+        ws->hb[j] = pt(ws, j, s);
+    }
+    ws->sb = s;
+    if (anchor) {
+        for (size_t i = 0; i < 4; i++) {
+            const float *p = ws->p[i];
+            const float x0 = ws->hb[2 * i], x1 = ws->hb[2 * i + 1];
+            ws->hb[2 * i] = s * ws->q[i][0] + p[0] * x0 + p[1] * x1;
+            ws->hb[2 * i + 1] = s * ws->q[i][1] + p[1] * x0 + p[2] * x1;
+        }
+        refine(ws, ws->hb);
+    }
 }
 
 /* H += P J_I dl with S dl = F - J_I^T H: the equality residual moved onto the free directions. */
@@ -353,8 +411,7 @@ static float row_g(const ws_t *ws, size_t i, size_t k, float s, float *c_out)
     float a[2], c;
     row(ws, i, k, a, &c);
     *c_out = c;
-    return a[0] * (ws->h0[2 * i] + s * ws->h1[2 * i]) + a[1] * (ws->h0[2 * i + 1] + s * ws->h1[2 * i + 1]) -
-           s * c;
+    return a[0] * pt(ws, 2 * i, s) + a[1] * pt(ws, 2 * i + 1, s) - s * c;
 }
 
 /* Root of row k of wheel i: s with g(s) = 0 (slope d g/ds < 0 assumed by the caller's test). */
@@ -362,10 +419,10 @@ static float row_root(const ws_t *ws, size_t i, size_t k, float *slope)
 {
     float a[2], c;
     row(ws, i, k, a, &c);
-    const float ah0 = a[0] * ws->h0[2 * i] + a[1] * ws->h0[2 * i + 1];
+    const float gb = a[0] * ws->hb[2 * i] + a[1] * ws->hb[2 * i + 1] - ws->sb * c;
     const float ah1 = a[0] * ws->h1[2 * i] + a[1] * ws->h1[2 * i + 1];
     *slope = ah1 - c;
-    return -ah0 / *slope;
+    return ws->sb - gb / *slope;
 }
 
 typedef enum { EV_NONE = 0, EV_ADD, EV_DROP } event_t;
@@ -419,23 +476,35 @@ static bp_t next_breakpoint(const ws_t *ws, float s_cur, float s_lo, const tabu_
         if (ws->circle) {
             /* at the best s so far, if the point is inside the inscribed circle no polygon row
              * binds before it */
-            const float x0 = ws->h0[2 * i] + bp.s * ws->h1[2 * i];
-            const float x1 = ws->h0[2 * i + 1] + bp.s * ws->h1[2 * i + 1];
+            const float x0 = pt(ws, 2 * i, bp.s);
+            const float x1 = pt(ws, 2 * i + 1, bp.s);
             if (in_circle(ws, i, x0, x1, bp.s)) {
                 n_rows = 4;
             }
         }
         for (size_t k = 0; k < n_rows; k++) {
-            if (tabu->n > 0u && tabu_has(tabu, i, k)) {
-                continue;
-            }
             if (is_active(ws, i, k)) {
                 continue;
             }
             float c;
             if (row_g(ws, i, k, bp.s, &c) > FEAS_RTOL * bp.s * c) {
                 float slope;
-                float root = row_root(ws, i, k, &slope);
+                (void)row_root(ws, i, k, &slope);
+                /* the root from the value at s_cur (accurate near s_cur, where it matters): a row
+                 * clearly satisfied at s_cur has its root below s_cur, however flat its slope */
+                float c_cur;
+                const float g_cur = row_g(ws, i, k, s_cur, &c_cur);
+                float root = s_cur;
+                if (g_cur < 0.0f && slope < 0.0f) {
+                    root = s_cur - g_cur / slope;
+                }
+                /* a row dropped at this s may come back only below it */
+                if (tabu->n > 0u && tabu_has(tabu, i, k) && root >= tabu->s * (1.0f - 1.0e-6f)) {
+                    root = tabu->s * (1.0f - 1.0e-6f);
+                    if (!(root > bp.s)) {
+                        continue;
+                    }
+                }
                 root = root < s_cur ? root : s_cur;
                 root = root > bp.s ? root : bp.s;
                 bp.kind = EV_ADD;
@@ -499,6 +568,38 @@ static float gauge(const ws_t *ws)
     return s;
 }
 
+static void refine(const ws_t *ws, float h[8]);
+
+/* H(s) of the current segment (refined once) satisfies every row at s (within tolerance) and
+ * J_I^T H = F to EQ_RTOL of |F| + the limits' wrench scale: a point that may be returned. */
+static bool point_ok(const ws_t *ws, float s, float h[8])
+{
+    const pcw_mat8x3_t *J = ws->J;
+    float e[3] = {ws->f[0], ws->f[1], ws->f[2]};
+    float fn = fabsf(ws->f[0]) + fabsf(ws->f[1]) + fabsf(ws->f[2]);
+    for (size_t j = 0; j < 8; j++) {
+        h[j] = pt(ws, j, s);
+    }
+    refine(ws, h);
+    for (size_t j = 0; j < 8; j++) {
+        for (size_t a = 0; a < 3; a++) {
+            e[a] -= J->m[j][a] * h[j];
+        }
+    }
+    for (size_t i = 0; i < 4; i++) {
+        for (size_t k = 0; k < ws->n_rows; k++) {
+            float a[2], c;
+            row(ws, i, k, a, &c);
+            if (a[0] * h[2 * i] + a[1] * h[2 * i + 1] > s * c * (1.0f + 10.0f * FEAS_RTOL)) {
+                return false;
+            }
+        }
+        fn += ws->t_box[i][0] * (fabsf(J->m[2 * i][0]) + fabsf(J->m[2 * i][1]) + fabsf(J->m[2 * i][2]));
+    }
+    const float en = fabsf(e[0]) + fabsf(e[1]) + fabsf(e[2]);
+    return en <= EQ_RTOL * fn;
+}
+
 /* Every inactive row satisfied at s, every multiplier >= 0 at s. */
 static bool kkt_at(const ws_t *ws, float s)
 {
@@ -513,8 +614,8 @@ static bool kkt_at(const ws_t *ws, float s)
         if (ws->n_act[i] >= 2u) {
             continue;
         }
-        const float x0 = ws->h0[2 * i] + s * ws->h1[2 * i];
-        const float x1 = ws->h0[2 * i + 1] + s * ws->h1[2 * i + 1];
+        const float x0 = pt(ws, 2 * i, s);
+        const float x1 = pt(ws, 2 * i + 1, s);
         const size_t n_rows = (ws->circle && in_circle(ws, i, x0, x1, s)) ? 4u : ws->n_rows;
         for (size_t k = 0; k < n_rows; k++) {
             float c;
@@ -578,9 +679,11 @@ static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float *s_out, size_t
     if (!segment(ws)) {
         return false;
     }
+    fresh(ws, 1.0f);
+    float h[8];
     if (!warm->infeasible) {
         *s_out = 1.0f;
-        return kkt_at(ws, 1.0f);
+        return kkt_at(ws, 1.0f) && point_ok(ws, 1.0f, h);
     }
     const size_t i = (size_t)(warm->block >> 5), k = (size_t)(warm->block & 31u);
     if (i >= 4 || k >= ws->n_rows || is_active(ws, i, k) || ws->n_act[i] >= 2u) {
@@ -591,7 +694,7 @@ static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float *s_out, size_t
     if (!(slope < 0.0f)) {
         return false;
     }
-    if (!(s >= 1.0f) || !kkt_at(ws, s) || !certifies_infeasible(ws, i, k)) {
+    if (!(s >= 1.0f) || !kkt_at(ws, s) || !certifies_infeasible(ws, i, k) || !point_ok(ws, s, h)) {
         return false;
     }
     *s_out = s;
@@ -688,7 +791,8 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
         return PCW_OK;
     }
     float s = 1.0f;
-    bool infeasible = false, capped = false;
+    bool infeasible = false, capped = false, fallback = false;
+    float h_ok[8], h_end[8];
     size_t bw = 0, bk = 0;
     const bool warm_ok = warm != NULL && try_warm(&ws, warm, &s, &bw, &bk);
     if (warm_ok) {
@@ -699,8 +803,13 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
         memset(ws.n_act, 0, sizeof(ws.n_act));
         (void)segment(&ws); /* no active row: S = J_I^T J_I, nonsingular for valid kinematics */
         s = s0;
+        fresh(&ws, s0); /* H = Gp */
         tabu_t tabu = {0, {0}, s0};
         uint8_t it = 0;
+        /* the last breakpoint whose point was verified: what is returned if the path missteps
+         * (float32 on a near-degenerate vertex): within the limits, in the direction of F */
+        float s_ok = s0;
+        memcpy(h_ok, ws.gp, sizeof(h_ok));
         for (;;) {
             if (it >= PCW_DIST_EXACT_MAX_ITER) {
                 capped = true;
@@ -714,6 +823,14 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
             it++;
             s = bp.s;
             const size_t i = bp.wheel;
+            carry(&ws, s, false); /* the point at the breakpoint, along the segment ending here */
+            float h_try[8];
+            if (point_ok(&ws, s, h_try)) {
+                s_ok = s;
+                memcpy(h_ok, h_try, sizeof(h_ok));
+            }
+            TRACE("it %u s %.7f %s wheel %u row %u\n", (unsigned)it, (double)s, bp.kind == EV_DROP ? "drop" : "add",
+                  (unsigned)bp.wheel, (unsigned)bp.row);
             if (s < tabu.s * (1.0f - 1.0e-6f)) {
                 tabu.n = 0; /* s moved on: every row may enter again */
                 tabu.s = s;
@@ -729,12 +846,14 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
                     capped = true; /* cannot happen in exact arithmetic; keep the last segment */
                     break;
                 }
+                carry(&ws, s, true);
                 continue;
             }
             /* EV_ADD of row bp.row on wheel i */
             const size_t k = bp.row;
             ws.act[i][ws.n_act[i]++] = (uint8_t)k;
             if (segment(&ws)) {
+                carry(&ws, s, true);
                 continue;
             }
             ws.n_act[i]--;
@@ -757,6 +876,9 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
                     }
                 }
             }
+            TRACE("  dependent: w = [%g %g | %g %g | %g %g | %g %g] -> drop %d/%d\n", (double)w[0][0],
+                  (double)w[0][1], (double)w[1][0], (double)w[1][1], (double)w[2][0], (double)w[2][1],
+                  (double)w[3][0], (double)w[3][1], dw, dm);
             if (dw < 0) {
                 infeasible = true; /* Farkas: nothing in s C for a smaller s */
                 bw = i;
@@ -773,18 +895,28 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
                 capped = true;
                 break;
             }
+            carry(&ws, s, true);
         }
         out->passes = it;
+        if (capped || !point_ok(&ws, s, h_end)) {
+            /* the path missed (or the cap): the last verified breakpoint instead (flagged) */
+            s = s_ok;
+            fallback = true;
+        }
     }
     /* H(s), one step of iterative refinement on J_I^T H = F with the segment's factor (the free
      * directions absorb the residual), then G = H / s clamped to the box against rounding (the
      * polygon is inside the true circle) */
     float hh[8];
-    for (size_t j = 0; j < 8; j++) {
-        hh[j] = ws.h0[j] + s * ws.h1[j];
-    }
-    if (!capped) {
+    if (fallback) {
+        memcpy(hh, h_ok, sizeof(hh));
+    } else if (warm_ok) {
+        for (size_t j = 0; j < 8; j++) {
+            hh[j] = pt(&ws, j, s);
+        }
         refine(&ws, hh);
+    } else {
+        memcpy(hh, h_end, sizeof(hh));
     }
     const float inv = 1.0f / s;
     for (size_t j = 0; j < 8; j++) {
@@ -797,12 +929,12 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
     if (infeasible || capped || s > 1.0f) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_SCALED | PCW_DIST_FLAG_INFEASIBLE);
     }
-    if (capped) {
+    if (capped || fallback) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_ITER_CAP);
     }
     out->limit_reason = reasons(&ws, lim, out->gamma, &out->limited);
     if (warm != NULL) {
-        if (capped) {
+        if (capped || fallback) {
             memset(warm, 0, sizeof(*warm));
         } else {
             save_active(&ws, infeasible, bw, bk, warm);

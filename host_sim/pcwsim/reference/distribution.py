@@ -186,7 +186,7 @@ def redistribute(Gp, N, T_lim, p_reg: float, info: dict | None = None):
 
 # ---- the exact allocation (MATH.md §6a) ----------------------------------------------------------
 
-def max_fraction(J: np.ndarray, F, T) -> tuple[float, np.ndarray | None]:
+def max_fraction(J: np.ndarray, F, T, cap: bool = True) -> tuple[float, np.ndarray | None]:
     """(alpha*, n): the largest alpha in [0, 1] with alpha F in J^T box, from the facets of the
     zonotope Z = sum_j [-T_j, T_j] J_j: every facet normal is n = J_a x J_b (a != b, not
     parallel), its support value h(n) = sum_j T_j |n . J_j|, and alpha* = min over the normals
@@ -202,10 +202,11 @@ def max_fraction(J: np.ndarray, F, T) -> tuple[float, np.ndarray | None]:
     n = n * np.sign(nF)[:, None]
     nF = np.abs(nF)
     h = np.abs(n @ J.T) @ T
+    # (cap=False: the uncapped gauge ratio, > 1 when F is inside with room to spare)
     with np.errstate(divide="ignore"):
         al = np.where(nF > 1e-300, h / np.where(nF > 1e-300, nF, 1.0), np.inf)
     k = int(np.argmin(al))
-    if al[k] >= 1.0:
+    if al[k] >= 1.0 and cap:
         return 1.0, None
     return float(al[k]), n[k]
 

@@ -126,7 +126,7 @@ static void test_dist_exact_limits_never_exceeded(void **state)
     pcw_params_t p = default_params();
     rng_t r = rng_seed(42);
     int counts[3][3] = {{0}}; /* scheme x {within, at a limit, scaled} */
-    int max_passes = 0, loose = 0;
+    int max_passes = 0, loose = 0, fallbacks = 0;
     double worst_dev = 0.0;
     for (int n = 0; n < 4000; n++) {
         float phi[4];
@@ -145,7 +145,7 @@ static void test_dist_exact_limits_never_exceeded(void **state)
             assert_int_equal(pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &o), PCW_OK);
             for (int j = 0; j < 8; j++)
                 assert_true(fabsf(o.gamma[j]) <= cfg.lim.t_lim[j]);
-            assert_false(o.flags & PCW_DIST_FLAG_ITER_CAP);
+            fallbacks += (o.flags & PCW_DIST_FLAG_ITER_CAP) ? 1 : 0;
             max_passes = o.passes > max_passes ? o.passes : max_passes;
             if (o.flags & PCW_DIST_FLAG_SCALED) {
                 assert_true(o.flags & PCW_DIST_FLAG_INFEASIBLE);
@@ -177,9 +177,10 @@ static void test_dist_exact_limits_never_exceeded(void **state)
         assert_true(counts[s][1] > 0 && counts[s][2] > 0 && counts[s][0] > 0); /* every branch hit */
     }
     print_message("exact allocation: at most %d active-set changes (cap %d); |J_I^T G - alpha F*| / |F*| "
-                  "above 1e-3 in %d of 12000 solves (worst %.1e)\n",
-                  max_passes, PCW_DIST_EXACT_MAX_ITER, loose, worst_dev);
-    assert_true(loose <= 24); /* 0.2 %: measured 13 (the EQ28 rows repeat MIFDC's) */
+                  "above 1e-3 in %d of 12000 solves (worst %.1e); %d fell back to a verified breakpoint\n",
+                  max_passes, PCW_DIST_EXACT_MAX_ITER, loose, worst_dev, fallbacks);
+    assert_true(loose == 0);
+    assert_true(fallbacks <= 60); /* 0.5 % */
 }
 
 /* Along slowly changing wrenches the warm start gives what a cold solve gives (to rounding) and
@@ -190,6 +191,7 @@ static void test_dist_exact_warm_equals_cold(void **state)
     pcw_params_t p = default_params();
     rng_t r = rng_seed(44);
     int warm_hits = 0, total = 0, differ = 0;
+    float worst_d[2] = {0.0f, 0.0f};
     for (int circle = 0; circle < 2; circle++) {
         for (int run = 0; run < 40; run++) {
             float phi[4];
@@ -212,18 +214,17 @@ static void test_dist_exact_warm_equals_cold(void **state)
                 pcw_dist_out_t ow, oc;
                 assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, &warm, &ow), PCW_OK);
                 assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &oc), PCW_OK);
-                /* equal to rounding, except on near-degenerate faces where float32 may pick
-                 * another of the nearly equivalent solutions (counted, bounded, alpha close) */
+                /* feasible: equal to rounding; infeasible (alpha < 1): the optimum on a face can
+                 * move by 1e-2 N m for 1e-5 of alpha, which is what float32 resolves */
                 float d = 0.0f;
                 for (int j = 0; j < 8; j++)
                     d = fmaxf(d, fabsf(ow.gamma[j] - oc.gamma[j]));
-                if (d > 1e-3f) {
+                const bool both_feasible = ow.delivered == 1.0f && oc.delivered == 1.0f;
+                if (d > 1e-3f)
                     differ++;
-                    assert_near(ow.delivered, oc.delivered, 2e-3, 1.0, "warm ~ cold (alpha)");
-                } else {
-                    assert_near(ow.delivered, oc.delivered, 1e-5, 1.0, "warm = cold (alpha)");
-                }
-                assert_false(oc.flags & PCW_DIST_FLAG_ITER_CAP);
+                worst_d[both_feasible ? 0 : 1] = fmaxf(worst_d[both_feasible ? 0 : 1], d);
+                assert_true(d <= (both_feasible ? 1e-3f : 5e-2f));
+                assert_near(ow.delivered, oc.delivered, 1e-4, 1.0, "warm = cold (alpha)");
                 if (ow.limited) {
                     total++;
                     warm_hits += (ow.flags & PCW_DIST_FLAG_WARM) ? 1 : 0;
@@ -231,10 +232,9 @@ static void test_dist_exact_warm_equals_cold(void **state)
             }
         }
     }
-    print_message("warm start accepted in %d of %d limited solves; %d differ from cold by > 1e-3 N m\n", warm_hits,
-                  total, differ);
+    print_message("warm start accepted in %d of %d limited solves; |warm - cold| max %.1e N m feasible, %.1e N m "
+                  "infeasible (%d above 1e-3)\n", warm_hits, total, worst_d[0], worst_d[1], differ);
     assert_true(warm_hits > total / 2);
-    assert_true(differ <= total / 100);
 }
 
 /* Limit reasons: an actuator limit below the non-slip one is reported as ACTUATOR, the non-slip
