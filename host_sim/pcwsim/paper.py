@@ -153,6 +153,8 @@ def limit_metrics(run: MoveRun) -> dict:
         "moment_error_max_nm": float(np.abs(err[:, 2]).max()),
         "dir_error_max_n": float(np.hypot(derr[:, 0], derr[:, 1]).max()),
         "guard_clamps": int(clamps[-1] - clamps[0]) if len(clamps) else 0,
+        # exact allocation: cycles that fell back to a verified breakpoint / hit the cap
+        "alloc_fallback_cycles": int(((a["alloc_flags"][w] & 0x10) != 0).sum()),
         "aborted": run.goal_status != "DONE",
         "goal_status": run.goal_status,
         "fault": run.fault,

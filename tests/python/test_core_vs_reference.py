@@ -270,7 +270,7 @@ def compare_alloc(par, phi, F, scheme, limits, redistribution=dist.EXACT):
     if limits and not paper:
         # exact: float32 tolerances stated in pcw_dist.h (measured: feasible 1e-5 of max |G|,
         # alpha 1e-6 relative, infeasible G 1e-5 median)
-        tol = 2e-4 if r.delivered == 1.0 else 5e-2   # alpha < 1: float32 on thin faces, a known gap (pcw_dist.h)
+        tol = 2e-4 if r.delivered == 1.0 else 1e-2   # alpha < 1: thin faces (pcw_dist.h)
         close(a.gamma, r.gamma, tol, what=f"gamma {scheme.name} exact")
         assert a.delivered == pytest.approx(r.delivered, rel=1e-4)
         close(a.achieved, r.achieved, tol, 1.0, what="achieved wrench")
@@ -365,7 +365,7 @@ def test_controller_steps(phi, xd, pose0, ref, scheme, comp, limits, dt, slip_no
             close(o.t_lim, r.t_lim, 1e-5, what="per-wheel limits (load transfer)")
         assert (o.flags & ~native.FLAG_WARM) == r.flags
         assert o.limited_mask == r.limited or r.delivered < 1.0
-        tol = TOL_DIST if not limits else (2e-4 if r.delivered == 1.0 else 5e-2)
+        tol = TOL_DIST if not limits else (2e-4 if r.delivered == 1.0 else 1e-2)
         # F* carries the float32 error of the law; gamma is compared relative to it.
         close(o.gamma, r.gamma, max(tol, 2 * TOL_MU), FLOOR_MU * 0.1, what="gamma", atol=ATOL_FRES * 0.1)
         close(c.integral, s.integral, 1e-4, 1e-4, what="integral")

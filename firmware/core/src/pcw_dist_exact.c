@@ -42,6 +42,9 @@
 #define TIE_STEP 0.0f
 /* a returned point must meet J_I^T H = F to this fraction of |F| + the limits' wrench scale */
 #define EQ_RTOL 1.0e-4f
+/* ... and every row to this fraction of its bound (the box is clamped exactly afterwards; the
+ * polygon lies 0.86 % inside the true circle) */
+#define ROW_OK_RTOL 1.0e-3f
 
 /* host debugging only: build with -DPCW_DIST_EXACT_TRACE -include stdio.h */
 #ifdef PCW_DIST_EXACT_TRACE
@@ -590,13 +593,16 @@ static bool point_ok(const ws_t *ws, float s, float h[8])
         for (size_t k = 0; k < ws->n_rows; k++) {
             float a[2], c;
             row(ws, i, k, a, &c);
-            if (a[0] * h[2 * i] + a[1] * h[2 * i + 1] > s * c * (1.0f + 10.0f * FEAS_RTOL)) {
+            if (a[0] * h[2 * i] + a[1] * h[2 * i + 1] > s * c * (1.0f + ROW_OK_RTOL)) {
+                TRACE("  point_ok: row %u/%u: %g > %g\n", (unsigned)i, (unsigned)k,
+                      (double)(a[0] * h[2 * i] + a[1] * h[2 * i + 1]), (double)(s * c));
                 return false;
             }
         }
         fn += ws->t_box[i][0] * (fabsf(J->m[2 * i][0]) + fabsf(J->m[2 * i][1]) + fabsf(J->m[2 * i][2]));
     }
     const float en = fabsf(e[0]) + fabsf(e[1]) + fabsf(e[2]);
+    TRACE("  point_ok s %g: eq %g vs %g\n", (double)s, (double)en, (double)(EQ_RTOL * fn));
     return en <= EQ_RTOL * fn;
 }
 

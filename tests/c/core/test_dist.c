@@ -223,7 +223,9 @@ static void test_dist_exact_warm_equals_cold(void **state)
                 if (d > 1e-3f)
                     differ++;
                 worst_d[both_feasible ? 0 : 1] = fmaxf(worst_d[both_feasible ? 0 : 1], d);
-                assert_true(d <= (both_feasible ? 1e-3f : 5e-2f));
+                /* with the friction polygon an infeasible optimum sits on one of many thin faces:
+                 * warm and cold agree on alpha, not always on the point (pcw_dist.h) */
+                assert_true(d <= (both_feasible ? 1e-3f : (circle ? 1.0f : 5e-2f)));
                 assert_near(ow.delivered, oc.delivered, 1e-4, 1.0, "warm = cold (alpha)");
                 if (ow.limited) {
                     total++;
