@@ -473,7 +473,7 @@ int pcw_ffi_redistribute(const float gp[8], const float N[64], const float t_lim
 }
 
 int pcw_ffi_alloc(const float *params, const float phi[4], const float F[3], int scheme, int limits,
-                  int redistribution, const float *t_lim, int circle, float gamma[8], int *limited,
+                  int redistribution, const float *t_lim, int circle, float backoff, float gamma[8], int *limited,
                   int *flags, float *delivered, float achieved[3], int *limit_reason, int *passes)
 {
     pcw_params_t p;
@@ -501,8 +501,12 @@ int pcw_ffi_alloc(const float *params, const float phi[4], const float F[3], int
             cfg.lim.reason[j] = PCW_DIST_REASON_ACTUATOR;
         }
         cfg.lim.circle = circle == 1;
+        cfg.lim.backoff = 0.0f; /* the strict problem, checkable against a box solver */
     } else if (circle >= 0) {
         cfg.lim.circle = circle == 1;
+    }
+    if (backoff >= 0.0f) {
+        cfg.lim.backoff = backoff;
     }
     cfg.reg_fraction = p.reg_fraction;
     cfg.eq28_tol = p.eq28_tol;
@@ -522,7 +526,7 @@ int pcw_ffi_warm_size(void)
 
 int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], const float t_lim[8],
                   const int reason[8], int circle, const float circle_force[4], float r, float b,
-                  void *warm, float gamma[8], int *limited, int *flags, float *delivered,
+                  float backoff, void *warm, float gamma[8], int *limited, int *flags, float *delivered,
                   int *limit_reason, int *passes)
 {
     if (J_I == NULL || gp == NULL || F == NULL || t_lim == NULL) return PCW_ERR_ARG;
@@ -544,6 +548,7 @@ int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], cons
     }
     lim.r = r;
     lim.b = b;
+    lim.backoff = backoff;
     const pcw_vec3_t f = {{F[0], F[1], F[2]}};
     TRY(pcw_dist_exact(&j, &g, &f, &lim, (pcw_dist_warm_t *)warm, &o));
     copy_out(&o, gamma, limited, flags, delivered);

@@ -91,17 +91,19 @@ int pcw_ffi_redistribute(const float gp[8], const float N[64], const float t_lim
 /* The whole distribution as the controller runs it, with the static wheel loads at phi.
  * redistribution: -1 = the parameter set's, 0 = exact, 1 = paper. t_lim (8, may be NULL): an
  * explicit box instead of the parameter set's limits (reason ACTUATOR, friction circle only if
- * circle == 1); circle: -1 = the parameter set's, 0 off, 1 on. limit_reason, passes may be NULL. */
+ * circle == 1, back-off 0); circle: -1 = the parameter set's, 0 off, 1 on; backoff >= 0 overrides
+ * (< 0: the parameter set's, or 0 with t_lim). limit_reason, passes may be NULL. */
 int pcw_ffi_alloc(const float *params, const float phi[4], const float F[3], int scheme, int limits,
-                  int redistribution, const float *t_lim, int circle, float gamma[8], int *limited,
-                  int *flags, float *delivered, float achieved[3], int *limit_reason, int *passes);
+                  int redistribution, const float *t_lim, int circle, float backoff, float gamma[8],
+                  int *limited, int *flags, float *delivered, float achieved[3], int *limit_reason,
+                  int *passes);
 /* The exact allocation alone on given J_I (8x3), Gp, F, limits (reason: 8 PCW_DIST_REASON_*, NULL =
  * actuator; circle_force NULL = 1 N) and an optional warm-start buffer of pcw_ffi_warm_size()
  * bytes (zeroed before its first use; NULL: cold). */
 int pcw_ffi_warm_size(void);
 int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], const float t_lim[8],
                   const int reason[8], int circle, const float circle_force[4], float r, float b,
-                  void *warm, float gamma[8], int *limited, int *flags, float *delivered,
+                  float backoff, void *warm, float gamma[8], int *limited, int *flags, float *delivered,
                   int *limit_reason, int *passes);
 /* Wheel loads with load transfer at phi for a base-frame acceleration acc (NULL: static). */
 int pcw_ffi_wheel_loads(const float *params, const float phi[4], const float acc[2], float q[4]);

@@ -111,11 +111,11 @@ def lib() -> C.CDLL:
         "pcw_ffi_particular": (C.c_int, [_FP, _FP, C.c_int, _FP, _FP]),
         "pcw_ffi_projector": (C.c_int, [_FP, _FP, C.c_int, _FP]),
         "pcw_ffi_redistribute": (C.c_int, [_FP, _FP, _FP, C.c_float, _FP, _IP, _IP, _IP, _FP]),
-        "pcw_ffi_alloc": (C.c_int, [_FP, _FP, _FP, C.c_int, C.c_int, C.c_int, _FP, C.c_int, _FP, _IP, _IP,
-                                    _FP, _FP, _IP, _IP]),
+        "pcw_ffi_alloc": (C.c_int, [_FP, _FP, _FP, C.c_int, C.c_int, C.c_int, _FP, C.c_int, C.c_float, _FP, _IP,
+                                    _IP, _FP, _FP, _IP, _IP]),
         "pcw_ffi_warm_size": (C.c_int, []),
-        "pcw_ffi_exact": (C.c_int, [_FP, _FP, _FP, _FP, _IP, C.c_int, _FP, C.c_float, C.c_float, C.c_void_p,
-                                    _FP, _IP, _IP, _FP, _IP, _IP]),
+        "pcw_ffi_exact": (C.c_int, [_FP, _FP, _FP, _FP, _IP, C.c_int, _FP, C.c_float, C.c_float, C.c_float,
+                                    C.c_void_p, _FP, _IP, _IP, _FP, _IP, _IP]),
         "pcw_ffi_wheel_loads": (C.c_int, [_FP, _FP, _FP, _FP]),
         "pcw_ffi_nonslip_limits": (C.c_int, [_FP, _FP, _FP, _IP, _FP, _IP]),
         "pcw_ffi_traj_profile": (None, [C.c_float, _FP]),
@@ -506,11 +506,12 @@ def _redistribution(r: str | int | None) -> int:
 
 def alloc(phi: Sequence[float], force: Sequence[float], scheme: str | int = "mifdc", limits: bool = False,
           params: Any = None, redistribution: str | int | None = None, t_lim: Sequence[float] | None = None,
-          circle: bool | None = None) -> Allocation:
+          circle: bool | None = None, backoff: float | None = None) -> Allocation:
     """The distribution as the controller runs it, with the static wheel loads at phi.
     redistribution: None = the parameter set's, "exact" or "paper". t_lim (8): an explicit box
-    instead of the parameter set's limits (the friction circle then only with circle=True);
-    circle: None = the parameter set's. Eq. 28's singular case is returned (status
+    instead of the parameter set's limits (the friction circle then only with circle=True, and
+    the strict problem: back-off 0); circle: None = the parameter set's; backoff: None = the
+    parameter set's alloc_backoff (0 with t_lim). Eq. 28's singular case is returned (status
     PCW_ERR_SINGULAR, FLAG_EQ28_SINGULAR, zero torques), every other error raises CoreError."""
     g, lim, fl, dl, ach = _out(8), C.c_int(), C.c_int(), C.c_float(), _out(3)
     rs, ps = C.c_int(), C.c_int()
@@ -518,7 +519,7 @@ def alloc(phi: Sequence[float], force: Sequence[float], scheme: str | int = "mif
     cc = -1 if circle is None else int(bool(circle))
     st = lib().pcw_ffi_alloc(_p(params_array(params)), _p(_vec(phi, 4, "phi")), _p(_vec(force, 3, "force")),
                              _scheme(scheme), 1 if limits else 0, _redistribution(redistribution), _p(tl), cc,
-                             _p(g), C.byref(lim), C.byref(fl), C.byref(dl), _p(ach), C.byref(rs), C.byref(ps))
+                             -1.0 if backoff is None else float(backoff), _p(g), C.byref(lim), C.byref(fl), C.byref(dl), _p(ach), C.byref(rs), C.byref(ps))
     if st not in (0, 4):  # PCW_ERR_SINGULAR = 4 is a reportable outcome here
         raise CoreError(st, "alloc")
     return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), ach.astype(float), status_str(st),
@@ -535,14 +536,14 @@ class WarmStart:
 def exact(J_I: np.ndarray, gp: Sequence[float], force: Sequence[float], t_lim: Sequence[float],
           reason: Sequence[int] | None = None, circle: bool = False,
           circle_force: Sequence[float] | None = None, r: float = 0.055, b: float = 0.020,
-          warm: WarmStart | None = None) -> Allocation:
+          warm: WarmStart | None = None, backoff: float = 0.0) -> Allocation:
     """pcw_dist_exact on given J_I (8x3), Gp, F and limits (the core's float32 code)."""
     g, lim, fl, dl, rs, ps = _out(8), C.c_int(), C.c_int(), C.c_float(), C.c_int(), C.c_int()
     rr = None if reason is None else np.asarray(reason, dtype=np.int32)
     cf = None if circle_force is None else _vec(circle_force, 4, "circle_force")
     st = lib().pcw_ffi_exact(_p(_vec(J_I, 24, "J_I")), _p(_vec(gp, 8, "gp")), _p(_vec(force, 3, "force")),
                              _p(_vec(t_lim, 8, "t_lim")), None if rr is None else rr.ctypes.data_as(_IP),
-                             int(bool(circle)), _p(cf), float(r), float(b),
+                             int(bool(circle)), _p(cf), float(r), float(b), float(backoff),
                              None if warm is None else C.cast(warm.buf, C.c_void_p),
                              _p(g), C.byref(lim), C.byref(fl), C.byref(dl), C.byref(rs), C.byref(ps))
     _check(st, "exact")

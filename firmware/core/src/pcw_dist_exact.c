@@ -650,16 +650,6 @@ static bool certifies_infeasible(const ws_t *ws, size_t i, size_t k)
     return true;
 }
 
-static void set_active(ws_t *ws, const pcw_dist_warm_t *warm)
-{
-    memset(ws->n_act, 0, sizeof(ws->n_act));
-    for (size_t m = 0; m < warm->n && m < PCW_DIST_WARM_MAX; m++) {
-        const size_t i = (size_t)(warm->act[m] >> 5), k = (size_t)(warm->act[m] & 31u);
-        if (i < 4 && k < ws->n_rows && ws->n_act[i] < 2u && !is_active(ws, i, k)) {
-            ws->act[i][ws->n_act[i]++] = (uint8_t)k;
-        }
-    }
-}
 
 static void save_active(const ws_t *ws, bool infeasible, size_t bw, size_t bk, pcw_dist_warm_t *warm)
 {
@@ -671,42 +661,70 @@ static void save_active(const ws_t *ws, bool infeasible, size_t bw, size_t bk, p
     }
     warm->n = n;
     warm->infeasible = infeasible;
+    warm->backed_off = false;
     warm->block = (uint8_t)((bw << 5) | bk);
 }
 
-/* Warm start: the last active set, accepted when its KKT conditions hold at s = 1, or (last step
- * infeasible) when its blocking row's root s* >= 1 certifies infeasibility and KKT hold at s*. */
-static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float *s_out, size_t *bw, size_t *bk)
+/* Loads the active set n/act (wheel << 5 | row entries) into ws. */
+static void load_set(ws_t *ws, uint8_t n, const uint8_t act[PCW_DIST_WARM_MAX])
+{
+    memset(ws->n_act, 0, sizeof(ws->n_act));
+    for (size_t m = 0; m < n && m < PCW_DIST_WARM_MAX; m++) {
+        const size_t i = (size_t)(act[m] >> 5), k = (size_t)(act[m] & 31u);
+        if (i < 4 && k < ws->n_rows && ws->n_act[i] < 2u && !is_active(ws, i, k)) {
+            ws->act[i][ws->n_act[i]++] = (uint8_t)k;
+        }
+    }
+}
+
+/* Warm start: the last step's active set(s), accepted only when their optimality holds again:
+ *   feasible with margin: KKT at s = 1 and at 1 / (1 + d) on one segment;
+ *   infeasible: the blocking row's root s* with KKT there and the infeasibility certificate,
+ *   then (backed off) the second set's KKT at s_t = (1 + d) s*.
+ * On success *s_out, h (the point at it, refined) and the reasons' active set are in ws. */
+static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float d, float *s_out, float h[8],
+                     bool *infeasible, size_t *bw, size_t *bk)
 {
     if (warm->n == 0u && !warm->infeasible) {
         return false;
     }
-    set_active(ws, warm);
+    load_set(ws, warm->n, warm->act);
     if (!segment(ws)) {
         return false;
     }
     fresh(ws, 1.0f);
-    float h[8];
     if (!warm->infeasible) {
+        const float s_lo = 1.0f / (1.0f + d);
         *s_out = 1.0f;
-        return kkt_at(ws, 1.0f) && point_ok(ws, 1.0f, h);
+        *infeasible = false;
+        return kkt_at(ws, 1.0f) && kkt_at(ws, s_lo) && point_ok(ws, 1.0f, h);
     }
     const size_t i = (size_t)(warm->block >> 5), k = (size_t)(warm->block & 31u);
     if (i >= 4 || k >= ws->n_rows || is_active(ws, i, k) || ws->n_act[i] >= 2u) {
         return false;
     }
     float slope;
-    const float s = row_root(ws, i, k, &slope);
-    if (!(slope < 0.0f)) {
+    const float s_star = row_root(ws, i, k, &slope);
+    if (!(slope < 0.0f) || !(s_star >= 1.0f / (1.0f + d)) || !kkt_at(ws, s_star) ||
+        !certifies_infeasible(ws, i, k)) {
         return false;
     }
-    if (!(s >= 1.0f) || !kkt_at(ws, s) || !certifies_infeasible(ws, i, k) || !point_ok(ws, s, h)) {
-        return false;
-    }
-    *s_out = s;
+    *infeasible = true;
     *bw = i;
     *bk = k;
-    return true;
+    if (!warm->backed_off) {
+        *s_out = s_star;
+        fresh(ws, s_star);
+        return point_ok(ws, s_star, h);
+    }
+    const float s_t = (1.0f + d) * s_star;
+    load_set(ws, warm->n2, warm->act2);
+    if (!segment(ws)) {
+        return false;
+    }
+    fresh(ws, s_t);
+    *s_out = s_t;
+    return kkt_at(ws, s_t) && point_ok(ws, s_t, h);
 }
 
 /* limited: joints at their box bound (within PCW_DIST_AT_LIMIT_RTOL of it) with the bound's
@@ -742,13 +760,16 @@ pcw_status_t pcw_dist_limits_check(const pcw_dist_limits_t *lim)
         return PCW_ERR_ARG;
     }
     if (!pcw_isfinite_n(lim->t_lim, 8) || !pcw_isfinite_n(lim->circle_force, 4) ||
-        !pcw_isfinite_n(&lim->r, 1) || !pcw_isfinite_n(&lim->b, 1)) {
+        !pcw_isfinite_n(&lim->r, 1) || !pcw_isfinite_n(&lim->b, 1) || !pcw_isfinite_n(&lim->backoff, 1)) {
         return PCW_ERR_NONFINITE;
     }
     for (size_t j = 0; j < 8; j++) {
         if (!(lim->t_lim[j] > 0.0f) || lim->reason[j] > PCW_DIST_REASON_CIRCLE) {
             return PCW_ERR_RANGE;
         }
+    }
+    if (!(lim->backoff >= 0.0f && lim->backoff <= 0.5f)) {
+        return PCW_ERR_RANGE;
     }
     if (lim->circle) {
         if (!(lim->r > 0.0f) || !(lim->b > 0.0f)) {
@@ -761,6 +782,147 @@ pcw_status_t pcw_dist_limits_check(const pcw_dist_limits_t *lim)
         }
     }
     return PCW_OK;
+}
+
+/* Result of one homotopy pass. */
+typedef struct {
+    float s;            /* where it stopped: s_lo, or s* (infeasible) */
+    bool infeasible;    /* stopped at s* by the dependency certificate */
+    bool missed;        /* the cap, or an end point that did not verify: h is the last verified one */
+    uint8_t bw, bk;     /* infeasible: the row that could not enter */
+    uint8_t it;         /* active-set changes */
+    float h[8];         /* H at s (refined) */
+    bool marked;        /* the pass went through s_mark with a verified point */
+    float h_mark[8];    /* H(s_mark) */
+    uint8_t mark_n[4];  /* the active set there */
+    uint8_t mark_act[4][2];
+} path_t;
+
+/* The homotopy from Gp at s0 down to s_lo (or an earlier s* where the limits stop it), keeping
+ * the point at s_mark on the way (s_lo <= s_mark). The active set of the last segment stays in
+ * ws (the warm start's). */
+static void homotopy(ws_t *ws, float s0, float s_lo, float s_mark, path_t *r)
+{
+    memset(r, 0, sizeof(*r));
+    memset(ws->n_act, 0, sizeof(ws->n_act));
+    (void)segment(ws); /* no active row: S = J_I^T J_I, nonsingular for valid kinematics */
+    float s = s0;
+    fresh(ws, s0); /* H = Gp */
+    tabu_t tabu = {0, {0}, s0};
+    uint8_t it = 0;
+    bool capped = false, infeasible = false;
+    size_t bw = 0, bk = 0;
+    /* the last breakpoint whose point was verified: what is returned if the path missteps
+     * (float32 on a near-degenerate vertex): within the limits, in the direction of F */
+    float s_ok = s0;
+    float h_ok[8];
+    memcpy(h_ok, ws->gp, sizeof(h_ok));
+        for (;;) {
+        if (it >= PCW_DIST_EXACT_MAX_ITER) {
+            capped = true;
+            break;
+        }
+        const bp_t bp = next_breakpoint(ws, s, s_lo, &tabu);
+        if (s_mark < s && (bp.kind == EV_NONE || bp.s <= s_mark) && !r->marked) {
+            /* the segment covers s_mark: keep its point and active set */
+            float hm[8];
+            r->marked = point_ok(ws, s_mark, hm);
+            memcpy(r->h_mark, hm, sizeof(hm));
+            memcpy(r->mark_n, ws->n_act, sizeof(r->mark_n));
+            memcpy(r->mark_act, ws->act, sizeof(r->mark_act));
+        }
+        if (bp.kind == EV_NONE) {
+            s = s_lo;
+            break;
+        }
+        it++;
+        s = bp.s;
+        const size_t i = bp.wheel;
+        carry(ws, s, false); /* the point at the breakpoint, along the segment ending here */
+        float h_try[8];
+        if (point_ok(ws, s, h_try)) {
+            s_ok = s;
+            memcpy(h_ok, h_try, sizeof(h_ok));
+        }
+        TRACE("it %u s %.7f %s wheel %u row %u\n", (unsigned)it, (double)s, bp.kind == EV_DROP ? "drop" : "add",
+              (unsigned)bp.wheel, (unsigned)bp.row);
+        if (s < tabu.s * (1.0f - 1.0e-6f)) {
+            tabu.n = 0; /* s moved on: every row may enter again */
+            tabu.s = s;
+        }
+        if (bp.kind == EV_DROP) {
+            const size_t m = bp.row;
+            if (tabu.n < PCW_DIST_WARM_MAX) {
+                tabu.row[tabu.n++] = (uint8_t)((i << 5) | ws->act[i][m]);
+            }
+            ws->act[i][m] = ws->act[i][ws->n_act[i] - 1u];
+            ws->n_act[i]--;
+            if (!segment(ws)) {
+                capped = true; /* cannot happen in exact arithmetic; keep the last segment */
+                break;
+            }
+            carry(ws, s, true);
+            continue;
+        }
+        /* EV_ADD of row bp.row on wheel i */
+        const size_t k = bp.row;
+        ws->act[i][ws->n_act[i]++] = (uint8_t)k;
+        if (segment(ws)) {
+            carry(ws, s, true);
+            continue;
+        }
+        ws->n_act[i]--;
+        (void)segment(ws); /* back to the previous (nonsingular) set */
+        float w[4][2];
+        (void)dependency(ws, i, k, w);
+        /* exchange: the active row that leaves first as the new one's multiplier grows */
+        int dw = -1, dm = -1;
+        float best = 0.0f;
+        for (size_t jw = 0; jw < 4; jw++) {
+            for (size_t m = 0; m < ws->n_act[jw]; m++) {
+                if (w[jw][m] > DUAL_TOL) {
+                    const float mu = fmaxf(ws->mu0[jw][m] + s * ws->mu1[jw][m], 0.0f);
+                    const float t = mu / w[jw][m];
+                    if (dw < 0 || t < best) {
+                        best = t;
+                        dw = (int)jw;
+                        dm = (int)m;
+                    }
+                }
+            }
+        }
+        TRACE("  dependent: w = [%g %g | %g %g | %g %g | %g %g] -> drop %d/%d\n", (double)w[0][0],
+              (double)w[0][1], (double)w[1][0], (double)w[1][1], (double)w[2][0], (double)w[2][1],
+              (double)w[3][0], (double)w[3][1], dw, dm);
+        if (dw < 0) {
+            infeasible = true; /* Farkas: nothing in s C for a smaller s */
+            bw = i;
+            bk = k;
+            break;
+        }
+        if (tabu.n < PCW_DIST_WARM_MAX) {
+            tabu.row[tabu.n++] = (uint8_t)(((size_t)dw << 5) | ws->act[dw][dm]);
+        }
+        ws->act[dw][dm] = ws->act[dw][ws->n_act[dw] - 1u];
+        ws->n_act[dw]--;
+        ws->act[i][ws->n_act[i]++] = (uint8_t)k;
+        if (!segment(ws)) {
+            capped = true;
+            break;
+        }
+        carry(ws, s, true);
+    }
+    r->it = it;
+    r->infeasible = infeasible;
+    r->bw = (uint8_t)bw;
+    r->bk = (uint8_t)bk;
+    if (capped || !point_ok(ws, s, r->h)) {
+        s = s_ok;
+        memcpy(r->h, h_ok, sizeof(r->h));
+        r->missed = true;
+        r->marked = r->marked && s_mark >= s;
+    }
+    r->s = s;
 }
 
 pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
@@ -796,134 +958,76 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
         }
         return PCW_OK;
     }
+    /* back-off (pcw_dist.h): the target scale is s_t = max(1, (1 + d) s*); pass 1 runs down to
+     * 1 / (1 + d) keeping the point at 1; if it stops at s* with s_t > 1, pass 2 runs to s_t */
+    const float d = lim->backoff;
+    const float s_lo = 1.0f / (1.0f + d);
     float s = 1.0f;
-    bool infeasible = false, capped = false, fallback = false;
-    float h_ok[8], h_end[8];
+    float hh[8];
+    bool infeasible = false, missed = false, warm_ok = false;
     size_t bw = 0, bk = 0;
-    const bool warm_ok = warm != NULL && try_warm(&ws, warm, &s, &bw, &bk);
+    if (warm != NULL) {
+        warm_ok = try_warm(&ws, warm, d, &s, hh, &infeasible, &bw, &bk);
+    }
     if (warm_ok) {
-        infeasible = warm->infeasible;
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_WARM);
     } else {
-        /* cold: the homotopy from Gp at s0 */
-        memset(ws.n_act, 0, sizeof(ws.n_act));
-        (void)segment(&ws); /* no active row: S = J_I^T J_I, nonsingular for valid kinematics */
-        s = s0;
-        fresh(&ws, s0); /* H = Gp */
-        tabu_t tabu = {0, {0}, s0};
-        uint8_t it = 0;
-        /* the last breakpoint whose point was verified: what is returned if the path missteps
-         * (float32 on a near-degenerate vertex): within the limits, in the direction of F */
-        float s_ok = s0;
-        memcpy(h_ok, ws.gp, sizeof(h_ok));
-        for (;;) {
-            if (it >= PCW_DIST_EXACT_MAX_ITER) {
-                capped = true;
-                break;
+        path_t r;
+        homotopy(&ws, s0, s_lo, 1.0f, &r);
+        out->passes = r.it;
+        missed = r.missed;
+        if (!r.infeasible && !r.missed) {
+            /* alpha* >= 1 + d: the exact full wrench, from the point kept at s = 1 */
+            s = 1.0f;
+            if (r.marked) {
+                memcpy(hh, r.h_mark, sizeof(hh));
+                memcpy(ws.n_act, r.mark_n, sizeof(ws.n_act));
+                memcpy(ws.act, r.mark_act, sizeof(ws.act));
+            } else {
+                missed = true; /* cannot happen: s_lo < 1 is on the path */
+                s = r.s;
+                memcpy(hh, r.h, sizeof(hh));
             }
-            const bp_t bp = next_breakpoint(&ws, s, 1.0f, &tabu);
-            if (bp.kind == EV_NONE) {
-                s = 1.0f;
-                break;
-            }
-            it++;
-            s = bp.s;
-            const size_t i = bp.wheel;
-            carry(&ws, s, false); /* the point at the breakpoint, along the segment ending here */
-            float h_try[8];
-            if (point_ok(&ws, s, h_try)) {
-                s_ok = s;
-                memcpy(h_ok, h_try, sizeof(h_ok));
-            }
-            TRACE("it %u s %.7f %s wheel %u row %u\n", (unsigned)it, (double)s, bp.kind == EV_DROP ? "drop" : "add",
-                  (unsigned)bp.wheel, (unsigned)bp.row);
-            if (s < tabu.s * (1.0f - 1.0e-6f)) {
-                tabu.n = 0; /* s moved on: every row may enter again */
-                tabu.s = s;
-            }
-            if (bp.kind == EV_DROP) {
-                const size_t m = bp.row;
-                if (tabu.n < PCW_DIST_WARM_MAX) {
-                    tabu.row[tabu.n++] = (uint8_t)((i << 5) | ws.act[i][m]);
-                }
-                ws.act[i][m] = ws.act[i][ws.n_act[i] - 1u];
-                ws.n_act[i]--;
-                if (!segment(&ws)) {
-                    capped = true; /* cannot happen in exact arithmetic; keep the last segment */
-                    break;
-                }
-                carry(&ws, s, true);
-                continue;
-            }
-            /* EV_ADD of row bp.row on wheel i */
-            const size_t k = bp.row;
-            ws.act[i][ws.n_act[i]++] = (uint8_t)k;
-            if (segment(&ws)) {
-                carry(&ws, s, true);
-                continue;
-            }
-            ws.n_act[i]--;
-            (void)segment(&ws); /* back to the previous (nonsingular) set */
-            float w[4][2];
-            (void)dependency(&ws, i, k, w);
-            /* exchange: the active row that leaves first as the new one's multiplier grows */
-            int dw = -1, dm = -1;
-            float best = 0.0f;
-            for (size_t jw = 0; jw < 4; jw++) {
-                for (size_t m = 0; m < ws.n_act[jw]; m++) {
-                    if (w[jw][m] > DUAL_TOL) {
-                        const float mu = fmaxf(ws.mu0[jw][m] + s * ws.mu1[jw][m], 0.0f);
-                        const float t = mu / w[jw][m];
-                        if (dw < 0 || t < best) {
-                            best = t;
-                            dw = (int)jw;
-                            dm = (int)m;
-                        }
-                    }
+        } else {
+            infeasible = r.infeasible;
+            bw = r.bw;
+            bk = r.bk;
+            const float s_t = r.infeasible ? (1.0f + d) * r.s : r.s;
+            if (!r.infeasible || s_t <= r.s) {
+                s = r.s; /* missed, or no back-off: where the path stopped */
+                memcpy(hh, r.h, sizeof(hh));
+            } else if (s_t <= 1.0f && r.marked) {
+                s = 1.0f; /* alpha* in (1 / (1 + d), 1]: the full wrench */
+                memcpy(hh, r.h_mark, sizeof(hh));
+                memcpy(ws.n_act, r.mark_n, sizeof(ws.n_act));
+                memcpy(ws.act, r.mark_act, sizeof(ws.act));
+                infeasible = false;
+            } else {
+                /* pass 2 to s_t, above s*: it ends feasible there */
+                const uint8_t n1[4] = {ws.n_act[0], ws.n_act[1], ws.n_act[2], ws.n_act[3]};
+                uint8_t a1[4][2];
+                memcpy(a1, ws.act, sizeof(a1));
+                path_t r2;
+                homotopy(&ws, s0, s_t, s_t, &r2);
+                out->passes = (uint8_t)(out->passes + r2.it);
+                missed = r2.missed;
+                s = r2.s;
+                memcpy(hh, r2.h, sizeof(hh));
+                if (warm != NULL && !missed) {
+                    /* the warm start keeps pass 1's end (for s*) and pass 2's set (for s_t) */
+                    save_active(&ws, false, 0, 0, warm);
+                    memcpy(warm->act2, warm->act, sizeof(warm->act2));
+                    warm->n2 = warm->n;
+                    memcpy(ws.n_act, n1, sizeof(n1));
+                    memcpy(ws.act, a1, sizeof(a1));
+                    save_active(&ws, true, bw, bk, warm);
+                    warm->backed_off = true;
+                    warm = NULL; /* saved */
                 }
             }
-            TRACE("  dependent: w = [%g %g | %g %g | %g %g | %g %g] -> drop %d/%d\n", (double)w[0][0],
-                  (double)w[0][1], (double)w[1][0], (double)w[1][1], (double)w[2][0], (double)w[2][1],
-                  (double)w[3][0], (double)w[3][1], dw, dm);
-            if (dw < 0) {
-                infeasible = true; /* Farkas: nothing in s C for a smaller s */
-                bw = i;
-                bk = k;
-                break;
-            }
-            if (tabu.n < PCW_DIST_WARM_MAX) {
-                tabu.row[tabu.n++] = (uint8_t)(((size_t)dw << 5) | ws.act[dw][dm]);
-            }
-            ws.act[dw][dm] = ws.act[dw][ws.n_act[dw] - 1u];
-            ws.n_act[dw]--;
-            ws.act[i][ws.n_act[i]++] = (uint8_t)k;
-            if (!segment(&ws)) {
-                capped = true;
-                break;
-            }
-            carry(&ws, s, true);
-        }
-        out->passes = it;
-        if (capped || !point_ok(&ws, s, h_end)) {
-            /* the path missed (or the cap): the last verified breakpoint instead (flagged) */
-            s = s_ok;
-            fallback = true;
         }
     }
-    /* H(s), one step of iterative refinement on J_I^T H = F with the segment's factor (the free
-     * directions absorb the residual), then G = H / s clamped to the box against rounding (the
-     * polygon is inside the true circle) */
-    float hh[8];
-    if (fallback) {
-        memcpy(hh, h_ok, sizeof(hh));
-    } else if (warm_ok) {
-        for (size_t j = 0; j < 8; j++) {
-            hh[j] = pt(&ws, j, s);
-        }
-        refine(&ws, hh);
-    } else {
-        memcpy(hh, h_end, sizeof(hh));
-    }
+    /* G = H / s, clamped to the box against rounding (the polygon is inside the true circle) */
     const float inv = 1.0f / s;
     for (size_t j = 0; j < 8; j++) {
         float g = hh[j] * inv;
@@ -932,15 +1036,15 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
         out->gamma[j] = g;
     }
     out->delivered = inv < 1.0f ? inv : 1.0f;
-    if (infeasible || capped || s > 1.0f) {
+    if (s > 1.0f) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_SCALED | PCW_DIST_FLAG_INFEASIBLE);
     }
-    if (capped || fallback) {
+    if (missed) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_ITER_CAP);
     }
     out->limit_reason = reasons(&ws, lim, out->gamma, &out->limited);
-    if (warm != NULL) {
-        if (capped || fallback) {
+    if (warm != NULL && !warm_ok) {
+        if (missed) {
             memset(warm, 0, sizeof(*warm));
         } else {
             save_active(&ws, infeasible, bw, bk, warm);

@@ -30,6 +30,7 @@ pcw_status_t pcw_nonslip_limits(const pcw_params_t *p, const float q[4], pcw_dis
     lim->circle = p->friction_circle != 0.0f;
     lim->r = p->r;
     lim->b = p->b;
+    lim->backoff = p->alloc_backoff;
     return PCW_OK;
 }
 

@@ -54,6 +54,7 @@ void pcw_params_default(pcw_params_t *p)
     p->com_height = 0.15f;
     p->payload_com_height = 0.40f;
     p->load_transfer = 1.0f;
+    p->alloc_backoff = 0.01f;
 }
 
 /* One row per float field; the index into this table is the public parameter index. */
@@ -115,6 +116,7 @@ static const param_row_t k_rows[] = {
     ROW(com_height, "com_height", "m", 0.0f, 2.0f, 0.15f),
     ROW(payload_com_height, "payload_com_height", "m", 0.0f, 3.0f, 0.40f),
     ROW(load_transfer, "load_transfer", "-", 0.0f, 1.0f, 1.0f),
+    ROW(alloc_backoff, "alloc_backoff", "-", 0.0f, 0.5f, 0.01f),
 };
 
 #define N_ROWS (sizeof(k_rows) / sizeof(k_rows[0]))

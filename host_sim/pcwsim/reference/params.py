@@ -80,6 +80,7 @@ class Params:
     com_height: float = 0.15            # robot without payload, m
     payload_com_height: float = 0.40    # the payload's own centre of mass, m
     load_transfer: float = 1.0          # 1: wheel loads from the commanded acceleration
+    alloc_backoff: float = 0.01         # exact allocation: deliver alpha* / (1 + d) (MATH.md §6a)
 
     # ---- derived -------------------------------------------------------------------------
     @property

@@ -20,6 +20,14 @@
  *   else: alpha = the largest fraction in [0, 1] with alpha F* in J_I^T C, and G = argmin
  *   |G - alpha Gp|^2 with J_I^T G = alpha F*, G in C (direction-preserving), delivered = alpha,
  *   flags SCALED | INFEASIBLE.
+ *   Back-off d (pcw_dist_limits_t.backoff, parameter alloc_backoff): with alpha* the largest
+ *   fraction, the allocation delivers min(1, alpha* / (1 + d)) and is the closest G to that
+ *   fraction of Gp within the limits. d = 0 is the strict problem above. Why d > 0: at alpha*
+ *   the allocation lies on a face of the zonotope J_I^T C, and for nearly aligned casters (every
+ *   straight cruise) those faces are thin, so in float32 the point on them jumps by ~1 N m
+ *   between steps for unchanged F* (the SIL runs count the reversals: docs/RESULTS.md); a
+ *   fraction d below alpha* the feasible set has an interior and the closest point moves
+ *   smoothly. It costs at most a fraction d of the wrench, only where the limits bind.
  *   The method: a parametric active-set homotopy in the limit scale (see the .c file), at most
  *   PCW_DIST_EXACT_MAX_ITER active-set changes, no allocation, no recursion, warm-started from
  *   the last step's active set (pcw_dist_warm_t; accepted only when its KKT conditions, or its
@@ -99,14 +107,18 @@ typedef struct {
     bool circle;           /* add the friction polygon per wheel */
     float circle_force[4]; /* mu Q_i, N (read when circle) */
     float r, b;            /* wheel radius and caster offset (read when circle) */
+    float backoff;         /* d in [0, 0.5]: deliver alpha* / (1 + d) (see above); 0 = strict */
 } pcw_dist_limits_t;
 
 /* The last step's active set (the exact allocation's warm start). Zero-initialise. */
 typedef struct {
     uint8_t n;
-    uint8_t act[PCW_DIST_WARM_MAX]; /* wheel << 5 | row */
-    uint8_t block;                  /* infeasible: the row that could not enter */
+    uint8_t act[PCW_DIST_WARM_MAX];  /* wheel << 5 | row (infeasible: the set at s*) */
+    uint8_t block;                   /* infeasible: the row that could not enter */
     bool infeasible;
+    bool backed_off;                 /* infeasible with d > 0: act2 is the set at (1 + d) s* */
+    uint8_t n2;
+    uint8_t act2[PCW_DIST_WARM_MAX];
 } pcw_dist_warm_t;
 
 typedef struct {

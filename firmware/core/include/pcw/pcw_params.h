@@ -68,6 +68,8 @@ typedef struct {
     float com_height;         /* the robot without payload, 0.15 (an assumption: not in the paper) */
     float payload_com_height; /* the payload's own centre of mass, 0.40 (an assumption) */
     float load_transfer;      /* 1 = wheel loads from the commanded acceleration (default), 0 = static */
+    /* exact allocation: deliver alpha* / (1 + d) where the limits bind (pcw_dist.h), d = 0.01 */
+    float alloc_backoff;
 } pcw_params_t;
 
 /* Table I defaults plus MATH.md's modelling choices (see the field comments). */
