@@ -179,7 +179,8 @@ def test_nonslip(gamma, margin, phi):
         want = sum(1 << j for j in range(8) if abs(gamma[j]) > margin * lim[j])
         assert native.eq12_check(gamma, margin) == want
     util, v = native.circle_check(gamma, margin)
-    close(util, nonslip.friction_use(P, gamma), 1e-5, what="friction circle")
+    # (a torque of 1e-30 N m squares below float32's range: an absolute floor)
+    close(util, nonslip.friction_use(P, gamma), 1e-5, what="friction circle", atol=1e-12)
     ref = nonslip.friction_use(P, gamma)
     if np.all(np.abs(ref - margin) > 1e-4):
         assert v == sum(1 << i for i in range(4) if ref[i] > margin)
@@ -362,7 +363,9 @@ def test_controller_steps(phi, xd, pose0, ref, scheme, comp, limits, dt, slip_no
             r_dist = dist.distribute(par, phi, r.f_star, scheme, limits, T_lim=r.t_lim)
             if exact_near_branch(par, phi, r.f_star, r.t_lim, r_dist, o.gamma):
                 return
-            close(o.t_lim, r.t_lim, 1e-5, what="per-wheel limits (load transfer)")
+            # Q_i = W/4 + transfer: a difference of large terms near lift-off, so relative to m g
+            close(o.wheel_load, r.wheel_load, 1e-5, par.total_mass * par.g, what="wheel loads (load transfer)")
+            close(o.t_lim, r.t_lim, 1e-4, what="per-wheel limits")
         assert (o.flags & ~native.FLAG_WARM) == r.flags
         assert o.limited_mask == r.limited or r.delivered < 1.0
         tol = TOL_DIST if not limits else (2e-4 if r.delivered == 1.0 else 1e-2)

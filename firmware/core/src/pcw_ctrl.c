@@ -219,7 +219,9 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     /* commit */
     s->pose = pose;
     s->integral = integ;
-    s->last_scaled = (d.flags & PCW_DIST_FLAG_SCALED) != 0u;
+    /* anti-windup: freeze the integral while the wrench is beyond the limits (not for the
+     * exact allocation's back-off band, where the full wrench would still be feasible) */
+    s->last_scaled = (d.flags & PCW_DIST_FLAG_INFEASIBLE) != 0u;
     s->steps++;
     s->kin = kin;
     s->warm = warm;

@@ -682,8 +682,8 @@ static void load_set(ws_t *ws, uint8_t n, const uint8_t act[PCW_DIST_WARM_MAX])
  *   infeasible: the blocking row's root s* with KKT there and the infeasibility certificate,
  *   then (backed off) the second set's KKT at s_t = (1 + d) s*.
  * On success *s_out, h (the point at it, refined) and the reasons' active set are in ws. */
-static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float d, float *s_out, float h[8],
-                     bool *infeasible, size_t *bw, size_t *bk)
+static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float d, float *s_out, float *s_star_out,
+                     float h[8], bool *infeasible, size_t *bw, size_t *bk)
 {
     if (warm->n == 0u && !warm->infeasible) {
         return false;
@@ -710,6 +710,7 @@ static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float d, float *s_ou
         return false;
     }
     *infeasible = true;
+    *s_star_out = s_star;
     *bw = i;
     *bk = k;
     if (!warm->backed_off) {
@@ -963,11 +964,12 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
     const float d = lim->backoff;
     const float s_lo = 1.0f / (1.0f + d);
     float s = 1.0f;
+    float s_star = 0.0f; /* infeasible: where the path stopped */
     float hh[8];
     bool infeasible = false, missed = false, warm_ok = false;
     size_t bw = 0, bk = 0;
     if (warm != NULL) {
-        warm_ok = try_warm(&ws, warm, d, &s, hh, &infeasible, &bw, &bk);
+        warm_ok = try_warm(&ws, warm, d, &s, &s_star, hh, &infeasible, &bw, &bk);
     }
     if (warm_ok) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_WARM);
@@ -990,6 +992,7 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
             }
         } else {
             infeasible = r.infeasible;
+            s_star = r.s;
             bw = r.bw;
             bk = r.bk;
             const float s_t = r.infeasible ? (1.0f + d) * r.s : r.s;
@@ -1036,11 +1039,19 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
         out->gamma[j] = g;
     }
     out->delivered = inv < 1.0f ? inv : 1.0f;
+    /* SCALED: less than the full wrench; INFEASIBLE: the full wrench is beyond the limits (with
+     * the back-off a feasible request within d of the boundary is SCALED but not INFEASIBLE) */
     if (s > 1.0f) {
-        out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_SCALED | PCW_DIST_FLAG_INFEASIBLE);
+        out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_SCALED);
+    }
+    if (infeasible && s_star > 1.0f) {
+        out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_INFEASIBLE);
     }
     if (missed) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_ITER_CAP);
+        if (s > 1.0f) {
+            out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_INFEASIBLE);
+        }
     }
     out->limit_reason = reasons(&ws, lim, out->gamma, &out->limited);
     if (warm != NULL && !warm_ok) {

@@ -130,7 +130,7 @@ def step(p: Params, state: CtrlState, phi, qa_dot, dt: float, ref_pose, ref_vel,
     flags |= res.flags
     if slip_mask:
         flags |= FLAG_SLIP
-    state.last_scaled = res.scaled
+    state.last_scaled = bool(res.flags & dist.FLAG_INFEASIBLE)   # anti-windup while infeasible
     state.steps += 1
     return CtrlOutput(res.gamma, res.limited, flags, res.delivered, res.achieved, F, f_comp,
                       state.pose.copy(), xhat, e_p, xdd, e, slip, slip_mask, q, T)
@@ -339,22 +339,26 @@ class Workspace:
                         flags |= dist.FLAG_EQ28_SINGULAR
                         np.matmul(self.JF.T, self.JI.T, out=self.N)
                         np.subtract(np.eye(8), self.N, out=self.N)
-        gamma, limited, delivered, scaled = self.gp, 0, 1.0, False
+        gamma, limited, delivered, scaled, infeasible = self.gp, 0, 1.0, False, False
         if limits:
             acc_b = np.array([ct * a[0] + st * a[1], -st * a[0] + ct * a[1]])
             T = ground_limits(p, wheel_loads(p, phi, acc_b))["t_lim"]
             if np.any(np.abs(self.gp) > T):
                 if int(p.redistribution) == dist.EXACT:
-                    gamma, limited, delivered = dist.exact(self.JI, self.gp, self.F, T)
+                    gamma, limited, delivered = dist.exact(self.JI, self.gp, self.F, T, p.alloc_backoff)
                     scaled = delivered < 1.0
+                    infeasible = scaled and dist.max_fraction(self.JI, self.F, T, cap=False)[0] < 1.0
                 else:
                     gamma, limited, failed, _ = dist.redistribute(self.gp, self.N, T, p.reg_fraction)
                     if failed:
                         flags |= dist.FLAG_INFEASIBLE | dist.FLAG_EXCEEDED
+                        infeasible = True
         if scaled:
-            flags |= dist.FLAG_SCALED | dist.FLAG_INFEASIBLE
+            flags |= dist.FLAG_SCALED
+        if scaled and infeasible:
+            flags |= dist.FLAG_INFEASIBLE
         if slip_mask:
             flags |= FLAG_SLIP
-        state.last_scaled = scaled
+        state.last_scaled = infeasible
         state.steps += 1
         return gamma, limited, flags, delivered

@@ -130,7 +130,10 @@ class Result:
     def flags(self) -> int:
         if self.failed:
             return FLAG_INFEASIBLE | FLAG_EXCEEDED
-        return FLAG_SCALED | FLAG_INFEASIBLE if self.scaled else 0
+        f = FLAG_SCALED if self.scaled else 0
+        if self.scaled and self.info.get("alpha_raw", 0.0) < 1.0:
+            f |= FLAG_INFEASIBLE       # the full wrench is beyond the limits (not the back-off band)
+        return f
 
     @property
     def limited_mask(self) -> list[bool]:
@@ -258,22 +261,27 @@ def _patterns(m: int, kmax: int) -> np.ndarray:
     return _PATTERN_CACHE[key]
 
 
-def exact(J: np.ndarray, Gp, F, T):
+def exact(J: np.ndarray, Gp, F, T, backoff: float = 0.0):
     """(gamma, limited mask, alpha): the exact allocation with box limits T (MATH.md §6a).
-    Feasible: argmin |G - Gp|^2 with J^T G = F in the box. Otherwise alpha = max_fraction() and,
-    on the facet with normal n (every joint with n . J_j != 0 at sgn(n . J_j) T_j), the closest
-    G to alpha Gp among the remaining joints with the in-plane equations."""
+    Gp within the limits: Gp. Otherwise with alpha* = max_fraction() (uncapped) the delivered
+    fraction is a = min(1, alpha* / (1 + backoff)) and G = argmin |G - a Gp|^2 with J^T G = a F in
+    the box: for backoff = 0 and alpha* < 1 on the facet with normal n (every joint with
+    n . J_j != 0 at sgn(n . J_j) T_j, the closest point among the rest with the in-plane
+    equations); otherwise (interior) by enumeration."""
     Gp = np.asarray(Gp, dtype=float)
     F = np.asarray(F, dtype=float)
     T = np.asarray(T, dtype=float)
     if np.all(np.abs(Gp) <= T):
         return Gp.copy(), at_limit_mask(Gp, T), 1.0
-    alpha, n = max_fraction(J, F, T)
-    if n is None:
-        G = enum_qp(J, Gp, F, T)
+    alpha_raw, n = max_fraction(J, F, T, cap=False)
+    a = min(1.0, alpha_raw / (1.0 + backoff))
+    if a < alpha_raw or alpha_raw >= 1.0:
+        G = enum_qp(J, a * Gp, a * F, T)
         if G is None:
             raise ArithmeticError("exact allocation: no KKT point although the facets say feasible")
+        alpha = a
     else:
+        alpha = alpha_raw
         d = J @ n
         on = np.abs(d) <= 1e-9 * np.linalg.norm(J, axis=1) * np.linalg.norm(n)
         G = np.where(on, 0.0, np.sign(d) * T)
@@ -312,8 +320,10 @@ def distribute(p: Params, phi, F, scheme: Scheme, limits: bool, T_lim=None,
     T = p.T_lim if T_lim is None else np.asarray(T_lim, dtype=float)
     red = int(p.redistribution) if redistribution is None else int(redistribution)
     if red == EXACT:
-        G, lim, alpha = exact(JI, Gp, F, T)
-        return Result(G, lim, alpha, alpha < 1.0, JI.T @ G, 0)
+        G, lim, alpha = exact(JI, Gp, F, T, p.alloc_backoff)
+        res = Result(G, lim, alpha, alpha < 1.0, JI.T @ G, 0)
+        res.info["alpha_raw"] = max_fraction(JI, F, T, cap=False)[0] if alpha < 1.0 else 1.0
+        return res
     N = projector(p, phi, scheme)
     info: dict = {}
     G, lim, failed, passes = redistribute(Gp, N, T, p.reg_fraction, info)
