@@ -27,7 +27,7 @@ def test_every_branch_is_covered():
     kinds = {(c.scheme, c.limits, vectors.dist_expected(c)["kind"]) for c in DISTS}
     for s in dist.Scheme:
         assert (s, False, "free") in kinds
-        for k in ("free", "limited_1pass", "limited_multipass", "scaled", "all_limited"):
+        for k in ("exact_limited", "exact_scaled", "limited_1pass", "limited_multipass", "failed"):
             assert (s, True, k) in kinds, (s.name, k)
     assert (dist.Scheme.MIFDC_EQ28, True, "eq28_singular") in kinds
     names = {c.name for c in MODELS}
@@ -69,7 +69,9 @@ def test_core_meets_model_vectors(c):
 @pytest.mark.parametrize("c", DISTS, ids=vectors.dist_name)
 def test_core_meets_dist_vectors(c):
     e = vectors.dist_expected(c)
-    a = native.alloc(c.phi, c.F, int(c.scheme), c.limits)
+    P = vectors.P
+    a = native.alloc(c.phi, c.F, int(c.scheme), c.limits, redistribution=int(c.redistribution),
+                     t_lim=P.T_lim, backoff=P.alloc_backoff)
     assert a.status == ("PCW_OK" if e["status"] == 0 else "PCW_ERR_SINGULAR")
     assert (a.limited_mask, a.flags) == (e["limited"], e["flags"])
     close(a.gamma, e["gamma"], e["tol"], 1e-6, what="gamma")

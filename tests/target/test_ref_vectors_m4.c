@@ -13,6 +13,7 @@
 #include "pcw/pcw_dyn.h"
 #include "pcw/pcw_ground.h"
 #include "pcw/pcw_kin.h"
+#include "pcw/pcw_nonslip.h"
 #include "pcw/pcw_params.h"
 #include "pcw_vectors.h"
 #include "semihost.h"
@@ -64,8 +65,6 @@ static void model_family(const pcw_params_t *p0)
 
 static void dist_family(const pcw_params_t *p)
 {
-    float t_lim[8];
-    pcw_params_torque_limits(p, t_lim);
     for (size_t c = 0; c < PCW_VEC_DIST_COUNT; ++c) {
         const pcw_vec_dist_t *v = &pcw_vec_dist[c];
         pcw_kin_t k;
@@ -76,15 +75,14 @@ static void dist_family(const pcw_params_t *p)
         memset(&cfg, 0, sizeof cfg);
         cfg.scheme = (pcw_dist_scheme_t)v->scheme;
         cfg.limits = v->limits != 0;
+        cfg.redistribution = (pcw_dist_redist_t)v->redistribution;
         cfg.reg_fraction = p->reg_fraction;
         cfg.eq28_tol = p->eq28_tol;
-        for (size_t j = 0; j < 8u; ++j) {
-            cfg.t_lim[j] = t_lim[j];
-        }
+        tgt_check_status("ref dist: pcw_nonslip_limits", pcw_nonslip_limits(p, NULL, &cfg.lim));
         const pcw_vec3_t f = {{v->F[0], v->F[1], v->F[2]}};
         pcw_dist_out_t out;
         memset(&out, 0, sizeof out);
-        const pcw_status_t rc = pcw_dist_solve(&k, &ma, &cfg, &f, &out);
+        const pcw_status_t rc = pcw_dist_solve(&k, &ma, &cfg, &f, NULL, &out);
         tgt_check_true(v->name, (int)rc == v->status);
         if (rc != PCW_OK) {
             continue;

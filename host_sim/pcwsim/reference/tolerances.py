@@ -17,6 +17,7 @@ ATOL_FRES = 0.1      # N, added for F_res / F_comp / F*: where sigma_dot ~ 0 by 
                      # smooth sign's slope M_T / eps_twist (115 N m per rad/s, x12 through J_I,phi)
                      # meets float32 rate errors of ~1e-5 rad/s (0.03 N seen in 4000 cases)
 TOL_DIST = 1e-5      # gamma without limits (measured 1e-6)
+TOL_EXACT = 2e-4     # exact allocation (clear cases): G relative to max |G| (measured ~1e-5)
 TOL_PER_COND = 1e-5  # gamma with limits: the error grows with cond(N_S N_S^T) (1.7e-6 * cond seen)
 COND_MAX = 1e4       # beyond this, float32 redistribution results are not comparable by value
 BRANCH_MARGIN = 1e-4 # |G_j| within this fraction of T_lim_j may be judged either way in float32

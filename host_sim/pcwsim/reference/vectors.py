@@ -9,7 +9,7 @@ yaw inertia stays 0).
 
 Header format (C11, data only, include it from one translation unit):
 
-    #define PCW_VEC_FORMAT 1
+    #define PCW_VEC_FORMAT 2
     #define PCW_VEC_TOL_* ...                 tolerances, see pcwsim/reference/tolerances.py
 
     typedef struct {                          model family: kinematics, dynamics, resistances
@@ -25,11 +25,12 @@ Header format (C11, data only, include it from one translation unit):
         const char *name;
         float phi[4], F[3];                   inputs
         int scheme;                           0 MTN, 1 MIFDC, 2 MIFDC_EQ28 (pcw_dist_scheme_t)
-        int limits;                           0/1: redistribution with T_lim = min(actuator, Eq. 12)
+        int limits;                           0/1: allocation within T_lim = min(actuator, Eq. 12)
+        int redistribution;                   0 exact (MATH.md §6a, alloc_backoff of the set), 1 paper
         int status;                           expected pcw_status_t (0 OK, 4 PCW_ERR_SINGULAR)
         float gamma[8];                       expected torques (zero when status != 0)
         unsigned limited, flags;              bit masks as pcw_dist_out_t
-        int passes;                           redistribution passes (-1: not applicable)
+        int passes;                           paper: redistribution passes (-1: not compared)
         float delivered, achieved[3];
         float tol;                            relative tolerance of gamma/achieved for this vector
     } pcw_vec_dist_t;
@@ -38,9 +39,10 @@ Header format (C11, data only, include it from one translation unit):
 Comparison rule (as tests/python/test_core_vs_reference.py): |c - e| <= tol * (max |e| + floor)
 over the array, with floor = PCW_VEC_FLOOR_MU for mu and F_res, 1e-3 for rates, 0 otherwise;
 limited, flags, passes and status must be equal. The distribution vectors are chosen to hit every
-branch (phi = 0, random, feasible redistribution in one and in several passes, infeasible and
-scaled, more violators than rank N, Eq. 28 near-singular and singular) and to sit clear of
-every branch boundary, so a correct float32 implementation cannot take another branch.
+branch (phi = 0, random; exact: joints at a limit with the full wrench, a delivered fraction below
+1; paper: regulation in one and in several passes, the heuristic failing; Eq. 28 near-singular
+and singular) and to sit clear of every branch boundary, so a correct float32 implementation
+cannot take another branch.
 """
 from __future__ import annotations
 
@@ -57,7 +59,7 @@ from .ground import F_res
 from .kinematics import J_F, J_I, sigma_dot
 from .params import Params
 
-FORMAT = 1
+FORMAT = 2
 P = Params().as_float32()
 
 
@@ -76,6 +78,7 @@ class DistVec:
     F: np.ndarray
     scheme: dist.Scheme
     limits: bool
+    redistribution: int = dist.EXACT
 
 
 def f32(x) -> np.ndarray:
@@ -126,27 +129,38 @@ def model_cases() -> list[ModelVec]:
     return cases
 
 
-def _clear(par: Params, phi, F, scheme, limits) -> bool:
+def _clear(par: Params, phi, F, scheme, limits, red=dist.PAPER) -> bool:
     """Inputs whose every branch decision is far from its boundary."""
-    if scheme == dist.Scheme.MIFDC_EQ28 and limits:
+    if scheme == dist.Scheme.MIFDC_EQ28 and limits and red == dist.PAPER:
         M = dist.eq28_matrix(par, phi)
         ratio = abs(np.linalg.det(M)) / np.prod(np.linalg.norm(M, axis=1))
         if par.eq28_tol / tol.DET_BAND < ratio < par.eq28_tol * tol.DET_BAND:
             return False
         if ratio <= par.eq28_tol:
             return True
-    r = dist.distribute(par, phi, F, scheme, limits)
+    r = dist.distribute(par, phi, F, scheme, limits, redistribution=red)
     if not limits:
         return True
+    if red == dist.EXACT:
+        # no joint near the at-limit threshold, the deliverable fraction away from 1 and 1 + d
+        u = np.abs(r.gamma) / par.T_lim
+        if np.any((u > 1 - 1e-3) & (u < 1 - 1e-6)):
+            return False
+        raw, _ = dist.max_fraction(J_I(par, phi), F, par.T_lim, cap=False)
+        return abs(raw - 1.0) > 1e-2 and abs(raw - (1.0 + par.alloc_backoff)) > 1e-2
     i = r.info
     pv = i.get("pivot", np.inf)
     return (i.get("margin", np.inf) > 10 * tol.BRANCH_MARGIN and i.get("cond", 1.0) < 1e3
             and not dist.REDIST_RTOL / tol.PIVOT_BAND < pv < dist.REDIST_RTOL * tol.PIVOT_BAND)
 
 
-def _kind(r: dist.Result) -> str:
-    if r.scaled:
-        return "all_limited" if r.passes == 0 else "scaled"
+def _kind(r: dist.Result, red=dist.PAPER) -> str:
+    if red == dist.EXACT:
+        if r.delivered < 1.0:
+            return "exact_scaled"
+        return "exact_limited" if r.limited else "free"
+    if r.failed:
+        return "failed"
     if r.limited:
         return "limited_1pass" if r.passes == 1 else "limited_multipass"
     return "free"
@@ -192,31 +206,34 @@ def dist_cases() -> list[DistVec]:
                          rng.uniform([-300, -300, -40], [300, 300, 40])))
         for name, phi, F in base:
             phi, F = f32(phi), f32(F)
-            for lim in (False, True):
-                if _clear(P, phi, F, scheme, lim):
-                    out.append(DistVec(name, phi, F, scheme, lim))
-        # One clear case of every limited branch, found by search.
-        want = {"limited_1pass", "limited_multipass", "scaled", "all_limited"}
-        for _ in range(20000):
-            if not want:
-                break
-            phi = f32(rng.uniform(-np.pi, np.pi, 4))
-            F = f32(rng.uniform([-900, -900, -150], [900, 900, 150]))
-            if scheme == dist.Scheme.MIFDC_EQ28 and _eq28_ratio(phi) < P.eq28_tol * tol.DET_BAND:
-                continue
-            r = dist.distribute(P, phi, F, scheme, True)
-            k = _kind(r)
-            if k in want and _clear(P, phi, F, scheme, True):
-                want.discard(k)
-                out.append(DistVec(k, phi, F, scheme, False))
-                out.append(DistVec(k, phi, F, scheme, True))
-        if want:
-            raise RuntimeError(f"no clear vector found for {scheme.name}: {sorted(want)}")
+            if _clear(P, phi, F, scheme, False):
+                out.append(DistVec(name, phi, F, scheme, False))
+            for red in (dist.EXACT, dist.PAPER):
+                if _clear(P, phi, F, scheme, True, red):
+                    out.append(DistVec(name, phi, F, scheme, True, red))
+        # One clear case of every limited branch of both redistributions, found by search.
+        for red, want in ((dist.EXACT, {"exact_limited", "exact_scaled"}),
+                          (dist.PAPER, {"limited_1pass", "limited_multipass", "failed"})):
+            for _ in range(20000):
+                if not want:
+                    break
+                phi = f32(rng.uniform(-np.pi, np.pi, 4))
+                F = f32(rng.uniform([-900, -900, -150], [900, 900, 150]))
+                if scheme == dist.Scheme.MIFDC_EQ28 and _eq28_ratio(phi) < P.eq28_tol * tol.DET_BAND:
+                    continue
+                r = dist.distribute(P, phi, F, scheme, True, redistribution=red)
+                k = _kind(r, red)
+                if k in want and _clear(P, phi, F, scheme, True, red):
+                    want.discard(k)
+                    out.append(DistVec(k, phi, F, scheme, False))
+                    out.append(DistVec(k, phi, F, scheme, True, red))
+            if want:
+                raise RuntimeError(f"no clear vector found for {scheme.name}: {sorted(want)}")
     singular, near = _eq28_near_singular(rng)
     F = f32([150.0, 80.0, -12.0])
     for lim in (False, True):
-        out.append(DistVec("eq28_singular", singular, F, dist.Scheme.MIFDC_EQ28, lim))
-        out.append(DistVec("eq28_near_singular", near, F, dist.Scheme.MIFDC_EQ28, lim))
+        out.append(DistVec("eq28_singular", singular, F, dist.Scheme.MIFDC_EQ28, lim, dist.PAPER))
+        out.append(DistVec("eq28_near_singular", near, F, dist.Scheme.MIFDC_EQ28, lim, dist.PAPER))
     return out
 
 
@@ -246,23 +263,29 @@ def model_expected(c: ModelVec) -> dict:
 
 def dist_expected(c: DistVec) -> dict:
     try:
-        r = dist.distribute(P, c.phi, c.F, c.scheme, c.limits)
+        r = dist.distribute(P, c.phi, c.F, c.scheme, c.limits, redistribution=c.redistribution)
     except dist.SingularError:
         return dict(name=dist_name(c), status=4, gamma=np.zeros(8), limited=0,
                     flags=dist.FLAG_EQ28_SINGULAR, passes=-1, delivered=0.0, achieved=np.zeros(3),
                     tol=tol.TOL_DIST, kind="eq28_singular")
-    cond = r.info.get("cond", 1.0)
-    if c.scheme == dist.Scheme.MIFDC_EQ28 and c.limits:
-        # Eq. 28's own conditioning: the float32 inverse loses ~1/ratio of accuracy.
-        cond *= max(1.0, 1e-2 / _eq28_ratio(c.phi))
-    t = tol.TOL_DIST if not c.limits else max(tol.TOL_DIST, tol.TOL_PER_COND * max(1.0, cond))
+    exact = c.limits and c.redistribution == dist.EXACT
+    if exact:
+        t = tol.TOL_EXACT
+    else:
+        cond = r.info.get("cond", 1.0)
+        if c.scheme == dist.Scheme.MIFDC_EQ28 and c.limits:
+            # Eq. 28's own conditioning: the float32 inverse loses ~1/ratio of accuracy.
+            cond *= max(1.0, 1e-2 / _eq28_ratio(c.phi))
+        t = tol.TOL_DIST if not c.limits else max(tol.TOL_DIST, tol.TOL_PER_COND * max(1.0, cond))
     return dict(name=dist_name(c), status=0, gamma=r.gamma, limited=r.limited, flags=r.flags,
-                passes=r.passes if c.limits else -1, delivered=r.delivered, achieved=r.achieved,
-                tol=t, kind=_kind(r) if c.limits else "free")
+                passes=r.passes if c.limits and not exact else -1, delivered=r.delivered,
+                achieved=r.achieved, tol=t,
+                kind=_kind(r, c.redistribution) if c.limits else "free")
 
 
 def dist_name(c: DistVec) -> str:
-    return f"{c.name}_{c.scheme.name.lower()}_{'limits' if c.limits else 'free'}"
+    lim = ("exact" if c.redistribution == dist.EXACT else "paper") if c.limits else "free"
+    return f"{c.name}_{c.scheme.name.lower()}_{lim}"
 
 
 def model_entry(c: ModelVec) -> str:
@@ -276,7 +299,7 @@ def dist_entry(c: DistVec) -> str:
     e = dist_expected(c)
     fields = [
         f'"{e["name"]}"', _arr(c.phi), _arr(c.F), str(int(c.scheme)), str(int(c.limits)),
-        str(e["status"]), _arr(e["gamma"]), f"0x{e['limited']:02X}u", f"0x{e['flags']:02X}u",
+        str(int(c.redistribution)), str(e["status"]), _arr(e["gamma"]), f"0x{e['limited']:02X}u", f"0x{e['flags']:02X}u",
         str(e["passes"]), _f(e["delivered"]), _arr(e["achieved"]), _f(e["tol"]),
     ]
     return "    {" + ",\n     ".join(fields) + "}"
@@ -318,6 +341,7 @@ def header(models: list[ModelVec], dists: list[DistVec]) -> str:
         "    float F[3];",
         "    int scheme;",
         "    int limits;",
+        "    int redistribution;",
         "    int status;",
         "    float gamma[8];",
         "    unsigned limited;",
