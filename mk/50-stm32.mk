@@ -156,12 +156,12 @@ bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_a
 # make profile-m4 PROFILE_SCENARIOS=2 profiles only the limited scenario (1 nominal, 4 MTN).
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=7u -MMD -MP -c $< -o $@
 $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 PROFILE_SCENARIOS ?= 7
 $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_RT_OBJ) $(STM_CORE_OBJ)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u \
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u -DALLOC_CASES=16u \
 	  -c $< -o $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o \
 	  $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)

@@ -9,8 +9,9 @@ def _session():
     r.wait_for(lambda s: s.state() == "IDLE", 1.0, "IDLE")
     r.command("ENABLE", "MIFDC", True, False)
     r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
-    r.move_goal(0.1, 0.05, 0.02, duration=0.6)
-    r.run(0.8)
+    # 0.7 s: with load transfer the planner's shortest safe duration of this move is 0.63 s
+    r.move_goal(0.1, 0.05, 0.02, duration=0.7)
+    r.run(0.9)
     return r
 
 

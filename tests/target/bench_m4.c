@@ -11,12 +11,18 @@
  *   limited  the position error ramps from 0 to 0.2 m: the request crosses T_lim, the
  *            redistribution runs with 1..8 passes, then scales (the worst case is reported)
  *   mtn      the nominal case with MTN, for comparison
+ *   alloc    pcw_dist_exact alone on 256 pseudo-random limited cases (steering angles, wrench
+ *            directions, magnitudes 1..3x the limits; default limits and a 2 N m box), cold and
+ *            warm-started from the previous case's neighbour: max / mean instructions, the most
+ *            active-set changes seen, and the instructions per change of the worst case
  * Output lines "BENCH <key> <value>" are merged into out/bench.json by bench_merge.py.
  */
 #include <stdint.h>
 
 #include "pcw/pcw_ctrl.h"
+#include "pcw/pcw_dist.h"
 #include "pcw/pcw_kin.h"
+#include "pcw/pcw_nonslip.h"
 #include "pcw/pcw_params.h"
 #include "semihost.h"
 
@@ -30,9 +36,12 @@
 #define BENCH_STEPS 200u
 #endif
 #define STEPS BENCH_STEPS
-/* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn (the profile can pick one). */
+/* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn, 8 alloc (the profile can pick one). */
 #ifndef BENCH_SCENARIOS
-#define BENCH_SCENARIOS 7u
+#define BENCH_SCENARIOS 15u
+#endif
+#ifndef ALLOC_CASES
+#define ALLOC_CASES 256u
 #endif
 #define CAL_ITER 200000u
 
@@ -132,6 +141,125 @@ static int run(const char *name, const pcw_params_t *p, pcw_dist_scheme_t scheme
     return 0;
 }
 
+/* xorshift32: reproducible cases without the C library's rand() */
+static uint32_t rng_state = 0x12345678u;
+static float rng_unit(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 17;
+    rng_state ^= rng_state << 5;
+    return (float)(rng_state >> 8) * (1.0f / 16777216.0f);
+}
+
+static void put_kv(const char *key, uint32_t v)
+{
+    sh_puts("BENCH ");
+    sh_puts(key);
+    sh_puts(" ");
+    sh_put_u32(v);
+    sh_puts("\n");
+}
+
+/* pcw_dist_exact alone. Each case: random steering angles and wrench direction, magnitude 1..3x
+ * what the unconstrained MIFDC torques allow; then the same case again warm-started from a
+ * solve of a wrench 1 % off (what a control loop sees from step to step). */
+static int run_alloc(const char *key, const pcw_params_t *p, float box, float ipt, uint32_t overhead)
+{
+    pcw_dist_limits_t lim;
+    if (pcw_nonslip_limits(p, NULL, &lim) != PCW_OK) {
+        return 1;
+    }
+    if (box > 0.0f) {
+        for (unsigned j = 0; j < 8u; ++j) {
+            lim.t_lim[j] = box;
+        }
+    }
+    uint32_t cold_max = 0u, warm_max = 0u, worst_changes = 0u, per_change = 0u;
+    uint64_t cold_sum = 0u, warm_sum = 0u;
+    uint32_t warm_hits = 0u;
+    for (uint32_t c = 0; c < ALLOC_CASES; ++c) {
+        float phi[4];
+        for (unsigned i = 0; i < 4u; ++i) {
+            phi[i] = 6.2831853f * rng_unit() - 3.1415927f;
+        }
+        pcw_kin_t k;
+        if (pcw_kin_update(&k, p, phi) != PCW_OK) {
+            return 1;
+        }
+        pcw_vec3_t f = {{200.0f * rng_unit() - 100.0f, 200.0f * rng_unit() - 100.0f, 20.0f * rng_unit() - 10.0f}};
+        pcw_vec8_t gp;
+        if (pcw_dist_particular(&k, PCW_DIST_SCHEME_MIFDC, &f, &gp) != PCW_OK) {
+            return 1;
+        }
+        float u = 0.0f;
+        for (unsigned j = 0; j < 8u; ++j) {
+            const float a = (gp.v[j] < 0.0f ? -gp.v[j] : gp.v[j]) / lim.t_lim[j];
+            u = a > u ? a : u;
+        }
+        const float scale = (1.0f + 2.0f * rng_unit()) / u;
+        for (unsigned a = 0; a < 3u; ++a) {
+            f.v[a] *= scale;
+        }
+        for (unsigned j = 0; j < 8u; ++j) {
+            gp.v[j] *= scale;
+        }
+        pcw_dist_out_t out;
+        uint32_t t0 = systick_now();
+        pcw_status_t rc = pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &out);
+        uint32_t t1 = systick_now();
+        if (rc != PCW_OK) {
+            return 1;
+        }
+        const uint32_t cold = (uint32_t)((float)elapsed(t0, t1) * ipt) - overhead;
+        cold_max = cold > cold_max ? cold : cold_max;
+        cold_sum += cold;
+        if (out.passes > worst_changes) {
+            worst_changes = out.passes;
+        }
+        if (out.passes > 0u && cold / out.passes > per_change) {
+            per_change = cold / out.passes;
+        }
+        /* warm: a neighbour first (1 % off), then this case */
+        pcw_dist_warm_t warm = {0};
+        pcw_vec3_t f1 = f;
+        pcw_vec8_t gp1 = gp;
+        for (unsigned a = 0; a < 3u; ++a) {
+            f1.v[a] *= 1.01f;
+        }
+        for (unsigned j = 0; j < 8u; ++j) {
+            gp1.v[j] *= 1.01f;
+        }
+        (void)pcw_dist_exact(&k.J_I, &gp1, &f1, &lim, &warm, &out);
+        t0 = systick_now();
+        rc = pcw_dist_exact(&k.J_I, &gp, &f, &lim, &warm, &out);
+        t1 = systick_now();
+        if (rc != PCW_OK) {
+            return 1;
+        }
+        const uint32_t w = (uint32_t)((float)elapsed(t0, t1) * ipt) - overhead;
+        warm_max = w > warm_max ? w : warm_max;
+        warm_sum += w;
+        warm_hits += (out.flags & PCW_DIST_FLAG_WARM) != 0u ? 1u : 0u;
+    }
+    char k2[64];
+    const char *parts[][2] = {{"_cold_max", ""}, {"_cold_mean", ""}, {"_warm_max", ""}, {"_warm_mean", ""},
+                              {"_warm_hits", ""}, {"_max_changes", ""}, {"_per_change_max", ""}};
+    const uint32_t vals[] = {cold_max, (uint32_t)(cold_sum / ALLOC_CASES), warm_max, (uint32_t)(warm_sum / ALLOC_CASES),
+                             warm_hits, worst_changes, per_change};
+    for (unsigned n = 0; n < 7u; ++n) {
+        size_t m = 0;
+        for (const char *q = key; *q != '\0' && m < 40u; ++q) {
+            k2[m++] = *q;
+        }
+        for (const char *q = parts[n][0]; *q != '\0' && m < 62u; ++q) {
+            k2[m++] = *q;
+        }
+        k2[m] = '\0';
+        put_kv(k2, vals[n]);
+    }
+    return 0;
+}
+
 static void report(const char *key, const bench_result_t *r, float ipt, uint32_t overhead)
 {
     const float mean = (float)r->sum_ticks / (float)STEPS * ipt - (float)overhead;
@@ -210,6 +338,13 @@ int main(void)
             return 1;
         }
         report("mtn_nominal", &r, ipt, overhead);
+    }
+    if ((BENCH_SCENARIOS & 8u) != 0u) {
+        if (run_alloc("alloc_default", &p, 0.0f, ipt, overhead) != 0 ||
+            run_alloc("alloc_box2", &p, 2.0f, ipt, overhead) != 0) {
+            sh_puts("bench: pcw_dist_exact failed\n");
+            return 1;
+        }
     }
     return 0;
 }

@@ -51,6 +51,17 @@ def main(argv):
     data["m4_step_instructions_nominal"] = nominal
     data["m4_step_instructions_detail"] = {k: int(v) if float(v).is_integer() else v
                                            for k, v in sorted(vals.items())}
+    if "alloc_default_cold_max" in vals:
+        # The exact allocation alone (pcw_dist_exact): measured over 2 x 256 limited cases, and the
+        # stated bound: two homotopy passes (back-off) of at most PCW_DIST_EXACT_MAX_ITER = 24
+        # active-set changes at the most expensive change seen.
+        cold = max(vals["alloc_default_cold_max"], vals["alloc_box2_cold_max"])
+        per = max(vals["alloc_default_per_change_max"], vals["alloc_box2_per_change_max"])
+        data["m4_alloc_instructions_max"] = int(cold)
+        data["m4_alloc_instructions_warm_max"] = int(max(vals["alloc_default_warm_max"], vals["alloc_box2_warm_max"]))
+        data["m4_alloc_instructions_mean"] = int(max(vals["alloc_default_cold_mean"], vals["alloc_box2_cold_mean"]))
+        data["m4_alloc_changes_max"] = int(max(vals["alloc_default_max_changes"], vals["alloc_box2_max_changes"]))
+        data["m4_alloc_instructions_bound"] = int(2 * 24 * per)
     if "app_step_max" in vals:
         # The whole pcw_app_step() of the firmware (frames in, control, planner, frames out).
         data["m4_app_step_instructions_max"] = int(vals["app_step_max"])
@@ -72,6 +83,11 @@ def main(argv):
         a = vals["app_step_max"]
         print(f"m4_app_step_instructions_max = {int(a)} (planner running), est. "
               f"{a * cpi_lo / F_CPU_HZ * 1e6:.0f}..{a * cpi_hi / F_CPU_HZ * 1e6:.0f} us")
+    if "m4_alloc_instructions_max" in data:
+        print(f"m4_alloc_instructions (pcw_dist_exact alone): max {data['m4_alloc_instructions_max']} cold, "
+              f"{data['m4_alloc_instructions_warm_max']} warm, mean {data['m4_alloc_instructions_mean']}; "
+              f"at most {data['m4_alloc_changes_max']} active-set changes seen; stated bound "
+              f"{data['m4_alloc_instructions_bound']} (2 passes x 24 changes x the costliest change)")
     verdict = "within" if step <= TARGET else "ABOVE"
     print(f"m4_step_instructions = {step} worst case, {nominal} nominal "
           f"({verdict} the {TARGET} target), "

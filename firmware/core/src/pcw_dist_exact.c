@@ -382,7 +382,6 @@ static void carry(ws_t *ws, float s, bool anchor)
             ws->hb[2 * i] = s * ws->q[i][0] + p[0] * x0 + p[1] * x1;
             ws->hb[2 * i + 1] = s * ws->q[i][1] + p[1] * x0 + p[2] * x1;
         }
-        refine(ws, ws->hb);
     }
 }
 
@@ -606,6 +605,30 @@ static bool point_ok(const ws_t *ws, float s, float h[8])
     return en <= EQ_RTOL * fn;
 }
 
+/* A given point h at scale s: every row (within ROW_OK_RTOL) and J_I^T h = F (EQ_RTOL). */
+static bool given_ok(const ws_t *ws, float s, const float h[8])
+{
+    const pcw_mat8x3_t *J = ws->J;
+    float e[3] = {ws->f[0], ws->f[1], ws->f[2]};
+    float fn = fabsf(ws->f[0]) + fabsf(ws->f[1]) + fabsf(ws->f[2]);
+    for (size_t j = 0; j < 8; j++) {
+        for (size_t a = 0; a < 3; a++) {
+            e[a] -= J->m[j][a] * h[j];
+        }
+    }
+    for (size_t i = 0; i < 4; i++) {
+        for (size_t k = 0; k < ws->n_rows; k++) {
+            float a[2], c;
+            row(ws, i, k, a, &c);
+            if (a[0] * h[2 * i] + a[1] * h[2 * i + 1] > s * c * (1.0f + ROW_OK_RTOL)) {
+                return false;
+            }
+        }
+        fn += ws->t_box[i][0] * (fabsf(J->m[2 * i][0]) + fabsf(J->m[2 * i][1]) + fabsf(J->m[2 * i][2]));
+    }
+    return fabsf(e[0]) + fabsf(e[1]) + fabsf(e[2]) <= EQ_RTOL * fn;
+}
+
 /* Every inactive row satisfied at s, every multiplier >= 0 at s. */
 static bool kkt_at(const ws_t *ws, float s)
 {
@@ -813,11 +836,11 @@ static void homotopy(ws_t *ws, float s0, float s_lo, float s_mark, path_t *r)
     uint8_t it = 0;
     bool capped = false, infeasible = false;
     size_t bw = 0, bk = 0;
-    /* the last breakpoint whose point was verified: what is returned if the path missteps
-     * (float32 on a near-degenerate vertex): within the limits, in the direction of F */
-    float s_ok = s0;
-    float h_ok[8];
-    memcpy(h_ok, ws->gp, sizeof(h_ok));
+    /* the last breakpoints' points: if the path missteps (float32 on a near-degenerate vertex)
+     * the latest of them that verifies is returned (within the limits, in the direction of F),
+     * else Gp at s0, which always does */
+    float h_prev[2][8];
+    float s_prev[2] = {0.0f, 0.0f};
         for (;;) {
         if (it >= PCW_DIST_EXACT_MAX_ITER) {
             capped = true;
@@ -840,11 +863,11 @@ static void homotopy(ws_t *ws, float s0, float s_lo, float s_mark, path_t *r)
         s = bp.s;
         const size_t i = bp.wheel;
         carry(ws, s, false); /* the point at the breakpoint, along the segment ending here */
-        float h_try[8];
-        if (point_ok(ws, s, h_try)) {
-            s_ok = s;
-            memcpy(h_ok, h_try, sizeof(h_ok));
-        }
+        /* keep the last two breakpoints' points (verified only if the end fails) */
+        memcpy(h_prev[1], h_prev[0], sizeof(h_prev[0]));
+        s_prev[1] = s_prev[0];
+        memcpy(h_prev[0], ws->hb, sizeof(h_prev[0]));
+        s_prev[0] = s;
         TRACE("it %u s %.7f %s wheel %u row %u\n", (unsigned)it, (double)s, bp.kind == EV_DROP ? "drop" : "add",
               (unsigned)bp.wheel, (unsigned)bp.row);
         if (s < tabu.s * (1.0f - 1.0e-6f)) {
@@ -918,9 +941,18 @@ static void homotopy(ws_t *ws, float s0, float s_lo, float s_mark, path_t *r)
     r->bw = (uint8_t)bw;
     r->bk = (uint8_t)bk;
     if (capped || !point_ok(ws, s, r->h)) {
-        s = s_ok;
-        memcpy(r->h, h_ok, sizeof(r->h));
         r->missed = true;
+        size_t m = 0;
+        while (m < 2u && !(s_prev[m] > 0.0f && given_ok(ws, s_prev[m], h_prev[m]))) {
+            m++;
+        }
+        if (m < 2u) {
+            s = s_prev[m];
+            memcpy(r->h, h_prev[m], sizeof(r->h));
+        } else {
+            s = s0;
+            memcpy(r->h, ws->gp, sizeof(r->h));
+        }
         r->marked = r->marked && s_mark >= s;
     }
     r->s = s;
@@ -1030,13 +1062,25 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
             }
         }
     }
-    /* G = H / s, clamped to the box against rounding (the polygon is inside the true circle) */
+    /* G = H / s, clamped to the box and (with the circle) into each wheel's true friction circle
+     * against rounding: never beyond a limit */
     const float inv = 1.0f / s;
     for (size_t j = 0; j < 8; j++) {
         float g = hh[j] * inv;
         const float t = lim->t_lim[j];
         g = g > t ? t : (g < -t ? -t : g);
         out->gamma[j] = g;
+    }
+    if (lim->circle) {
+        for (size_t i = 0; i < 4; i++) {
+            const float fl = out->gamma[2 * i] / lim->r, ft = out->gamma[2 * i + 1] / lim->b;
+            const float u2 = (fl * fl + ft * ft) / (lim->circle_force[i] * lim->circle_force[i]);
+            if (u2 > 1.0f) {
+                const float k = 1.0f / sqrtf(u2);
+                out->gamma[2 * i] *= k;
+                out->gamma[2 * i + 1] *= k;
+            }
+        }
     }
     out->delivered = inv < 1.0f ? inv : 1.0f;
     /* SCALED: less than the full wrench; INFEASIBLE: the full wrench is beyond the limits (with

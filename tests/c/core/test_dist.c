@@ -148,7 +148,9 @@ static void test_dist_exact_limits_never_exceeded(void **state)
             fallbacks += (o.flags & PCW_DIST_FLAG_ITER_CAP) ? 1 : 0;
             max_passes = o.passes > max_passes ? o.passes : max_passes;
             if (o.flags & PCW_DIST_FLAG_SCALED) {
-                assert_true(o.flags & PCW_DIST_FLAG_INFEASIBLE);
+                /* not INFEASIBLE only in the back-off band: the full wrench was within reach */
+                if (!(o.flags & PCW_DIST_FLAG_INFEASIBLE))
+                    assert_true(o.delivered >= 1.0f / (1.0f + cfg.lim.backoff) - 1e-5f);
                 assert_true(o.delivered > 0.0f && o.delivered < 1.0f);
                 assert_true(o.limited != 0);
                 counts[s][2]++;
