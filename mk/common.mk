@@ -6,6 +6,10 @@ PY      := $(VENV)/bin/python
 PYTEST  := $(VENV)/bin/pytest
 HOSTCC  ?= gcc
 
+# The base layer every C layer includes (pcw_status_t): firmware/base.
+BASE_INC := -Ifirmware/base/include
+BASE_HDR := $(wildcard firmware/base/include/pcw/*.h)
+
 # Flags every C file of the project builds with, host and target alike.
 CWARN   := -std=c11 -Wall -Wextra -Wconversion -Wdouble-promotion -Wshadow -Werror
 HOST_CFLAGS := $(CWARN) -O2 -g -fPIC
@@ -29,6 +33,7 @@ $(DEPS_STAMP): scripts/install-deps.sh scripts/apt-packages.txt
 VENV_STAMP := $(VENV)/.pcw-stamp
 venv: $(VENV_STAMP)
 $(VENV_STAMP): pyproject.toml | $(DEPS_STAMP)
+	@echo "==> make venv: the Python environment $(VENV) (pip install -e '.[dev]', pyproject.toml)"
 	@test -x $(PY) || python3 -m venv $(VENV)
 	@$(PY) -m pip install -q --upgrade pip
 	@$(PY) -m pip install -q -e '.[dev]'

@@ -28,7 +28,7 @@ from pcwtool.errors import CommandFailed, NoResponse, ToolError
 from pcwtool.args import (DEFAULT_BITRATE, DEFAULT_CHANNEL, DEFAULT_INTERFACE,  # noqa: F401
                           INFO_TIMEOUT_S, add_interface_args, add_session_args)
 
-HEARTBEAT_PERIOD_S = 0.05
+HEARTBEAT_PERIOD_S = pcwproto.cycle_s("HostHeartbeat")
 
 REJECT_SIGNALS = {
     "RejBadCrc": "BAD_CRC", "RejBadCounter": "BAD_COUNTER", "RejBadLength": "BAD_LENGTH",
@@ -51,18 +51,6 @@ def open_bus(args: argparse.Namespace) -> can.BusABC:
 def choice_name(value: Any) -> str:
     """The name of an enum signal value (cantools NamedSignalValue) or the number."""
     return str(getattr(value, "name", value))
-
-
-def format_signals(frame: pcwproto.Frame, skip: tuple[str, ...] = ("CRC",)) -> str:
-    parts = []
-    for key, value in frame.signals.items():
-        if key in skip:
-            continue
-        if isinstance(value, float):
-            parts.append(f"{key}={value:.4g}")
-        else:
-            parts.append(f"{key}={choice_name(value)}")
-    return " ".join(parts)
 
 
 class Session:
