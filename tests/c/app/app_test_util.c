@@ -197,6 +197,11 @@ static void decode(tu_fx_t *fx, const pcw_can_frame_t *f)
             if (fabsf(t) > fx->max_abs_torque[o + j]) {
                 fx->max_abs_torque[o + j] = fabsf(t);
             }
+            float step_lim[8];
+            tu_step_limits(fx, step_lim);
+            if (fabsf(t) - step_lim[o + j] > fx->max_over_limit[o + j]) {
+                fx->max_over_limit[o + j] = fabsf(t) - step_lim[o + j];
+            }
             if (raw[j] != 0) {
                 fx->nonzero_torque_seen = true;
             }
@@ -333,6 +338,15 @@ pcw_app_info_t tu_info(const tu_fx_t *fx)
     pcw_app_info_t i;
     assert_int_equal(pcw_app_get_info(&fx->app, &i), PCW_OK);
     return i;
+}
+
+void tu_step_limits(const tu_fx_t *fx, float t_lim[8])
+{
+    if (fx->app.sm.out_valid) {
+        memcpy(t_lim, fx->app.sm.out.t_lim, 8 * sizeof(float));
+        return;
+    }
+    tu_torque_limits(fx, t_lim);
 }
 
 void tu_torque_limits(const tu_fx_t *fx, float t_lim[8])

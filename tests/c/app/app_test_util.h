@@ -45,6 +45,7 @@ typedef struct {
     uint32_t tx_count[0x800];
     float last_torque[8];
     float max_abs_torque[8];
+    float max_over_limit[8]; /* max of |torque| - the limit of the step that produced it */
     bool nonzero_torque_seen;
     uint32_t tx_bad_crc;
     struct pcw_can_ctrl_status_t status;
@@ -100,5 +101,7 @@ pcw_app_info_t tu_info(const tu_fx_t *fx);
 
 /* T_lim per joint of the default parameters. */
 void tu_torque_limits(const tu_fx_t *fx, float t_lim[8]);
+/* The limits of the last control step (per-wheel loads, load transfer); static if none ran. */
+void tu_step_limits(const tu_fx_t *fx, float t_lim[8]);
 
 #endif /* APP_TEST_UTIL_H */

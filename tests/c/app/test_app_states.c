@@ -256,10 +256,8 @@ static void test_app_states_move_to_goal(void **state)
     assert_true(fabsf(done.pose.v[0] - 0.2f) < 0.01f);
     assert_true(fabsf(done.pose.v[1] - 0.1f) < 0.01f);
     assert_int_equal(fx->status.goal_status, PCW_APP_GOAL_DONE);
-    float t_lim[8];
-    tu_torque_limits(fx, t_lim);
     for (size_t j = 0; j < 8; j++) {
-        assert_true(fx->max_abs_torque[j] <= t_lim[j] + 0.0025f);
+        assert_true(fx->max_over_limit[j] <= 0.0025f); /* the step's own limits (load transfer) */
     }
 }
 
@@ -579,8 +577,7 @@ static void test_app_states_host_loss_while_moving_stops_safely(void **state)
     assert_true(v_before > 0.3f);
     fx->hb_on = false;
     memset(fx->max_abs_torque, 0, sizeof fx->max_abs_torque);
-    float t_lim[8];
-    tu_torque_limits(fx, t_lim);
+    memset(fx->max_over_limit, 0, sizeof fx->max_over_limit);
     assert_true(tu_run_until_state(fx, PCW_APP_STATE_STOPPING, 200));
     const uint64_t t_stop = fx->now_us;
     float v_prev = tu_info(fx).ref.xd.v[0];
@@ -603,7 +600,7 @@ static void test_app_states_host_loss_while_moving_stops_safely(void **state)
     assert_int_equal(tu_fault(fx), PCW_APP_FAULT_HOST_TIMEOUT);
     assert_int_equal(tu_info(fx).goal_status, PCW_APP_GOAL_ABORTED);
     for (size_t j = 0; j < 8; j++) {
-        assert_true(fx->max_abs_torque[j] <= t_lim[j] + 0.0025f);
+        assert_true(fx->max_over_limit[j] <= 0.0025f); /* the step's own limits (load transfer) */
     }
     /* The stop took about v / stop_decel plus the settle time. */
     const double t = (double)(fx->now_us - t_stop) * 1e-6;
@@ -620,12 +617,12 @@ static void test_app_states_torque_never_beyond_t_lim(void **state)
     tu_fx_t *fx = *state;
     start_move(fx, 2.0f, 3.0f);
     fx->plant_stuck = true;
-    float t_lim[8];
-    tu_torque_limits(fx, t_lim);
     bool saturated = false;
     uint32_t n = 0;
     while (tu_state(fx) == PCW_APP_STATE_MOVING && n++ < 5000) {
         tu_cycle(fx);
+        float t_lim[8]; /* the step's own limits: per-wheel loads with load transfer */
+        tu_step_limits(fx, t_lim);
         for (size_t j = 0; j < 8; j++) {
             if (!(fabsf(fx->last_torque[j]) <= t_lim[j] + 0.0025f)) {
                 fail_msg("joint %zu: %g N m beyond T_lim %g", j, fx->last_torque[j], t_lim[j]);
