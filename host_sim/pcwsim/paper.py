@@ -48,8 +48,16 @@ SETTLE_S = 1.0
 # DriveCmd torques are quantised (0.005 N m, the DBC's scale): a sample counts as over its limit only beyond
 # half a step, so rounding of an exactly-at-limit torque is not counted as a violation.
 TORQUE_LSB = pcwproto.signal_scale("DriveCmd12", "TorqueRoll1")
-RUN_ORDER = ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim")
+FIG6_RUNS = ("MTN-1", "MTN-2", "MIF-1", "MIF-2")
+# The limit runs (issue 8): runtime limits 30 % below each scheme's own unconstrained peak,
+# exact allocation and the paper's heuristic; then the model-error run of the earlier demo.
+LIM_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim",
+            "MTN-lim-paper", "MIF-lim-paper", "MTN-limC-paper", "MIF28-lim-paper")
+MODEL_ERROR_RUN = "MIF-undeclared-payload"
+RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,)
 SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
+# runtime limits = LIMIT_FRACTION x the unconstrained run's peak |Gamma| (roll and steer apart)
+LIMIT_FRACTION = 0.7
 
 
 # ----- metrics ---------------------------------------------------------------------------------
@@ -173,21 +181,15 @@ def limit_metrics(run: MoveRun) -> dict:
 # ----- the runs --------------------------------------------------------------------------------
 
 def limit_setup() -> dict:
-    """The -lim runs: what is changed and why (also written to results.json's params)."""
+    """The model-error run: what is changed and why (also written to results.json's params)."""
     return LIMITS
 
 
-# The -lim runs (stated in results.json and RESULTS.md). The firmware's planner never accepts
-# a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned move the
-# redistribution only ever sees what the model does not know. Two changes, both the way a user
-# would meet them:
-# - tau_roll_max = 4.5 N m (SET over the parameter service; default 20, T_lim roll was the
-#   non-slip 10.25): the lowest half N m at which the planner still accepts the common Fig. 5
-#   trajectory for MIFDC (it plans MIFDC at 4.16 s with 4.5 N m, 4.31 s with 4.4 N m, 4.57 s with
-#   4.2 N m, against the common 4.3 s), so MIFDC's roll joints plan close to the 80 % of T_lim
-#   that MTN's steer joints already reach at the default limits (MTN is what sets the common
-#   duration). Both schemes then run the same trajectory from about the same distance to their
-#   limits.
+# The model-error run (MODEL_ERROR_RUN; until issue 8 the demo's only "-lim" runs): the planner
+# never accepts a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned
+# move the allocation only sees what the model does not know. Two changes:
+# - tau_roll_max = 4.5 N m (SET over the parameter service; default 20): MIFDC's roll joints plan
+#   close to the 80 % of T_lim that MTN's steer joints reach at the default limits;
 # - an undeclared payload of 60 kg (a 0.6 m x 0.6 m box, centred) on the plant; the firmware keeps
 #   payload_mass = 0. The real robot is 47 % heavier than the model, the feedback asks for the
 #   difference, and joints the planner kept at 80 % of T_lim are pushed past it along the move.
@@ -195,15 +197,14 @@ LIMITS = {
     "fw_params": {"tau_roll_max": 4.5},
     "plant_payload_kg": 60.0,
     "plant_payload_izz_kgm2": 60.0 * (0.6 ** 2 + 0.6 ** 2) / 12.0,
-    "why": "tau_roll_max lowered so that the common trajectory plans at ~80 % of T_lim on the "
-           "roll joints (MIFDC) as on the steer joints (MTN); undeclared payload so that the "
-           "real torque need exceeds what the planner allowed for",
+    "why": "model error: the plant carries 60 kg the firmware does not know; tau_roll_max "
+           "lowered so that the planned move sits near the roll limits",
 }
 
 
 def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> list[MoveSpec]:
     out = []
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+    for name in FIG6_RUNS:
         fam, var = name.split("-")
         out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=(var == "1"),
                             torque_limits=False, goal=tuple(goal), duration=duration,
@@ -211,17 +212,53 @@ def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> l
     return out
 
 
-def lim_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S,
-              limits: dict | None = None) -> list[MoveSpec]:
+def model_error_spec(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S,
+                     limits: dict | None = None) -> MoveSpec:
     lim = LIMITS if limits is None else limits
     plant = {"m_payload": lim["plant_payload_kg"], "i_payload": lim["plant_payload_izz_kgm2"]}
+    return MoveSpec(name=MODEL_ERROR_RUN, scheme="MIFDC", compensation=True, torque_limits=True,
+                    goal=tuple(goal), duration=duration, settle_s=settle_s,
+                    fw_params=dict(lim["fw_params"]), plant_params=plant)
+
+
+def peak_torques(run: MoveRun) -> tuple[float, float]:
+    """max |Gamma| of the roll joints and of the steer joints over the run's window (what the
+    allocation asked for)."""
+    g = np.abs(run.arrays["alloc_gamma"][window(run)])
+    return float(g[:, 0::2].max()), float(g[:, 1::2].max())
+
+
+def runtime_limits(unlimited: dict) -> dict:
+    """Per scheme (MTN, MIF) the runtime limits: LIMIT_FRACTION x the unconstrained peak."""
+    out = {}
+    for fam, name in (("MTN", "MTN-1"), ("MIF", "MIF-1")):
+        roll, steer = peak_torques(unlimited[name])
+        out[fam] = {"peak_roll_nm": roll, "peak_steer_nm": steer,
+                    "tau_roll_max": round(LIMIT_FRACTION * roll, 3),
+                    "tau_steer_max": round(LIMIT_FRACTION * steer, 3)}
+    return out
+
+
+def lim_specs(duration: float, rt_limits: dict, goal=FIG5_GOAL,
+              settle_s: float = SETTLE_S) -> list[MoveSpec]:
+    """The limit runs. Mechanism: the move is planned with the default limits (the planner would
+    stretch it otherwise); once the planner has accepted the goal the host SETs tau_roll_max and
+    tau_steer_max over the parameter service (live parameters: the actuator limits may change while
+    the robot is enabled or moving, the plan keeps its own copy), so the whole move runs under
+    limits 30 % below what it needs. -paper: redistribution = 1 (the paper's heuristic alone),
+    set in IDLE before the move."""
+    table_ = {"MTN-lim": ("MTN", "MTN"), "MIF-lim": ("MIFDC", "MIF"),
+              "MTN-limC": ("MTN", "MIF"), "MIF28-lim": ("MIFDC_EQ28", "MIF")}
     out = []
-    for name in ("MTN-lim", "MIF-lim", "MIF28-lim"):
-        fam = name.split("-")[0]
-        out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=True,
-                            torque_limits=True, goal=tuple(goal), duration=duration,
-                            settle_s=settle_s, fw_params=dict(lim["fw_params"]),
-                            plant_params=plant))
+    for name in LIM_RUNS:
+        base = name.replace("-paper", "")
+        scheme, lim_of = table_[base]
+        lim = rt_limits[lim_of]
+        fw = {"redistribution": 1.0} if name.endswith("-paper") else {}
+        out.append(MoveSpec(name=name, scheme=scheme, compensation=True, torque_limits=True,
+                            goal=tuple(goal), duration=duration, settle_s=settle_s, fw_params=fw,
+                            live_params={"tau_roll_max": lim["tau_roll_max"],
+                                         "tau_steer_max": lim["tau_steer_max"]}))
     return out
 
 
@@ -306,31 +343,47 @@ COLUMNS = (("rms_pos_err_m", "rms e_p [mm]", 1e3, "{:8.2f}"),
            ("duration_s", "T [s]", 1, "{:5.2f}"))
 
 
-def table(results: dict) -> str:
-    head = f"{'run':10s} " + " ".join(f"{h:>{max(8, len(h))}s}" for _, h, _, _ in COLUMNS)
+LIM_COLUMNS = (("violations", "viol", 1, "{:d}"), ("max_ratio", "max|G|/T", 1, "{:.3f}"),
+               ("reversals", "rev", 1, "{:d}"), ("scaled_cycles", "scaled", 1, "{:d}"),
+               ("min_delivered", "min dl", 1, "{:.3f}"), ("force_error_max_n", "|dF| [N]", 1, "{:.1f}"),
+               ("dir_error_max_n", "dir [N]", 1, "{:.1f}"), ("guard_clamps", "clamps", 1, "{:d}"),
+               ("rms_pos_mm", "rms e_p [mm]", 1, "{:.2f}"), ("max_pos_mm", "max e_p [mm]", 1, "{:.2f}"),
+               ("rms_theta_mrad", "rms e_th [mrad]", 1, "{:.2f}"),
+               ("final_pos_mm", "final e_p [mm]", 1, "{:.2f}"), ("aborted", "aborted", 1, "{}"),
+               ("payload_kg", "payload [kg]", 1, "{:.0f}"))
+
+
+def _rows(results: dict, names, columns):
+    for name in names:
+        if name in results:
+            r = results[name]
+            yield name, [fmt.format(r[k] * sc if sc != 1 else r[k]) for k, _, sc, fmt in columns]
+
+
+def table(results: dict, names=FIG6_RUNS + (MODEL_ERROR_RUN,), columns=COLUMNS) -> str:
+    w = [max(8, len(h)) for _, h, _, _ in columns]
+    head = f"{'run':22s} " + " ".join(f"{h:>{wi}s}" for (_, h, _, _), wi in zip(columns, w))
     lines = [head, "-" * len(head)]
-    for name in RUN_ORDER:
-        if name not in results:
-            continue
-        r = results[name]
-        cells = []
-        for key, h, scale, fmt in COLUMNS:
-            v = r[key] * scale if scale != 1 else r[key]
-            cells.append(f"{fmt.format(v):>{max(8, len(h))}s}")
-        lines.append(f"{name:10s} " + " ".join(cells))
+    for name, cells in _rows(results, names, columns):
+        lines.append(f"{name:22s} " + " ".join(f"{c:>{wi}s}" for c, wi in zip(cells, w)))
     return "\n".join(lines)
 
 
-def markdown_table(results: dict) -> str:
-    head = "| run | " + " | ".join(h.replace("|", "&#124;") for _, h, _, _ in COLUMNS) + " |"
-    sep = "|---|" + "---:|" * len(COLUMNS)
+def limit_table(results: dict) -> str:
+    return table(results, LIM_RUNS + (MODEL_ERROR_RUN,), LIM_COLUMNS)
+
+
+def markdown_table(results: dict, names=FIG6_RUNS + (MODEL_ERROR_RUN,), columns=COLUMNS) -> str:
+    head = "| run | " + " | ".join(h.replace("|", "&#124;") for _, h, _, _ in columns) + " |"
+    sep = "|---|" + "---:|" * len(columns)
     rows = [head, sep]
-    for name in RUN_ORDER:
-        if name in results:
-            r = results[name]
-            rows.append(f"| {name} | " + " | ".join(
-                fmt.format(r[k] * s if s != 1 else r[k]).strip() for k, _, s, fmt in COLUMNS) + " |")
+    for name, cells in _rows(results, names, columns):
+        rows.append(f"| {name} | " + " | ".join(c.strip() for c in cells) + " |")
     return "\n".join(rows)
+
+
+def markdown_limit_table(results: dict) -> str:
+    return markdown_table(results, LIM_RUNS + (MODEL_ERROR_RUN,), LIM_COLUMNS)
 
 
 # ----- figures ---------------------------------------------------------------------------------
@@ -372,7 +425,7 @@ def _fig_trajectory(out: Path, runs: dict) -> None:
 def _fig_tracking(out: Path, runs: dict) -> None:
     import matplotlib.pyplot as plt
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim"):
+    for name in FIG6_RUNS + ("MTN-lim", "MIF-lim", "MTN-limC", MODEL_ERROR_RUN):
         r = runs.get(name)
         if r is None:
             continue
@@ -380,7 +433,7 @@ def _fig_tracking(out: Path, runs: dict) -> None:
         a = r.arrays
         e = np.hypot(a["ref"][w, 0] - a["pose"][w, 0], a["ref"][w, 1] - a["pose"][w, 1])
         eth = wrap(a["ref"][w, 2] - a["pose"][w, 2])
-        style = "-" if not name.endswith("lim") else ":"
+        style = "-" if name in FIG6_RUNS else ":"
         ax.plot(_rel_t(r)[w], e * 1e3, style, lw=1, label=name)
         ax2.plot(_rel_t(r)[w], eth * 1e3, style, lw=1, label=name)
     ax.set_ylabel("position error [mm]")
@@ -424,28 +477,66 @@ def _fig_torques(out: Path, runs: dict, names, fname: str, title: str) -> None:
     plt.close(fig)
 
 
-def _fig_limited(out: Path, runs: dict) -> None:
+def _fig_limits_side_by_side(out: Path, runs: dict) -> None:
+    """Fig. 7b / 8b done fairly: per limit run the joint torques the drives received with the
+    exact allocation (left) and with the paper's heuristic (right), roll and steer apart, with the
+    runtime limits; the titles count the cycles in which the allocation asked for more than T_lim
+    (the application's guard clips those to the actuator limit) and the reversals."""
     import matplotlib.pyplot as plt
-    names = [n for n in ("MTN-lim", "MIF-lim", "MIF28-lim") if n in runs]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names)), sharex=True,
-                             squeeze=False)
-    for ax, name in zip(axes[:, 0], names):
+    bases = [b for b in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim") if b in runs]
+    fig, axes = plt.subplots(len(bases), 4, figsize=(16, 2.5 * len(bases)), sharex=True, squeeze=False)
+    for row, base in enumerate(bases):
+        for half, name in enumerate((base, base + "-paper")):
+            r = runs.get(name)
+            if r is None:
+                continue
+            w = window(r)
+            t = _rel_t(r)[w]
+            g = r.arrays["gamma"][w]
+            m = limit_metrics(r)
+            for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
+                ax = axes[row, 2 * half + col]
+                for i in range(4):
+                    ax.plot(t, g[:, first + 2 * i], lw=0.7, label=f"{lab} {i + 1}")
+                lim = r.t_lim[first]
+                ax.axhline(lim, color="r", ls="--", lw=1)
+                ax.axhline(-lim, color="r", ls="--", lw=1, label="T_lim (runtime)")
+                ax.set_ylim(-1.35 * lim, 1.35 * lim)
+                kind = "exact" if half == 0 else "paper heuristic"
+                ax.set_title(f"{base} {kind}: {lab} [N m]\nviol {m['violations']}, rev {m['reversals']}"
+                             f"{', ABORTED' if m['aborted'] else ''}", fontsize=8)
+                ax.grid(True, alpha=0.3)
+                if row == 0:
+                    ax.legend(fontsize=6, ncol=5, loc="lower left")
+    for ax in axes[-1]:
+        ax.set_xlabel("t since move start [s]")
+    fig.suptitle("Joint torques under runtime limits 30 % below each scheme's unconstrained peak "
+                 "(drive commands; red: the limits)")
+    fig.tight_layout()
+    fig.savefig(out / "torques_limited.png", dpi=100)
+    plt.close(fig)
+
+
+def _fig_delivered(out: Path, runs: dict) -> None:
+    """The delivered fraction of the requested wrench and the position error of the limit runs."""
+    import matplotlib.pyplot as plt
+    names = [n for n in LIM_RUNS + (MODEL_ERROR_RUN,) if n in runs]
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    for name in names:
         r = runs[name]
         w = window(r)
-        t = _rel_t(r)[w]
-        lim = r.arrays["limited"][w].astype(int)
-        for j in range(8):
-            on = (lim >> j) & 1
-            ax.fill_between(t, j, j + 0.8 * on, step="post", lw=0)
-        ax2 = ax.twinx()
-        ax2.plot(t, r.arrays["delivered"][w], "k", lw=0.8)
-        ax2.set_ylim(0, 1.05)
-        ax2.set_ylabel("delivered")
-        ax.set_yticks(np.arange(8) + 0.4)
-        ax.set_yticklabels(["rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4"],
-                           fontsize=7)
-        ax.set_title(f"{name}: joints regulated by the redistribution, delivered fraction", fontsize=9)
-    axes[-1, 0].set_xlabel("t since move start [s]")
+        style = ":" if name.endswith("-paper") else "-"
+        ax.plot(_rel_t(r)[w], r.arrays["delivered"][w], style, lw=1, label=name)
+        e = np.hypot(r.arrays["ref"][w, 0] - r.arrays["pose"][w, 0], r.arrays["ref"][w, 1] - r.arrays["pose"][w, 1])
+        ax2.plot(_rel_t(r)[w], 1e3 * e, style, lw=1, label=name)
+    ax.set_ylabel("delivered fraction of F* [-]")
+    ax.set_ylim(0, 1.05)
+    ax.set_title("Delivered fraction (exact: alpha; the paper's heuristic reports 1 and clips)")
+    ax2.set_ylabel("position error [mm]")
+    ax2.set_xlabel("t since move start [s]")
+    for a_ in (ax, ax2):
+        a_.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=3, loc="lower right")
     fig.tight_layout()
     fig.savefig(out / "limited_joints.png", dpi=110)
     plt.close(fig)
@@ -458,9 +549,8 @@ def all_figures(out: Path, runs: dict, slip_run=None) -> None:
     _fig_tracking(out, runs)
     _fig_torques(out, runs, ("MTN-1", "MIF-1"), "torques_unlimited.png",
                  "Joint torques without limits (Fig. 7a / 8a)")
-    _fig_torques(out, runs, ("MTN-lim", "MIF-lim", "MIF28-lim"), "torques_limited.png",
-                 "Joint torques with the torque-limit redistribution (Fig. 7b / 8b)")
-    _fig_limited(out, runs)
+    _fig_limits_side_by_side(out, runs)
+    _fig_delivered(out, runs)
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)
@@ -474,11 +564,12 @@ def main(argv=None) -> int:
         description="Reproduce the paper's simulations (Sec. V, Fig. 5-8) and the slip scenario "
                     "in SIL: the firmware library against the plant, over CAN frames.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off), MTN-lim, MIF-lim, "
-               "MIF28-lim\n(redistribution on, tau_roll_max = 4.5 N m over CAN, 60 kg payload "
-               "the firmware\ndoes not know), all on one planner-accepted trajectory; slip: "
-               "mu = 0.2 floor.\nwrites OUT/results.json, OUT/slip.json and PNG figures; "
-               "docs/RESULTS.md explains them.")
+        epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off) on one planner-accepted\n"
+               "trajectory; then MTN-lim, MIF-lim (limits 30 % below each scheme's own peak,\n"
+               "applied once the move is planned), MTN-limC, MIF28-lim (MIFDC's limits), exact\n"
+               "allocation and -paper (the paper's heuristic alone); MIF-undeclared-payload\n"
+               "(60 kg the firmware does not know); slip: mu = 0.2 floor.\n"
+               "writes OUT/results.json, OUT/slip.json and PNG figures; docs/RESULTS.md explains them.")
     ap.add_argument("--out", default="out/paper", help="output folder (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                     help="runs in parallel processes (default: %(default)s)")
@@ -508,14 +599,23 @@ def main(argv=None) -> int:
           + ", ".join(f"{k} {v:.3f} s" for k, v in planned.items())
           + f"; every run requests {common:.1f} s")
 
-    # 2. every run, spread over the processes
-    specs = fig6_specs(common, goal, args.settle) + lim_specs(common, goal, args.settle)
+    # 2. the unconstrained runs, the model-error run and the slip scenario, spread over the processes
+    specs = fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
     slip_specs = {}
     if not args.no_slip:
         from . import slip
         slip_specs = slip.specs(goal)
     runs = run_all(specs + list(slip_specs.values()), args.jobs, "SIL runs")
+    # 3. the limit runs: runtime limits from the unconstrained runs' own peaks
+    rt = runtime_limits({n: runs[n][0] for n in ("MTN-1", "MIF-1")})
+    print("runtime limits (0.7 x the unconstrained peak, roll / steer): "
+          + ", ".join(f"{k} {v['tau_roll_max']:.3f} / {v['tau_steer_max']:.3f} N m" for k, v in rt.items()))
+    lspecs = lim_specs(common, rt, goal, args.settle)
+    runs.update(run_all(lspecs, args.jobs, "SIL limit runs"))
+    specs += lspecs
     results = {name: metrics(runs[name][0]) for name in RUN_ORDER}
+    for name in LIM_RUNS + (MODEL_ERROR_RUN,):
+        results[name].update(limit_metrics(runs[name][0]))
     sim_s = sum(v[1] for v in plans.values()) + sum(r.sim_time_s for r, _ in runs.values())
     cpu_s = sum(v[2] for v in plans.values()) + sum(c for _, c in runs.values())
     slip_res = slip_run = None
@@ -533,6 +633,11 @@ def main(argv=None) -> int:
         "fig6_duration_s": common,
         "settle_s": args.settle,
         "limits": LIMITS,
+        "runtime_limits": rt,
+        "runtime_limit_mechanism": "planned with the default limits; once the goal is accepted the "
+                                   "host SETs tau_roll_max / tau_steer_max (live parameters) so the "
+                                   "move runs under LIMIT_FRACTION x the unconstrained peak",
+        "limit_fraction": LIMIT_FRACTION,
         "specs": {s.name: s.as_dict() for s in specs},
         "fw_params": {name: runs[name][0].fw_params for name in RUN_ORDER},
         "t_lim": {name: runs[name][0].t_lim.tolist() for name in RUN_ORDER},
@@ -547,6 +652,12 @@ def main(argv=None) -> int:
             "pos_err": "firmware reference vs plant true pose (not odometry)",
             "limit_violation_samples": "(cycle, joint) samples with |Gamma| > T_lim + LSB/2",
             "torque_tv_nm_per_s": "sum over joints and cycles of |dGamma|, per second",
+            "violations": "cycles in which the allocation's output exceeds T_lim (+ LSB/2) on any "
+                          "joint (before the application's actuator guard)",
+            "reversals": "tick-to-tick sign reversals of a joint's torque step, both steps above "
+                         f"{REVERSAL_STEP_NM} N m (drive commands)",
+            "force_error_max_n": "max |(J_I^T Gamma - F*)_xy|; dir_error_max_n the same against "
+                                 "delivered * F*",
         },
     }
     timing = {"wall_s": wall, "sim_s": sim_s, "cpu_s_runs": cpu_s,
@@ -561,6 +672,8 @@ def main(argv=None) -> int:
         all_figures(out, {n: runs[n][0] for n in RUN_ORDER}, slip_run)
     print()
     print(table(results))
+    print()
+    print(limit_table(results))
     if slip_res is not None:
         from . import slip
         print()

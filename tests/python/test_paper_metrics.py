@@ -4,7 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from pcwsim.paper import RUN_ORDER, TORQUE_LSB, markdown_table, metrics, table
+from pcwsim.paper import (RUN_ORDER, TORQUE_LSB, limit_table, markdown_limit_table, markdown_table, metrics,
+                          reversals, table)
 from pcwsim.scenario import MoveRun, MoveSpec, torque_limits
 
 DT = 0.002
@@ -84,8 +85,20 @@ def test_tables_list_every_run():
                           "final_pos_err_m", "max_torque_ratio", "torque_tv_nm_per_s",
                           "min_delivered", "slip_time_s", "duration_s")}
     r["limit_violation_samples"] = 0
-    res = {name: dict(r) for name in RUN_ORDER}
-    txt, md = table(res), markdown_table(res)
+    lim = {"violations": 0, "max_ratio": 0.0, "reversals": 0, "scaled_cycles": 0, "min_delivered": 1.0,
+           "force_error_max_n": 0.0, "dir_error_max_n": 0.0, "guard_clamps": 0, "rms_pos_mm": 0.0,
+           "max_pos_mm": 0.0, "rms_theta_mrad": 0.0, "final_pos_mm": 0.0, "aborted": False,
+           "payload_kg": 0.0}
+    res = {name: dict(r, **lim) for name in RUN_ORDER}
+    txt, md = table(res) + limit_table(res), markdown_table(res) + markdown_limit_table(res)
     for name in RUN_ORDER:
         assert name in txt and f"| {name} |" in md
     json.dumps(res)
+
+
+def test_reversals_count_alternating_torque_steps_only():
+    g = np.zeros((10, 8))
+    g[1::2, 0] = 0.2                 # 0, 0.2, 0, 0.2 ...: every step reverses, 0.2 N m each
+    g[:, 1] = np.linspace(0, 5, 10)  # a steady ramp: no reversal
+    g[::2, 2] = 0.02                 # alternating, but steps below 0.05 N m: not counted
+    assert reversals(g) == 8

@@ -29,8 +29,9 @@ def rolling_twist(p: Plant) -> np.ndarray:
 
 def test_pure_roll_matches_the_analytic_acceleration():
     """All wheels along +x, equal roll torques: a straight line, no steering, and
-    X = a t^2 / 2 with a = 4 (tau - M_R) / (r m_eff), m_eff = m_total + 4 I_spin / r^2."""
-    p = Plant()
+    X = a t^2 / 2 with a = 4 (tau - M_R) / (r m_eff), m_eff = m_total + 4 I_spin / r^2.
+    Constant loads (the analytic model has them; load transfer: test_plant_load_transfer.py)."""
+    p = Plant(PlantParams(load_transfer=False))
     p.reset(phi=ALONG_X)
     tau = 3.0
     g = np.zeros(8)
@@ -82,8 +83,9 @@ def test_small_torques_roll_without_slip_and_match_the_rolling_kinematics():
 
 def test_roll_torque_beyond_mu_q_r_slips():
     """Eq. 12 bound mu Q r = 10.25 N m: 12 N m on every wheel spins them; the contact force
-    saturates at the friction circle, and the robot accelerates at mu g (less resistance)."""
-    p = Plant()
+    saturates at the friction circle, and the robot accelerates at mu g (less resistance).
+    Constant loads: with load transfer the rear wheels would hold longer."""
+    p = Plant(PlantParams(load_transfer=False))
     p.reset(phi=ALONG_X)
     par = p.params
     assert par.mu * par.q[0] * par.r == pytest.approx(10.25, abs=0.01)
@@ -104,8 +106,9 @@ def test_roll_torque_beyond_mu_q_r_slips():
 
 @pytest.mark.parametrize("mu, slips", [(0.2, True), (0.6, False)])
 def test_low_friction_slips_where_normal_friction_holds(mu, slips):
-    """5 N m of roll torque: below mu Q r at mu = 0.6 (10.25 N m), above it at 0.2 (3.42)."""
-    p = Plant(PlantParams(mu=mu))
+    """5 N m of roll torque: below mu Q r at mu = 0.6 (10.25 N m), above it at 0.2 (3.42)
+    (constant loads: at 0.2 the load transfer would unload the front wheels further)."""
+    p = Plant(PlantParams(mu=mu, load_transfer=False))
     p.reset(phi=ALONG_X)
     g = np.zeros(8)
     g[0::2] = 5.0

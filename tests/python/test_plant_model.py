@@ -92,7 +92,7 @@ def sim_vs_ref_errors(dt):
         q = rkin.J_I(rp, phi) @ xdot
         if min(np.abs(q[0::2]).min(), np.abs(xdot[2] - q[1::2]).min()) < 0.5:
             continue
-        p = Plant(dt=dt)
+        p = Plant(PlantParams(load_transfer=False), dt=dt)   # the model's F_res: static loads
         p.reset(phi=phi, twist=xdot)
         p.advance(gamma, 0.002)
         assert not p.truth()["slipping"].any()
@@ -174,7 +174,7 @@ def test_simulated_acceleration_matches_the_native_core():
         q = ji @ xdot
         if min(np.abs(q[0::2]).min(), np.abs(xdot[2] - q[1::2]).min()) < 0.5:
             continue
-        p = Plant()
+        p = Plant(PlantParams(load_transfer=False))   # the model's F_res has the static loads
         p.reset(phi=phi, twist=xdot)
         p.advance(gamma, 0.002)
         v0 = p.twist

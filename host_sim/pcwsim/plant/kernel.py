@@ -49,8 +49,87 @@ class Kernel:
         self.iw0 = i_o + 4.0 * (m_fw * p.h * p.h + self.s2 + iy)
         self.psx = [float(x) for x in ps[:, 0]]
         self.psy = [float(x) for x in ps[:, 1]]
+        # Load transfer (README "Loads"): masses, heights and fixed centres of the bodies.
+        self.transfer = bool(p.load_transfer) and p.q_load is None
+        self.g = 9.81
+        self.m_links = 4.0 * p.m_base
+        cl = 0.5 * ps.mean(axis=0)               # the base links' centroid (0 for the square)
+        self.clx, self.cly = float(cl[0]), float(cl[1])
+        self.m_pay = p.m_payload
+        self.ppx, self.ppy = float(p.p_payload[0]), float(p.p_payload[1])
+        self.z_links, self.z_fork, self.z_wheel, self.z_pay = p.z_base, p.z_fork, p.r, p.z_payload
+        self.load_lag = min(1.0, dt / p.load_tau) if p.load_tau > 0.0 else 1.0
+        self.m_fork, self.m_wheel = p.m_fork, p.m_wheel
+        self.m_all = self.m_links + self.m_pay + 4.0 * (p.m_fork + p.m_wheel)
+        self.coef = (p.mu, p.f_o * p.r, p.mu_o * p.p_patch)  # K per unit load: contact, roll, turn
+        self.q = [self.m_all * self.g / 4.0] * 4
+        self.q_step = self.q
+        self.mu_w = [0.0] * 4
         self.set_ground([0.0] * 4, [1.0] * 4, [1.0] * 4, 1.0, 1.0, 1.0)
         self.set_state([0.0] * 3, [0.0] * 4, [0.0] * 4, [0.0] * 11)
+
+    def set_loads(self, q, mu) -> None:
+        """Vertical loads per wheel: the Coulomb magnitudes follow them (mu per wheel)."""
+        self.q = [float(v) for v in q]
+        self.mu_w = [float(v) for v in mu]
+        cr, ct = self.coef[1], self.coef[2]
+        self.kmax_c = [self.mu_w[i] * self.q[i] for i in range(4)]
+        self.kmax_r = [cr * self.q[i] for i in range(4)]
+        self.kmax_t = [ct * self.q[i] for i in range(4)]
+
+    def transfer_loads(self, nu0, nu1) -> list:
+        """Wheel loads from the bodies' accelerations over the step (rigid chassis on four equally
+        compliant contacts: loads affine in the contact position, the minimum-norm solution of
+        sum Q = m g, sum Q p_C = sum_k m_k (g p_k - z_k a_k)); a wheel cannot pull (Q >= 0)."""
+        dt = self.dt
+        vx, vy, w = nu0[0], nu0[1], nu0[2]
+        ax0, ay0, aw = (nu1[0] - vx) / dt, (nu1[1] - vy) / dt, (nu1[2] - w) / dt
+        w2 = w * w
+        g = self.g
+
+        def acc(px, py):   # acceleration of a chassis point (B components)
+            return ax0 - aw * py - w * vy - w2 * px, ay0 + aw * px + w * vx - w2 * py
+
+        mx = my = 0.0      # sum_k m_k (g p_k - z_k a_k)
+        for m, z, px, py in ((self.m_links, self.z_links, self.clx, self.cly),
+                             (self.m_pay, self.z_pay, self.ppx, self.ppy)):
+            if m > 0.0:
+                a0, a1 = acc(px, py)
+                mx += m * (g * px - z * a0)
+                my += m * (g * py - z * a1)
+        b = self.b
+        for i in range(4):
+            c, s = self.cs[i], self.sn[i]
+            f0, f1 = nu0[3 + i], nu1[3 + i]
+            fdd = (f1 - f0) / dt
+            for m, z, lev in ((self.m_fork, self.z_fork, 0.5 * b), (self.m_wheel, self.z_wheel, b)):
+                px, py = self.psx[i] + lev * c, self.psy[i] + lev * s
+                a0, a1 = acc(px, py)
+                # -c_k n phidd + c_k phid (2 w - phid) u, n = (-s, c), u = (c, s)
+                k = lev * f0 * (2.0 * w - f0)
+                a0 += lev * s * fdd + k * c
+                a1 += -lev * c * fdd + k * s
+                mx += m * (g * px - z * a0)
+                my += m * (g * py - z * a1)
+        # min-norm loads at the contact points: (sum v v^T) coef = [W, mx, my], v = [1, x, y]
+        xs, ys = self.pwx, self.pwy
+        sx, sy = xs[0] + xs[1] + xs[2] + xs[3], ys[0] + ys[1] + ys[2] + ys[3]
+        sxx = sum(x * x for x in xs)
+        syy = sum(y * y for y in ys)
+        sxy = sum(xs[i] * ys[i] for i in range(4))
+        a = ((4.0, sx, sy), (sx, sxx, sxy), (sy, sxy, syy))
+        rhs = (self.m_all * g, mx, my)
+        det = (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+               + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+        cof = []
+        for col in range(3):
+            m3 = [list(r) for r in a]
+            for r in range(3):
+                m3[r][col] = rhs[r]
+            cof.append((m3[0][0] * (m3[1][1] * m3[2][2] - m3[1][2] * m3[2][1])
+                        - m3[0][1] * (m3[1][0] * m3[2][2] - m3[1][2] * m3[2][0])
+                        + m3[0][2] * (m3[1][0] * m3[2][1] - m3[1][1] * m3[2][0])) / det)
+        return [max(cof[0] + cof[1] * xs[i] + cof[2] * ys[i], 0.0) for i in range(4)]
 
     def set_ground(self, kc, kr, kt, eps_c, eps_r, eps_t) -> None:
         """Coulomb magnitudes per wheel (contact mu Q, rolling M_R, turning M_T) and eps."""
@@ -108,6 +187,7 @@ class Kernel:
         """
         dt = self.dt
         nu = self.nu
+        self.q_step = self.q          # the loads this step's contacts use (truth reports them)
         vx, vy, w = nu[0], nu[1], nu[2]
         s1, h, b, r, mt = self.s1, self.h, self.b, self.r, self.mt
         dphi, ispin = self.dphi, self.ispin
@@ -253,8 +333,13 @@ class Kernel:
         for i in range(4):
             phi[i] += dt * out[3 + i]
             rho[i] += dt * out[7 + i]
+        nu_prev = self.nu
         self.nu = out
         self._config()
+        if self.transfer:
+            qs = self.transfer_loads(nu_prev, out)
+            lag = self.load_lag
+            self.set_loads([q + lag * (qn - q) for q, qn in zip(self.q, qs)], self.mu_w)
         return it
 
     def energy(self) -> float:

@@ -54,6 +54,18 @@ class PlantParams:
     patch_a: float = 0.027
     patch_b: float = 0.021
     q_load: tuple | None = None      # vertical load per wheel [N]; None: static distribution
+    # Load transfer (docs/MATH.md §4a): the loads follow the bodies' accelerations every step.
+    load_transfer: bool = True
+    # Heights of the centres of mass above the ground [m] (assumptions, as the firmware's
+    # com_height 0.15 m for the robot and payload_com_height 0.40 m: wheel centre at r, fork
+    # at 0.08, base links at 0.157 give the robot's 0.15 m)
+    z_base: float = 0.157
+    z_fork: float = 0.08
+    z_payload: float = 0.40
+    # The loads follow their quasi-static value through a first-order lag of this time constant
+    # [s]: the chassis's pitch and roll on its tyres (a mode of some 15 Hz) rather than an
+    # instantaneous reaction to every contact transient of the 5 kHz step.
+    load_tau: float = 0.01
     # Regularisation speeds of the three Coulomb laws (see README.md, "Friction law").
     eps_slip: float = 1e-3           # contact slip speed [m/s] at which |F| = mu Q / sqrt(2)
     eps_roll: float = 1e-2           # wheel spin rate [rad/s] for the rolling resistance

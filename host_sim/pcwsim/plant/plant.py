@@ -89,6 +89,10 @@ class Plant:
                                     np.full(4, p.eps_turn ** 2)])
         kn = self.kernel
         kn.set_ground(self.mu * self.q, p.m_roll, p.m_turn, p.eps_slip, p.eps_roll, p.eps_turn)
+        kn.mu_w = [float(v) for v in self.mu]
+        kn.q = [float(v) for v in self.q]
+        kn.q_step = kn.q
+        kn.transfer = bool(p.load_transfer) and p.q_load is None
         kn.kc, kn.kr, kn.kt = kn._weights(kn.nu)      # the IRLS warm start under the new law
 
     def reset(self, pose=(0.0, 0.0, 0.0), phi=(0.0, 0.0, 0.0, 0.0), twist=(0.0, 0.0, 0.0),
@@ -176,6 +180,9 @@ class Plant:
         gen[3:7] = g_phi
         gen[7:11] = g_rho
         rhs = m @ nu0 + dt * (gen - b.velocity_product(nu0))
+        # the Coulomb magnitudes of the current loads (they follow the load transfer)
+        self.k_max = np.concatenate([np.repeat(kn.kmax_c, 2), kn.kmax_r, kn.kmax_t])
+        q_step = kn.q
         # Start from the kernel's lagged weights so that both paths take the same iterates.
         k = np.concatenate([np.repeat(kn.kc, 2), kn.kr, kn.kt])
         for it in range(self.max_iter):
@@ -193,6 +200,10 @@ class Plant:
                 th0 + dt * nu[2]]
         wd, wm = kn.work_diss, kn.work_motor
         kn.set_state(pose, phi0 + dt * nu[3:7], np.array(kn.rho) + dt * nu[7:11], nu)
+        kn.q_step = q_step
+        if kn.transfer:
+            qs = kn.transfer_loads([float(v) for v in nu0], [float(v) for v in nu])
+            kn.set_loads([q + kn.load_lag * (qn - q) for q, qn in zip(q_step, qs)], kn.mu_w)
         z0 = jd @ nu0
         kn.work_diss = wd + dt * float(k @ (z * (0.5 * (z + z0))))
         kn.work_motor = wm + dt * float(gen @ (0.5 * (nu + nu0)))
@@ -283,7 +294,7 @@ class Plant:
             fx, fy = f[2 * i], f[2 * i + 1]
             f_u.append(c * fx + s * fy)
             f_n.append(-s * fx + c * fy)
-            cap = self.mu[i] * self.q[i]
+            cap = self.mu[i] * self.kernel.q_step[i]
             ratio.append(math.hypot(fx, fy) / cap if cap > 0.0 else 0.0)
         # Internal forces (MATH.md §6): pairwise along the lines between contact points, and
         # the part of the 8 contact forces outside range(A), |F|^2 - (A^T F)^T (A^T A)^-1 A^T F.
@@ -317,6 +328,7 @@ class Plant:
             "contact_force": np.array(f[:8]).reshape(4, 2),
             "contact_force_wheel": np.array([f_u, f_n]).T,
             "friction_ratio": np.array(ratio),
+            "wheel_load": np.array(self.kernel.q_step),
             "internal_pairs": np.array(pairs),
             "internal_norm": math.sqrt(max(internal2, 0.0)),
             "m_roll": np.array(f[8:12]),
