@@ -135,19 +135,27 @@ def limit_metrics(run: MoveRun) -> dict:
     `violations` counts cycles in which the allocation's output (the control core's torques,
     before the application's actuator guard) exceeds T_lim on any joint by more than half a
     DriveCmd LSB; `violations_drive` the same on what the drives received (after the guard, which
-    clips to the actuator limits). `reversals` on the drives' torques. Wrench errors from the
-    core's own F* and J_I^T Gamma: `force_error_max_n` = max |(J_I^T Gamma - F*)_xy| (N),
-    `moment_error_max_nm` the yaw part, `dir_error_max_n` the force error beyond the delivered
-    fraction, max |(J_I^T Gamma - delivered F*)_xy| (zero for a direction-preserving allocation).
+    clips to the actuator limits). `reversals` on the drives' torques. Wrench errors against the
+    core's own F*, with the torques the drives received and J_I at the plant's steering angles:
+    `force_error_max_n` = max |(J_I^T Gamma - F*)_xy| (N), `moment_error_max_nm` the yaw part,
+    `dir_error_max_n` the force error beyond the delivered fraction, max
+    |(J_I^T Gamma - delivered F*)_xy| (zero for a direction-preserving allocation, up to the
+    drive commands' quantisation); `alloc_force_error_max_n` the same as the first with the
+    allocation's own output (before the guard).
     """
     a = run.arrays
     w = window(run)
     t_lim = np.asarray(run.t_lim, dtype=float)
     ga, gd = a["alloc_gamma"][w], a["gamma"][w]
     tol = TORQUE_LSB / 2
-    fs, ach, dl = a["f_star"][w], a["achieved"][w], a["delivered"][w]
+    fs, dl = a["f_star"][w], a["delivered"][w]
+    from .reference.kinematics import J_I
+    from .reference.params import Params
+    par = Params()
+    ach = np.array([J_I(par, ph).T @ g for ph, g in zip(a["phi"][w], gd)])
     err = ach - fs
     derr = ach - dl[:, None] * fs
+    aerr = a["achieved"][w] - fs
     clamps = a["torque_clamps"][w]
     m = metrics(run)
     return {
@@ -162,6 +170,7 @@ def limit_metrics(run: MoveRun) -> dict:
         "force_error_max_n": float(np.hypot(err[:, 0], err[:, 1]).max()),
         "moment_error_max_nm": float(np.abs(err[:, 2]).max()),
         "dir_error_max_n": float(np.hypot(derr[:, 0], derr[:, 1]).max()),
+        "alloc_force_error_max_n": float(np.hypot(aerr[:, 0], aerr[:, 1]).max()),
         "guard_clamps": int(clamps[-1] - clamps[0]) if len(clamps) else 0,
         # exact allocation: cycles that fell back to a verified breakpoint / hit the cap
         "alloc_fallback_cycles": int(((a["alloc_flags"][w] & 0x10) != 0).sum()),

@@ -282,14 +282,15 @@ class Recording:
     ``limited`` (joint mask), ``delivered``, ``slip_mask``, ``goal_status``, and the core's own
     output of that cycle: ``alloc_gamma`` (8, before the application's actuator guard),
     ``f_star`` / ``achieved`` (3, requested and produced wrench), ``alloc_flags``,
-    ``limit_reason`` (2 bits per joint), ``torque_clamps`` (the guard's running count).
+    ``limit_reason`` (2 bits per joint), ``torque_clamps`` (the guard's running count); and the
+    plant's steering angles ``phi`` (4) and wheel loads ``wheel_load`` (4).
     ``telemetry[name]`` is a list of ``(t, signals)`` of every host-bound frame.
     """
 
     CHANNELS = ("t", "pose", "twist_world", "slip_speed", "slipping", "friction_ratio",
                 "internal_norm", "gamma", "ref", "odom", "fw_state", "limited", "delivered",
                 "slip_mask", "goal_status", "alloc_gamma", "f_star", "achieved", "alloc_flags",
-                "limit_reason", "torque_clamps")
+                "limit_reason", "torque_clamps", "phi", "wheel_load")
 
     def __init__(self, keep_frames: bool = True):
         self.keep_frames = keep_frames
@@ -495,7 +496,8 @@ class SilRunner:
                      slip_mask=inf.slip_mask, goal_status=inf.goal_status,
                      alloc_gamma=list(inf.alloc_gamma), f_star=list(inf.f_star),
                      achieved=list(inf.achieved), alloc_flags=inf.alloc_flags,
-                     limit_reason=inf.limit_reason, torque_clamps=inf.torque_clamps)
+                     limit_reason=inf.limit_reason, torque_clamps=inf.torque_clamps,
+                     phi=tr["q"][1::2].copy(), wheel_load=tr["wheel_load"])
 
     # -- blocking helpers on top of cycles (sim time only) --
     def wait_for(self, pred: Callable[["SilRunner"], bool], timeout_s: float, what: str) -> None:
