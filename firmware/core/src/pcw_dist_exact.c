@@ -570,41 +570,6 @@ static float gauge(const ws_t *ws)
     return s;
 }
 
-static void refine(const ws_t *ws, float h[8]);
-
-/* H(s) of the current segment (refined once) satisfies every row at s (within tolerance) and
- * J_I^T H = F to EQ_RTOL of |F| + the limits' wrench scale: a point that may be returned. */
-static bool point_ok(const ws_t *ws, float s, float h[8])
-{
-    const pcw_mat8x3_t *J = ws->J;
-    float e[3] = {ws->f[0], ws->f[1], ws->f[2]};
-    float fn = fabsf(ws->f[0]) + fabsf(ws->f[1]) + fabsf(ws->f[2]);
-    for (size_t j = 0; j < 8; j++) {
-        h[j] = pt(ws, j, s);
-    }
-    refine(ws, h);
-    for (size_t j = 0; j < 8; j++) {
-        for (size_t a = 0; a < 3; a++) {
-            e[a] -= J->m[j][a] * h[j];
-        }
-    }
-    for (size_t i = 0; i < 4; i++) {
-        for (size_t k = 0; k < ws->n_rows; k++) {
-            float a[2], c;
-            row(ws, i, k, a, &c);
-            if (a[0] * h[2 * i] + a[1] * h[2 * i + 1] > s * c * (1.0f + ROW_OK_RTOL)) {
-                TRACE("  point_ok: row %u/%u: %g > %g\n", (unsigned)i, (unsigned)k,
-                      (double)(a[0] * h[2 * i] + a[1] * h[2 * i + 1]), (double)(s * c));
-                return false;
-            }
-        }
-        fn += ws->t_box[i][0] * (fabsf(J->m[2 * i][0]) + fabsf(J->m[2 * i][1]) + fabsf(J->m[2 * i][2]));
-    }
-    const float en = fabsf(e[0]) + fabsf(e[1]) + fabsf(e[2]);
-    TRACE("  point_ok s %g: eq %g vs %g\n", (double)s, (double)en, (double)(EQ_RTOL * fn));
-    return en <= EQ_RTOL * fn;
-}
-
 /* A given point h at scale s: every row (within ROW_OK_RTOL) and J_I^T h = F (EQ_RTOL). */
 static bool given_ok(const ws_t *ws, float s, const float h[8])
 {
@@ -627,6 +592,19 @@ static bool given_ok(const ws_t *ws, float s, const float h[8])
         fn += ws->t_box[i][0] * (fabsf(J->m[2 * i][0]) + fabsf(J->m[2 * i][1]) + fabsf(J->m[2 * i][2]));
     }
     return fabsf(e[0]) + fabsf(e[1]) + fabsf(e[2]) <= EQ_RTOL * fn;
+}
+
+static void refine(const ws_t *ws, float h[8]);
+
+/* H(s) of the current segment, refined once onto J_I^T H = F, and whether it may be returned
+ * (given_ok). */
+static bool point_ok(const ws_t *ws, float s, float h[8])
+{
+    for (size_t j = 0; j < 8; j++) {
+        h[j] = pt(ws, j, s);
+    }
+    refine(ws, h);
+    return given_ok(ws, s, h);
 }
 
 /* Every inactive row satisfied at s, every multiplier >= 0 at s. */
