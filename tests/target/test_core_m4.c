@@ -112,11 +112,9 @@ static void test_identities(const pcw_params_t *p)
             cfg.limits = false;
             cfg.reg_fraction = p->reg_fraction;
             cfg.eq28_tol = p->eq28_tol;
-            for (int j = 0; j < 8; ++j) {
-                cfg.t_lim[j] = t_lim[j];
-            }
+            tgt_check_status("pcw_nonslip_limits", pcw_nonslip_limits(p, NULL, &cfg.lim));
             pcw_dist_out_t out;
-            tgt_check_status("pcw_dist_solve", pcw_dist_solve(&k, NULL, &cfg, &f, &out));
+            tgt_check_status("pcw_dist_solve", pcw_dist_solve(&k, NULL, &cfg, &f, NULL, &out));
             pcw_vec3_t w;
             pcw_vec8_t g;
             for (int j = 0; j < 8; ++j) {
@@ -126,10 +124,18 @@ static void test_identities(const pcw_params_t *p)
             for (int i = 0; i < 3; ++i) {
                 tgt_check_near("J_I^T Gamma = F", w.v[i], f.v[i], fscale);
             }
-            /* With limits: never above T_lim, whatever the request (scaled if infeasible). */
+            /* With limits (the exact allocation): never above T_lim, whatever the request, and
+             * in the request's direction (J_I^T Gamma = delivered F). */
             cfg.limits = true;
             const pcw_vec3_t big = {{10.0f * f.v[0], 10.0f * f.v[1], 10.0f * f.v[2]}};
-            tgt_check_status("pcw_dist_solve(limits)", pcw_dist_solve(&k, NULL, &cfg, &big, &out));
+            tgt_check_status("pcw_dist_solve(limits)", pcw_dist_solve(&k, NULL, &cfg, &big, NULL, &out));
+            for (int j = 0; j < 8; ++j) {
+                g.v[j] = out.gamma[j];
+            }
+            pcw_mat8x3_tmulv(&k.J_I, &g, &w);
+            for (int i = 0; i < 3; ++i) {
+                tgt_check_near("J_I^T Gamma = delivered F", w.v[i], out.delivered * big.v[i], 10.0f * fscale);
+            }
             for (int j = 0; j < 8; ++j) {
                 tgt_check_true("|Gamma_j| <= T_lim_j", fabsf(out.gamma[j]) <= t_lim[j] * 1.00001f);
             }

@@ -19,8 +19,8 @@
 #include "semihost.h"
 #include "tgt_check.h"
 
-#if PCW_VEC_FORMAT != 1
-#error "pcw_vectors.h: unknown format (this test reads format 1)"
+#if PCW_VEC_FORMAT != 2
+#error "pcw_vectors.h: unknown format (this test reads format 2)"
 #endif
 
 static void rule(const char *what, const float *got, const float *want, size_t n, float tol,
