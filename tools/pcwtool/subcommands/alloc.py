@@ -117,7 +117,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "limits, or the largest deliverable fraction of the wrench in its direction); --t-lim R,S "
         "replaces the limits by exactly that box (friction circle off unless --friction-circle).")
     p.add_argument("--phi", required=True, type=floats(4, "--phi"), metavar="P1,P2,P3,P4",
-                   help="steering angles in rad (0 = wheel pointing radially outward); write --phi=-0.5,0,0,0 when the list starts with a minus sign")
+                   help="steering angles in rad (0 = wheel pointing radially outward); a leading minus is fine: --phi -0.5,0,0,0")
     p.add_argument("--force", required=True, type=floats(3, "--force"), metavar="FX,FY,MZ",
                    help="requested wrench in the base frame: N, N, N m")
     p.add_argument("--scheme", choices=["mtn", "mifdc", "mifdc-eq28"], default="mifdc",
