@@ -46,6 +46,7 @@ class MoveSpec:
     plant_params: dict = dataclasses.field(default_factory=dict)  # PlantParams overrides
     timeout_s: float = 30.0              # sim time for the move before giving up
     drives: str = "native"               # "native" (pcw protocol) or "cia402" (CANopen drives)
+    plant_backend: str | None = None     # "c" / "python"; None: pcwsim.sil's default
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -90,6 +91,7 @@ def torque_limits(fw: dict) -> np.ndarray:
 
 def make_runner(spec: MoveSpec, **kw) -> SilRunner:
     from .plant.params import PlantParams
+    kw.setdefault("plant_backend", spec.plant_backend)
     kw.setdefault("drives", spec.drives)
     return SilRunner(PlantParams(**spec.plant_params), **kw)
 
@@ -175,15 +177,15 @@ def fault_name(code: int) -> str:
 
 def plan_duration(scheme: str, goal=(2.0, 1.0, 0.0), fw_params: dict | None = None,
                   plant_params: dict | None = None,
-                  timeout_s: float = 10.0) -> tuple[float, float]:
+                  timeout_s: float = 10.0, plant_backend: str | None = None) -> tuple[float, float]:
     """The firmware planner's shortest safe duration for a move from rest at the origin.
 
     A planning pass in SIL: ENABLE with ``scheme``, HostMoveGoal with Duration = 0, cycle until
     the planner has finished (the move starts, or the goal is rejected), read the duration from
     the firmware, stop. Raises RuntimeError if the planner finds no safe duration.
     """
-    r = make_runner(MoveSpec(name="plan", scheme=scheme, plant_params=plant_params or {}),
-                    keep_frames=False)
+    r = make_runner(MoveSpec(name="plan", scheme=scheme, plant_params=plant_params or {},
+                             plant_backend=plant_backend), keep_frames=False)
     setup(r, fw_params or {})
     r.command("ENABLE", scheme, True, False)
     r.wait_for(lambda s: s.state() == "ENABLED", 1.0, "ENABLED")
@@ -215,6 +217,9 @@ def main(argv=None) -> int:
     ap.add_argument("--mu", type=float, help="the plant floor's friction coefficient")
     ap.add_argument("--payload", type=float, help="undeclared payload on the plant [kg]")
     ap.add_argument("--log", help="write all frames to this file (.asc, .blf, .log, .csv)")
+    ap.add_argument("--plant", choices=("c", "python"), default=None,
+                    help="plant backend: c (fast) or python (the oracle); default: "
+                         "$PCW_PLANT_BACKEND or c")
     ap.add_argument("--drives", choices=("native", "cia402"), default="native",
                     help="the drives: pcw's native protocol on the one bus (default) or four "
                          "dual-axis CiA 402 drives on a second bus (python canopen slaves)")
@@ -236,7 +241,7 @@ def main(argv=None) -> int:
                     torque_limits=args.torque_limits,
                     goal=tuple(float(v) for v in args.goal.split(",")),
                     duration=args.duration, settle_s=args.settle, fw_params=fw,
-                    plant_params=plant, drives=args.drives)
+                    plant_params=plant, drives=args.drives, plant_backend=args.plant)
     import pcwproto
     from tqdm import tqdm
     with tqdm(total=int((spec.duration or 3.0) / pcwproto.control_period_s()), unit="cyc",
