@@ -36,7 +36,7 @@ from .params import PlantParams
 REPO = Path(__file__).resolve().parents[3]
 LIB_ENV = "PCW_PLANT_LIB"
 DEFAULT_LIB = REPO / "build" / "host" / "libpcw_plant.so"
-API_VERSION = 2
+API_VERSION = 3
 MAX_PATCHES = 32
 
 _D = C.c_double
@@ -53,8 +53,9 @@ class ParamsC(C.Structure):
                 ("m_fork", _D), ("m_base", _D), ("m_payload", _D), ("i_payload", _D),
                 ("p_payload", _D * 2), ("mu", _D * 4), ("q_load", _D * 4), ("f_o", _D),
                 ("mu_o", _D), ("p_patch", _D), ("eps_slip", _D), ("eps_roll", _D),
-                ("eps_turn", _D), ("slip_threshold", _D), ("dt", _D), ("max_iter", C.c_uint32),
-                ("tol", _D)]
+                ("eps_turn", _D), ("slip_threshold", _D), ("z_base", _D), ("z_fork", _D),
+                ("z_payload", _D), ("load_tau", _D), ("dt", _D), ("max_iter", C.c_uint32),
+                ("load_transfer", C.c_uint32), ("tol", _D)]
 
 
 class PatchC(C.Structure):
@@ -67,7 +68,9 @@ class PlantC(C.Structure):
     _fields_ = [("prm", ParamsC), ("cb", _D * 4), ("sb", _D * 4), ("psx", _D * 4),
                 ("psy", _D * 4), ("mt", _D), ("s1", _D), ("s2", _D), ("dphi", _D),
                 ("ispin", _D), ("pcx", _D), ("pcy", _D), ("iw0", _D), ("mu_base", _D * 4),
-                ("mu", _D * 4), ("q", _D * 4), ("kmax_c", _D * 4), ("kmax_r", _D * 4),
+                ("mu", _D * 4), ("q", _D * 4), ("q_static", _D * 4), ("q_step", _D * 4),
+                ("transfer", C.c_bool), ("load_lag", _D), ("m_links", _D), ("clx", _D),
+                ("cly", _D), ("m_all", _D), ("kmax_c", _D * 4), ("kmax_r", _D * 4),
                 ("kmax_t", _D * 4), ("e2c", _D), ("e2r", _D), ("e2t", _D),
                 ("n_patches", C.c_uint32), ("patch", PatchC * MAX_PATCHES), ("t", _D),
                 ("x", _D), ("y", _D), ("th", _D), ("phi", _D * 4), ("rho", _D * 4),
@@ -84,7 +87,7 @@ _TRUTH = (("t", 1, None), ("pose", 3, (3,)), ("twist", 3, (3,)), ("twist_world",
           ("q", 8, (8,)), ("qd", 8, (8,)), ("gamma", 8, (8,)), ("slip_long", 4, (4,)),
           ("slip_lat", 4, (4,)), ("slip_speed", 4, (4,)), ("slipping", 4, (4,)),
           ("contact_force", 8, (4, 2)), ("contact_force_wheel", 8, (4, 2)),
-          ("friction_ratio", 4, (4,)), ("internal_pairs", 6, (6,)), ("internal_norm", 1, None),
+          ("friction_ratio", 4, (4,)), ("wheel_load", 4, (4,)), ("internal_pairs", 6, (6,)), ("internal_norm", 1, None),
           ("m_roll", 4, (4,)), ("m_turn", 4, (4,)), ("energy", 1, None),
           ("work_motor", 1, None), ("work_diss", 1, None), ("iterations", 1, None),
           ("mu", 4, (4,)))
@@ -210,8 +213,11 @@ class CPlant:
                       i_payload=p.i_payload, p_payload=(_D * 2)(*p.p_payload),
                       mu=(_D * 4)(*mu), q_load=(_D * 4)(*self.q), f_o=p.f_o, mu_o=p.mu_o,
                       p_patch=p.p_patch, eps_slip=p.eps_slip, eps_roll=p.eps_roll,
-                      eps_turn=p.eps_turn, slip_threshold=p.slip_threshold, dt=self.dt,
-                      max_iter=self.max_iter, tol=self.tol)
+                      eps_turn=p.eps_turn, slip_threshold=p.slip_threshold, z_base=p.z_base,
+                      z_fork=p.z_fork, z_payload=p.z_payload, load_tau=p.load_tau, dt=self.dt,
+                      max_iter=self.max_iter,
+                      load_transfer=int(bool(p.load_transfer) and p.q_load is None),
+                      tol=self.tol)
         _check(self.lib.pcw_plant_init(self._addr, C.addressof(prm)), "pcw_plant_init")
         # views on the C state (read-only use)
         self._nu = np.ctypeslib.as_array(self._c.nu)
@@ -247,8 +253,10 @@ class CPlant:
             p.q_load = tuple(np.broadcast_to(np.asarray(q_load, dtype=float), 4))
         try:
             mu_c, q_c = self._mu_q()
-            _check(self.lib.pcw_plant_set_ground(self._addr, _ptr(mu_c), _ptr(q_c)),
-                   "set_ground")
+            # explicit loads replace the current ones (and stop the load transfer); without
+            # them the plant keeps its loads (NULL), as Plant.set_ground
+            q_arg = _ptr(q_c) if q_load is not None else None
+            _check(self.lib.pcw_plant_set_ground(self._addr, _ptr(mu_c), q_arg), "set_ground")
         except ValueError:
             p.mu, p.q_load = old
             raise

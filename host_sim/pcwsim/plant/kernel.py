@@ -136,6 +136,10 @@ class Kernel:
         self.kmax_c = [float(x) for x in kc]
         self.kmax_r = [float(x) for x in kr]
         self.kmax_t = [float(x) for x in kt]
+        self.set_eps(eps_c, eps_r, eps_t)
+
+    def set_eps(self, eps_c, eps_r, eps_t) -> None:
+        """Regularisation speeds of the contact, rolling and turning laws."""
         self.e2c, self.e2r, self.e2t = eps_c * eps_c, eps_r * eps_r, eps_t * eps_t
 
     def set_state(self, pose, phi, rho, nu) -> None:

@@ -98,7 +98,9 @@ class Plant:
         self.mu_base = mu_v
         self.mu = mu_v if self.floor is None else self._floor_mu()
         self.q = p.q
-        self._ground_changed()
+        # explicit loads replace the current ones (and stop the load transfer); a change of mu
+        # alone keeps the loads the robot has now
+        self._ground_changed(reset_loads=q_load is not None)
 
     def set_floor(self, floor) -> None:
         """Floor patches (``floor.Floor``, or None to remove): world rectangles with their own
@@ -111,18 +113,23 @@ class Plant:
         kn = self.kernel
         return self.floor.wheel_mu((kn.x, kn.y, kn.th), kn.pwx, kn.pwy, self.mu_base)
 
-    def _ground_changed(self) -> None:
-        """The Coulomb magnitudes and the IRLS warm start after ``mu`` or ``q`` changed."""
+    def _ground_changed(self, reset_loads: bool = False) -> None:
+        """The Coulomb magnitudes and the IRLS warm start after ``mu`` or ``q`` changed.
+
+        ``reset_loads``: the wheel loads become ``self.q`` (the static or explicit loads); else
+        they stay what the load transfer made them (without load transfer they are ``self.q``).
+        """
         p = self.params
-        self.k_max = np.concatenate([np.repeat(self.mu * self.q, 2), p.m_roll, p.m_turn])
+        kn = self.kernel
+        kn.transfer = bool(p.load_transfer) and p.q_load is None
+        if reset_loads or not kn.transfer:
+            kn.q = [float(v) for v in self.q]
+            kn.q_step = kn.q
+        kn.set_eps(p.eps_slip, p.eps_roll, p.eps_turn)
+        kn.set_loads(kn.q, self.mu)
+        self.k_max = np.concatenate([np.repeat(kn.kmax_c, 2), kn.kmax_r, kn.kmax_t])
         self.eps2 = np.concatenate([np.full(8, p.eps_slip ** 2), np.full(4, p.eps_roll ** 2),
                                     np.full(4, p.eps_turn ** 2)])
-        kn = self.kernel
-        kn.set_ground(self.mu * self.q, p.m_roll, p.m_turn, p.eps_slip, p.eps_roll, p.eps_turn)
-        kn.mu_w = [float(v) for v in self.mu]
-        kn.q = [float(v) for v in self.q]
-        kn.q_step = kn.q
-        kn.transfer = bool(p.load_transfer) and p.q_load is None
         kn.kc, kn.kr, kn.kt = kn._weights(kn.nu)      # the IRLS warm start under the new law
 
     def reset(self, pose=(0.0, 0.0, 0.0), phi=(0.0, 0.0, 0.0, 0.0), twist=(0.0, 0.0, 0.0),
@@ -142,7 +149,7 @@ class Plant:
         self.kernel.set_state(pose, phi, np.zeros(4), nu)
         if self.floor is not None:
             self.mu = self._floor_mu()
-            self._ground_changed()
+        self._ground_changed(reset_loads=True)      # a placed robot starts from its static loads
         self.t = float(t)
         self._gamma = [0.0] * 8
         self.n_iter = 0

@@ -31,7 +31,7 @@ extern "C" {
 #endif
 
 /* Bumped whenever a struct below changes layout (the ctypes mirror checks it). */
-#define PCW_PLANT_API_VERSION 2
+#define PCW_PLANT_API_VERSION 3
 
 #define PCW_PLANT_NU 11
 /* Floor patches (pcw_plant_set_floor): rectangles of the world with their own mu. */
@@ -51,8 +51,14 @@ typedef struct {
     double p_patch;            /* contact-patch mean radius p [m] */
     double eps_slip, eps_roll, eps_turn;   /* regularisation speeds [m/s, rad/s, rad/s] */
     double slip_threshold;     /* |slip velocity| [m/s] that truth reports as slipping */
+    /* load transfer (pcwsim.plant README "Loads"): heights of the centres of mass [m] of the
+     * base links, forks and payload (the wheels' is r), and the loads' time constant [s] */
+    double z_base, z_fork, z_payload;
+    double load_tau;
     double dt;                 /* time step [s] */
     uint32_t max_iter;         /* IRLS iterations per step, >= 1 */
+    uint32_t load_transfer;    /* 1: the loads follow the bodies' accelerations (q_load is the
+                                * start); 0: q_load stays */
     double tol;                /* IRLS stop: every weight moved by less than tol of itself */
 } pcw_plant_params_t;
 
@@ -70,7 +76,12 @@ typedef struct {
     /* ground: per-wheel mu in force (base value or floor patch), Coulomb magnitudes */
     double mu_base[4];
     double mu[4];
-    double q[4];
+    double q[4];               /* vertical loads now [N] */
+    double q_static[4];        /* the loads a placed robot starts from (static or explicit) */
+    double q_step[4];          /* the loads the last step's contacts used */
+    bool transfer;             /* the loads follow the load transfer */
+    double load_lag;           /* dt / load_tau, at most 1 */
+    double m_links, clx, cly, m_all;   /* load transfer: base links' mass and centroid, total */
     double kmax_c[4], kmax_r[4], kmax_t[4];
     double e2c, e2r, e2t;
     uint32_t n_patches;
@@ -104,6 +115,7 @@ typedef struct {
     double contact_force[8];            /* (4, 2): B components per wheel */
     double contact_force_wheel[8];      /* (4, 2): along [u_i, n_i] */
     double friction_ratio[4];
+    double wheel_load[4];               /* vertical load per wheel of the last step [N] */
     double internal_pairs[6];           /* pairs 1-2, 1-3, 1-4, 2-3, 2-4, 3-4 */
     double internal_norm;
     double m_roll[4], m_turn[4];
@@ -122,12 +134,13 @@ int pcw_plant_api_version(void);
 pcw_status_t pcw_plant_init(pcw_plant_t *p, const pcw_plant_params_t *prm);
 
 /* Place the robot: pose, steer angles, spin angles, generalised speeds (11), time. Clears the
- * energy account and the last step. */
+ * energy account and the last step; the loads start from q_static. */
 pcw_status_t pcw_plant_reset(pcw_plant_t *p, const double pose[3], const double phi[4],
                              const double rho[4], const double nu[PCW_PLANT_NU], double t);
 
 /* Base friction coefficient and vertical load per wheel, mid-run allowed (the motion is kept;
- * the IRLS warm start is recomputed under the new law, as Plant.set_ground does). */
+ * the IRLS warm start is recomputed under the new law, as Plant.set_ground does). q_load NULL
+ * keeps the current loads; explicit loads replace them and stop the load transfer. */
 pcw_status_t pcw_plant_set_ground(pcw_plant_t *p, const double mu[4], const double q_load[4]);
 
 /* Floor patches: while a wheel's contact point (world) is inside a patch, the patch's mu

@@ -13,6 +13,8 @@
 
 #include "pcw_plant_internal.h"
 
+#define PLANT_G 9.81 /* m/s^2, as kernel.py and PlantParams */
+
 size_t pcw_plant_sizeof(void)
 {
     return sizeof(pcw_plant_t);
@@ -57,7 +59,8 @@ static pcw_status_t check_params(const pcw_plant_params_t *prm)
             return PCW_ERR_RANGE;
         }
     }
-    const double nonneg[] = {prm->m_payload, prm->i_payload, prm->f_o, prm->mu_o, prm->tol};
+    const double nonneg[] = {prm->m_payload, prm->i_payload, prm->f_o, prm->mu_o, prm->tol,
+                             prm->z_base, prm->z_fork, prm->z_payload, prm->load_tau};
     for (size_t i = 0; i < sizeof nonneg / sizeof nonneg[0]; ++i) {
         if (!(nonneg[i] >= 0.0)) {
             return PCW_ERR_RANGE;
@@ -68,7 +71,7 @@ static pcw_status_t check_params(const pcw_plant_params_t *prm)
             return PCW_ERR_RANGE;
         }
     }
-    return prm->max_iter >= 1u ? PCW_OK : PCW_ERR_RANGE;
+    return prm->max_iter >= 1u && prm->load_transfer <= 1u ? PCW_OK : PCW_ERR_RANGE;
 }
 
 /* Trigonometry of the steer angles: psi = beta - phi by the addition theorem (kernel._config). */
@@ -104,14 +107,109 @@ static void weights(pcw_plant_t *p, const double nu[PCW_PLANT_NU])
     }
 }
 
-/* Coulomb magnitudes from the mu in force and the loads (Plant.set_ground's k_max). */
+/* Coulomb magnitudes from the mu in force and the loads (kernel.set_loads). */
 static void magnitudes(pcw_plant_t *p)
 {
     const pcw_plant_params_t *prm = &p->prm;
+    const double cr = prm->f_o * prm->r, ct = prm->mu_o * prm->p_patch;
     for (size_t i = 0; i < 4u; ++i) {
         p->kmax_c[i] = p->mu[i] * p->q[i];
-        p->kmax_r[i] = prm->f_o * p->q[i] * prm->r;
-        p->kmax_t[i] = prm->mu_o * p->q[i] * prm->p_patch;
+        p->kmax_r[i] = cr * p->q[i];
+        p->kmax_t[i] = ct * p->q[i];
+    }
+}
+
+/* Determinant of a 3x3 matrix by its first row (kernel.transfer_loads' order). */
+static double det3(const double m[3][3])
+{
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+           m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+}
+
+/* Sum of m (g p - z a) over one body at (px, py) with acceleration (a0, a1) (B components). */
+static void tip(double m, double z, double px, double py, double a0, double a1, double *mx,
+                double *my)
+{
+    const double g = PLANT_G;
+    *mx += m * (g * px - z * a0);
+    *my += m * (g * py - z * a1);
+}
+
+/* Wheel loads from the bodies' accelerations over the step nu0 -> nu1, at the configuration
+ * after it (kernel.transfer_loads, operation for operation): rigid chassis on four equally
+ * compliant contacts, loads affine in the contact position, the minimum-norm solution of
+ * sum Q = m g, sum Q p_C = sum_k m_k (g p_k - z_k a_k); a wheel cannot pull (Q >= 0). */
+static void transfer_loads(const pcw_plant_t *p, const double nu0[PCW_PLANT_NU],
+                           const double nu1[PCW_PLANT_NU], double q[4])
+{
+    const pcw_plant_params_t *prm = &p->prm;
+    const double dt = prm->dt;
+    const double vx = nu0[0], vy = nu0[1], w = nu0[2];
+    const double ax0 = (nu1[0] - vx) / dt, ay0 = (nu1[1] - vy) / dt, aw = (nu1[2] - w) / dt;
+    const double w2 = w * w;
+    double mx = 0.0, my = 0.0;
+    /* base links at their centroid, then the payload */
+    const double bm[2] = {p->m_links, prm->m_payload};
+    const double bz[2] = {prm->z_base, prm->z_payload};
+    const double bx[2] = {p->clx, prm->p_payload[0]};
+    const double by[2] = {p->cly, prm->p_payload[1]};
+    for (size_t k = 0; k < 2u; ++k) {
+        if (bm[k] > 0.0) {
+            const double px = bx[k], py = by[k];
+            const double a0 = ax0 - aw * py - w * vy - w2 * px;
+            const double a1 = ay0 + aw * px + w * vx - w2 * py;
+            tip(bm[k], bz[k], px, py, a0, a1, &mx, &my);
+        }
+    }
+    const double b = prm->b;
+    const double fm[2] = {prm->m_fork, prm->m_wheel};
+    const double fz[2] = {prm->z_fork, prm->r};
+    const double fl[2] = {0.5 * b, b};
+    for (size_t i = 0; i < 4u; ++i) {
+        const double c = p->cs[i], s = p->sn[i];
+        const double f0 = nu0[3 + i], f1 = nu1[3 + i];
+        const double fdd = (f1 - f0) / dt;
+        for (size_t k = 0; k < 2u; ++k) {
+            const double lev = fl[k];
+            const double px = p->psx[i] + lev * c, py = p->psy[i] + lev * s;
+            double a0 = ax0 - aw * py - w * vy - w2 * px;
+            double a1 = ay0 + aw * px + w * vx - w2 * py;
+            /* -c_k n phidd + c_k phid (2 w - phid) u, n = (-s, c), u = (c, s) */
+            const double kk = lev * f0 * (2.0 * w - f0);
+            a0 += lev * s * fdd + kk * c;
+            a1 += -lev * c * fdd + kk * s;
+            tip(fm[k], fz[k], px, py, a0, a1, &mx, &my);
+        }
+    }
+    /* min-norm loads at the contact points: (sum v v^T) coef = [W, mx, my], v = [1, x, y] */
+    const double *xs = p->pwx, *ys = p->pwy;
+    const double sx = xs[0] + xs[1] + xs[2] + xs[3], sy = ys[0] + ys[1] + ys[2] + ys[3];
+    double sxx = 0.0, syy = 0.0, sxy = 0.0;
+    for (size_t i = 0; i < 4u; ++i) {
+        sxx += xs[i] * xs[i];
+    }
+    for (size_t i = 0; i < 4u; ++i) {
+        syy += ys[i] * ys[i];
+    }
+    for (size_t i = 0; i < 4u; ++i) {
+        sxy += xs[i] * ys[i];
+    }
+    const double a[3][3] = {{4.0, sx, sy}, {sx, sxx, sxy}, {sy, sxy, syy}};
+    const double rhs[3] = {p->m_all * PLANT_G, mx, my};
+    const double det = det3(a);
+    double cof[3];
+    for (size_t col = 0; col < 3u; ++col) {
+        double m3[3][3];
+        memcpy(m3, a, sizeof m3);
+        for (size_t r = 0; r < 3u; ++r) {
+            m3[r][col] = rhs[r];
+        }
+        cof[col] = det3(m3) / det;
+    }
+    for (size_t i = 0; i < 4u; ++i) {
+        const double v = cof[0] + cof[1] * xs[i] + cof[2] * ys[i];
+        q[i] = v < 0.0 ? 0.0 : v;
     }
 }
 
@@ -179,7 +277,15 @@ pcw_status_t pcw_plant_init(pcw_plant_t *p, const pcw_plant_params_t *prm)
     p->e2t = prm->eps_turn * prm->eps_turn;
     memcpy(p->mu_base, prm->mu, sizeof p->mu_base);
     memcpy(p->mu, prm->mu, sizeof p->mu);
-    memcpy(p->q, prm->q_load, sizeof p->q);
+    memcpy(p->q_static, prm->q_load, sizeof p->q_static);
+    /* load transfer: the bodies' masses and the base links' centroid (kernel.py) */
+    p->transfer = prm->load_transfer != 0u;
+    const double lag = prm->load_tau > 0.0 ? prm->dt / prm->load_tau : 1.0;
+    p->load_lag = lag < 1.0 ? lag : 1.0;
+    p->m_links = 4.0 * prm->m_base;
+    p->clx = 0.5 * ((((p->psx[0] + p->psx[1]) + p->psx[2]) + p->psx[3]) / 4.0);
+    p->cly = 0.5 * ((((p->psy[0] + p->psy[1]) + p->psy[2]) + p->psy[3]) / 4.0);
+    p->m_all = p->m_links + prm->m_payload + 4.0 * (prm->m_fork + prm->m_wheel);
     static const double zero[PCW_PLANT_NU] = {0.0};
     return pcw_plant_reset(p, zero, zero, zero, zero, 0.0);
 }
@@ -203,6 +309,8 @@ pcw_status_t pcw_plant_reset(pcw_plant_t *p, const double pose[3], const double 
     p->t = t;
     config(p);
     (void)plant_floor_update(p);
+    memcpy(p->q, p->q_static, sizeof p->q); /* a placed robot starts from its static loads */
+    memcpy(p->q_step, p->q, sizeof p->q_step);
     plant_ground_changed(p);
     p->has_last = false;
     p->work_diss = 0.0;
@@ -215,19 +323,25 @@ pcw_status_t pcw_plant_reset(pcw_plant_t *p, const double pose[3], const double 
 
 pcw_status_t pcw_plant_set_ground(pcw_plant_t *p, const double mu[4], const double q_load[4])
 {
-    if (p == NULL || mu == NULL || q_load == NULL) {
+    if (p == NULL || mu == NULL) {
         return PCW_ERR_ARG;
     }
     for (size_t i = 0; i < 4u; ++i) {
-        if (isnan(mu[i]) || isnan(q_load[i]) || isinf(mu[i]) || isinf(q_load[i])) {
+        if (isnan(mu[i]) || isinf(mu[i]) ||
+            (q_load != NULL && (isnan(q_load[i]) || isinf(q_load[i])))) {
             return PCW_ERR_NONFINITE;
         }
-        if (mu[i] < 0.0 || q_load[i] < 0.0) {
+        if (mu[i] < 0.0 || (q_load != NULL && q_load[i] < 0.0)) {
             return PCW_ERR_RANGE;
         }
     }
     memcpy(p->mu_base, mu, sizeof p->mu_base);
-    memcpy(p->q, q_load, sizeof p->q);
+    if (q_load != NULL) { /* explicit loads: they replace the current ones and stay */
+        memcpy(p->q_static, q_load, sizeof p->q_static);
+        memcpy(p->q, q_load, sizeof p->q);
+        memcpy(p->q_step, q_load, sizeof p->q_step);
+        p->transfer = false;
+    }
     (void)plant_floor_update(p);
     plant_ground_changed(p);
     return PCW_OK;
@@ -256,7 +370,9 @@ pcw_status_t pcw_plant_step(pcw_plant_t *p, const double gamma[8])
         g_phi[i] = gamma[2 * i + 1];
     }
     const double dt = p->prm.dt;
-    const double *nu = p->nu;
+    double nu[PCW_PLANT_NU]; /* the speeds at the start of the step (the load transfer's too) */
+    memcpy(nu, p->nu, sizeof nu);
+    memcpy(p->q_step, p->q, sizeof p->q_step); /* the loads this step's contacts use */
     const double vx = nu[0], vy = nu[1], w = nu[2];
     const double s1 = p->s1, h = p->prm.h, b = p->prm.b, r = p->prm.r, mt = p->mt;
     const double dphi = p->dphi, ispin = p->ispin;
@@ -436,6 +552,14 @@ pcw_status_t pcw_plant_step(pcw_plant_t *p, const double gamma[8])
     }
     memcpy(p->nu, out, sizeof p->nu);
     config(p);
+    if (p->transfer) {
+        double qs[4];
+        transfer_loads(p, nu, out, qs);
+        for (size_t i = 0; i < 4u; ++i) {
+            p->q[i] = p->q[i] + p->load_lag * (qs[i] - p->q[i]);
+        }
+        magnitudes(p);
+    }
     memcpy(p->gamma, gamma, sizeof p->gamma);
     p->n_iter = it;
     p->t += dt;
@@ -538,11 +662,12 @@ pcw_status_t pcw_plant_truth(const pcw_plant_t *p, pcw_plant_truth_t *out)
         out->contact_force[2 * i + 1] = fy;
         out->contact_force_wheel[2 * i] = c * fx + s * fy;
         out->contact_force_wheel[2 * i + 1] = -s * fx + c * fy;
-        const double cap = p->mu[i] * p->q[i];
+        const double cap = p->mu[i] * p->q_step[i];
         out->friction_ratio[i] = cap > 0.0 ? hypot(fx, fy) / cap : 0.0;
         out->m_roll[i] = f[8 + i];
         out->m_turn[i] = f[12 + i];
         out->mu[i] = p->mu[i];
+        out->wheel_load[i] = p->q_step[i];
     }
     memcpy(out->gamma, p->gamma, sizeof out->gamma);
     /* Internal forces (MATH.md §6): pairwise along the lines between contact points, and the

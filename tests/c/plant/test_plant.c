@@ -59,6 +59,12 @@ static void test_plant_rejects_bad_arguments(void **state)
     bad.h = NAN;
     assert_int_equal(pcw_plant_init(&p, &bad), PCW_ERR_NONFINITE);
     bad = prm;
+    bad.load_tau = -0.01;
+    assert_int_equal(pcw_plant_init(&p, &bad), PCW_ERR_RANGE);
+    bad = prm;
+    bad.load_transfer = 2u;
+    assert_int_equal(pcw_plant_init(&p, &bad), PCW_ERR_RANGE);
+    bad = prm;
     bad.tol = INFINITY;
     assert_int_equal(pcw_plant_init(&p, &bad), PCW_ERR_NONFINITE);
     assert_int_equal(pcw_plant_init(&p, &prm), PCW_OK);
@@ -263,10 +269,57 @@ static void test_floor_patch_switches_each_wheel_at_its_contact_point(void **sta
     }
 }
 
+/* Load transfer: the loads carry the weight, pushing forward unloads the front wheels, and
+ * explicit loads stop it (the Python plant's behaviour, tests/python/test_plant_load_transfer.py
+ * and test_plant_c.py check the numbers). */
+static void test_plant_load_transfer(void **state)
+{
+    (void)state;
+    static pcw_plant_t p;
+    pcw_plant_params_t prm = table1(0.6);
+    prm.load_transfer = 1u;
+    prm.z_base = 0.157;
+    prm.z_fork = 0.08;
+    prm.load_tau = 0.01;
+    assert_int_equal(pcw_plant_init(&p, &prm), PCW_OK);
+    /* every wheel rolling along +x (phi = beta): positive roll torques push it forward */
+    double phi[4];
+    for (int i = 0; i < 4; i++) {
+        phi[i] = prm.beta[i];
+    }
+    const double z[PCW_PLANT_NU] = {0.0};
+    assert_int_equal(pcw_plant_reset(&p, z, phi, z, z, 0.0), PCW_OK);
+    const double push[8] = {3.0, 0.0, 3.0, 0.0, 3.0, 0.0, 3.0, 0.0};
+    assert_int_equal(pcw_plant_advance(&p, push, 500u), PCW_OK);
+    static pcw_plant_truth_t tr;
+    assert_int_equal(pcw_plant_truth(&p, &tr), PCW_OK);
+    assert_true(tr.twist[0] > 0.1);
+    const double w = p.m_all * 9.81;
+    double sum = 0.0;
+    for (int i = 0; i < 4; i++) {
+        sum += tr.wheel_load[i];
+        if (cos(prm.beta[i]) > 0.0) { /* front (x > 0) */
+            assert_true(tr.wheel_load[i] < prm.q_load[i] - 20.0);
+        } else {
+            assert_true(tr.wheel_load[i] > prm.q_load[i] + 20.0);
+        }
+    }
+    assert_true(fabs(sum - w) < 1e-6 * w);
+    /* explicit loads: they stay */
+    const double mu[4] = {0.6, 0.6, 0.6, 0.6}, q[4] = {300.0, 320.0, 320.0, 300.0};
+    assert_int_equal(pcw_plant_set_ground(&p, mu, q), PCW_OK);
+    assert_int_equal(pcw_plant_advance(&p, push, 100u), PCW_OK);
+    assert_int_equal(pcw_plant_truth(&p, &tr), PCW_OK);
+    for (int i = 0; i < 4; i++) {
+        assert_true(tr.wheel_load[i] == q[i]);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_plant_rejects_bad_arguments),
+        cmocka_unit_test(test_plant_load_transfer),
         cmocka_unit_test(test_plant_stick_slip_invariants),
         cmocka_unit_test(test_plant_frictionless_coasting_conserves_energy),
         cmocka_unit_test(test_drives_saturation_watchdog_fault_encoders),
