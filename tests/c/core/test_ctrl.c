@@ -335,10 +335,10 @@ static void test_ctrl_constants_follow_every_parameter(void **state)
         assert_int_equal(pcw_params_describe(i, &d), PCW_OK);
         float v0;
         pcw_params_get(&p0, i, &v0);
-        /* a valid value other than the default: towards the middle of the range, then the ends */
-        /* (the range's ends last: the switches and enums have no valid value in between) */
-        const float cand[6] = {0.5f * (v0 + d.max), 0.5f * (v0 + d.min), 0.9f * v0 + 0.1f * d.max,
-                               1.01f * v0, d.max, d.min};
+        /* a valid value other than the default: towards the middle of the range, the ends (for
+         * the 0/1 switches), then close by */
+        const float cand[6] = {0.5f * (v0 + d.max), 0.5f * (v0 + d.min), d.max, d.min,
+                               0.9f * v0 + 0.1f * d.max, 1.01f * v0};
         pcw_params_t p1 = p0;
         bool ok = false;
         for (int c = 0; c < 6 && !ok; c++) {
