@@ -557,6 +557,15 @@ int pcw_ffi_exact(const float J_I[24], const float gp[8], const float F[3], cons
     return PCW_OK;
 }
 
+int pcw_ffi_max_fraction(const float J_I[24], const float F[3], const float t_lim[8], float *alpha)
+{
+    if (J_I == NULL || F == NULL || t_lim == NULL || alpha == NULL) return PCW_ERR_ARG;
+    pcw_mat8x3_t j;
+    memcpy(&j.m[0][0], J_I, sizeof(j.m));
+    const pcw_vec3_t f = {{F[0], F[1], F[2]}};
+    return (int)pcw_dist_max_fraction(&j, &f, t_lim, alpha);
+}
+
 int pcw_ffi_wheel_loads(const float *params, const float phi[4], const float acc[2], float q[4])
 {
     pcw_params_t p;

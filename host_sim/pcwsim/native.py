@@ -114,6 +114,7 @@ def lib() -> C.CDLL:
         "pcw_ffi_alloc": (C.c_int, [_FP, _FP, _FP, C.c_int, C.c_int, C.c_int, _FP, C.c_int, C.c_float, _FP, _IP,
                                     _IP, _FP, _FP, _IP, _IP]),
         "pcw_ffi_warm_size": (C.c_int, []),
+        "pcw_ffi_max_fraction": (C.c_int, [_FP, _FP, _FP, _FP]),
         "pcw_ffi_exact": (C.c_int, [_FP, _FP, _FP, _FP, _IP, C.c_int, _FP, C.c_float, C.c_float, C.c_float,
                                     C.c_void_p, _FP, _IP, _IP, _FP, _IP, _IP]),
         "pcw_ffi_wheel_loads": (C.c_int, [_FP, _FP, _FP, _FP]),
@@ -549,6 +550,16 @@ def exact(J_I: np.ndarray, gp: Sequence[float], force: Sequence[float], t_lim: S
     _check(st, "exact")
     return Allocation(g.astype(float), lim.value, fl.value, float(dl.value), np.zeros(3), "PCW_OK", ps.value,
                       rs.value)
+
+
+def max_fraction(J_I: np.ndarray, force: Sequence[float], t_lim: Sequence[float]) -> float:
+    """pcw_dist_max_fraction: the largest fraction of `force` the box |G_j| <= t_lim delivers in
+    its own direction, not capped at 1 (> 1: room to spare; inf for a zero force)."""
+    a = C.c_float()
+    _check(lib().pcw_ffi_max_fraction(_p(_vec(J_I, 24, "J_I")), _p(_vec(force, 3, "force")),
+                                      _p(_vec(t_lim, 8, "t_lim")), C.byref(a)), "max_fraction")
+    v = float(a.value)
+    return float("inf") if v >= 3.0e38 else v
 
 
 def wheel_loads(phi: Sequence[float], acc: Sequence[float] | None = None, params: Any = None) -> np.ndarray:

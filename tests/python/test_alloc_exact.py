@@ -161,3 +161,74 @@ def test_warm_start_along_a_slow_sweep_equals_cold():
             hits += bool(aw.flags & native.FLAG_WARM)
     print(f"\n[exact allocation] warm start accepted in {hits} of {solves} solves of slow sweeps")
     assert hits > solves / 3
+
+
+def _lp_alpha_uncapped(J, F, T):
+    from scipy.optimize import linprog
+    c = np.zeros(9)
+    c[8] = -1.0
+    r = linprog(c, A_eq=np.hstack([J.T, -F[:, None]]), b_eq=np.zeros(3),
+                bounds=[(-t, t) for t in T] + [(0.0, None)], method="highs")
+    assert r.status == 0, r.message
+    return float(r.x[8])
+
+
+def test_max_fraction_is_the_lp_optimum_uncapped():
+    """pcw_dist_max_fraction (the planner's API): the zonotope facets in float32 against HiGHS in
+    float64, inside (> 1) and outside (< 1) the limits."""
+    rng = np.random.default_rng(12)
+    T = np.tile([1.93, 2.05], 4)
+    worst = 0.0
+    n_in = 0
+    for phi, J, F in _cases(rng, T, 500):
+        a_c = native.max_fraction(J, F, T)
+        a_lp = _lp_alpha_uncapped(J, F, T)
+        worst = max(worst, abs(a_c - a_lp) / a_lp)
+        assert a_c == pytest.approx(a_lp, rel=1e-4)
+        n_in += a_lp > 1.0
+    assert native.max_fraction(native.kin(np.zeros(4)).J_I, [0.0, 0.0, 0.0], T) == float("inf")
+    print(f"\n[max fraction] 500 cases ({n_in} inside the limits): vs HiGHS max rel err {worst:.1e}")
+    assert 50 < n_in < 450
+
+
+def _aligned_cases(rng, T, n, spread):
+    """Casters nearly aligned with one direction of travel (every straight cruise of the demo's
+    move: phi_i + beta_i = c mod pi, within `spread` rad): the generators of the four roll joints
+    are then nearly coplanar, the zonotope's faces thin."""
+    from pcwsim.reference.params import Params
+    beta = Params().beta_arr
+    for _ in range(n):
+        c = rng.uniform(-np.pi, np.pi)
+        phi = c - beta + np.pi * rng.integers(0, 2, 4) + rng.normal(size=4) * spread
+        d = rng.normal(size=3) * np.array([100.0, 100.0, 10.0])
+        J = native.kin(phi).J_I
+        g1 = native.particular(phi, d, "mtn")
+        yield phi, J, d * rng.uniform(0.8, 2.5) / float(np.max(np.abs(g1) / T))
+
+
+@pytest.mark.parametrize("spread", [1e-2, 1e-3])
+def test_exact_allocation_with_nearly_aligned_casters(spread):
+    """The poses of the SIL limit runs (found there: the earlier active-set homotopy delivered up
+    to 12 % less than alpha* / (1 + d) on every other step in such poses): alpha and the
+    direction against HiGHS, strict and with the back-off, never beyond a limit."""
+    rng = np.random.default_rng(13)
+    T = np.tile([2.123, 2.094], 4).astype(np.float32).astype(float)  # the limits as the core holds them
+    worst = {0.0: 0.0, 0.01: 0.0}
+    n_inf = 0
+    for phi, J, F in _aligned_cases(rng, T, 400, spread):
+        a_lp = _lp_alpha_uncapped(J, F, T)
+        n_inf += a_lp < 1.0
+        for scheme in ("mtn", "mifdc"):
+            gp = native.particular(phi, F, scheme)
+            for d in (0.0, 0.01):
+                a = native.exact(J, gp, F, T, backoff=d)
+                assert np.all(np.abs(a.gamma) <= T)
+                want = 1.0 if np.all(np.abs(gp) <= T) else min(1.0, a_lp / (1.0 + d))
+                worst[d] = max(worst[d], abs(a.delivered - want) / want)
+                assert a.delivered == pytest.approx(want, rel=1e-4)
+                assert not a.flags & native.FLAG_ITER_CAP
+                derr = np.linalg.norm(J.T @ a.gamma - a.delivered * F) / np.linalg.norm(F)
+                assert derr < 1e-4
+    print(f"\n[exact allocation, casters aligned within {spread:g} rad] 400 cases ({n_inf} infeasible): "
+          f"delivered vs HiGHS max rel err {worst[0.0]:.1e} strict, {worst[0.01]:.1e} with back-off 0.01")
+    assert n_inf > 100

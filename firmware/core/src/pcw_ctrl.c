@@ -118,13 +118,22 @@ pcw_status_t pcw_ctrl_inverse_dynamics(const pcw_params_t *p, const pcw_kin_t *k
         f.v[j] += mu.v[j];
     }
     if (compensation) {
-        float qd[8], sd[4];
+        float qd[8], sd[4], q[4];
         pcw_vec3_t fc;
+        pcw_ground_coeffs_t gc;
         (void)pcw_kin_joint_rates(k, xdot, qd, sd);
-        st = pcw_ground_compensation(p, k, qd, sd, &fc);
+        /* each wheel's resistances with its load at the physical acceleration of the centre
+         * (xdd without the rotating-frame term), as the control step has them */
+        const float acc_b[2] = {xdd->v[0] - xdot->v[2] * xdot->v[1], xdd->v[1] + xdot->v[2] * xdot->v[0]};
+        st = pcw_ground_wheel_loads(p, k, acc_b, q);
+        if (st == PCW_OK) {
+            st = pcw_ground_coeffs(p, &gc);
+        }
         if (st != PCW_OK) {
             return st;
         }
+        pcw_ground_compensation_c(&gc, pcw_ground_inv_eps(p->eps_roll), pcw_ground_inv_eps(p->eps_twist), k,
+                                  qd, sd, q, &fc);
         for (size_t j = 0; j < 3; j++) {
             f.v[j] += fc.v[j];
         }
@@ -216,7 +225,15 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     xdd_b.v[0] = ct * aw[0] + sn * aw[1] + xh.v[2] * xh.v[1];
     xdd_b.v[1] = -sn * aw[0] + ct * aw[1] - xh.v[2] * xh.v[0];
     xdd_b.v[2] = aw[2];
-    /* 5. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
+    /* 5. wheel loads from the commanded acceleration of the centre (no rotating-frame term);
+     * the compensation below scales each wheel's resistances with its load */
+    const float acc_b[2] = {ct * aw[0] + sn * aw[1], -sn * aw[0] + ct * aw[1]};
+    float q[4];
+    st = pcw_ground_wheel_loads(p, &kin, acc_b, q);
+    if (st != PCW_OK) {
+        return st;
+    }
+    /* 6. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
     pcw_mat3_t lam;
     pcw_vec3_t mu, fstar, fcomp = {{0.0f, 0.0f, 0.0f}};
     pcw_dyn_model_c(&c->dyn, &kin, &xh, &lam, &mu);
@@ -227,7 +244,7 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
             sd[i] = xh.v[2] - js->qd[2 * i + 1];
         }
         pcw_ground_compensation_c(&c->ground, c->inv_eps_roll, c->inv_eps_twist, &kin, js->qd, sd,
-                                  &fcomp);
+                                  q, &fcomp);
     }
     for (size_t j = 0; j < 3; j++) {
         fstar.v[j] += mu.v[j] + fcomp.v[j];
@@ -235,13 +252,6 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     /* finite inputs can still overflow: F* and the pose are checked before they are used */
     if (!pcw_isfinite_n(fstar.v, 3) || !pcw_isfinite_n(pose.v, 3)) {
         return PCW_ERR_NONFINITE;
-    }
-    /* 6. wheel loads from the commanded acceleration of the centre (no rotating-frame term) */
-    const float acc_b[2] = {ct * aw[0] + sn * aw[1], -sn * aw[0] + ct * aw[1]};
-    float q[4];
-    st = pcw_ground_wheel_loads(p, &kin, acc_b, q);
-    if (st != PCW_OK) {
-        return st;
     }
     /* 7. distribution */
     pcw_dist_config_t cfg;

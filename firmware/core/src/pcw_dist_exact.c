@@ -949,6 +949,10 @@ pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const
     if (lst != PCW_OK) {
         return lst;
     }
+    if (!lim->circle) {
+        pcw_dist_box_solve(j_i, gp, f, lim, warm, out);
+        return PCW_OK;
+    }
     ws_t ws;
     ws.J = j_i;
     memcpy(ws.gp, gp->v, sizeof(ws.gp));

@@ -36,6 +36,15 @@ pcw_status_t pcw_ground_wheel_loads(const pcw_params_t *p, const pcw_kin_t *k, c
         }
         ax = acc[0];
         ay = acc[1];
+        /* beyond mu g the wheels slide: the centre accelerates at what friction gives, and the
+         * loads follow that (a commanded acceleration the robot cannot have, e.g. the feedback
+         * of a move beyond its limits, must not unload wheels it does not unload) */
+        const float a2 = ax * ax + ay * ay, amax = p->mu * p->g;
+        if (a2 > amax * amax) {
+            const float sc = amax / sqrtf(a2);
+            ax *= sc;
+            ay *= sc;
+        }
     }
     const float w = pcw_params_total_mass(p) * p->g;
     const float mz = pcw_params_mass_height(p);
@@ -184,12 +193,15 @@ pcw_status_t pcw_ground_joint_resistance(const pcw_params_t *p, const float qa_d
 /* F_res (virtual_work) or the Eq. 11 form, unchecked: M_R, M_T of c, 1 / eps as sgn_inv */
 static void fres_core(const pcw_ground_coeffs_t *c, float inv_eps_roll, float inv_eps_twist,
                       const pcw_kin_t *k, const float qa_dot[8], const float sigma_dot[4],
-                      bool virtual_work, pcw_vec3_t *f_res)
+                      const float q[4], bool virtual_work, pcw_vec3_t *f_res)
 {
     float f0 = 0.0f, f1 = 0.0f, f2 = 0.0f;
+    const float inv_q = q != NULL ? 1.0f / c->q : 0.0f;
     for (size_t i = 0; i < 4; i++) {
-        const float sr = c->m_r * sgn_inv(qa_dot[2 * i], inv_eps_roll);
-        const float st_ = c->m_t * sgn_inv(sigma_dot[i], inv_eps_twist);
+        /* both resistances are proportional to the wheel's load */
+        const float ls = q != NULL ? q[i] * inv_q : 1.0f;
+        const float sr = ls * c->m_r * sgn_inv(qa_dot[2 * i], inv_eps_roll);
+        const float st_ = ls * c->m_t * sgn_inv(sigma_dot[i], inv_eps_twist);
         const float *jr = k->J_I.m[2 * i], *jp = k->J_I.m[2 * i + 1];
         f0 -= sr * jr[0];
         f1 -= sr * jr[1];
@@ -225,16 +237,16 @@ static pcw_status_t fres_impl(const pcw_params_t *p, const pcw_kin_t *k, const f
         return st;
     }
     fres_core(&c, pcw_ground_inv_eps(eps_roll), pcw_ground_inv_eps(eps_twist), k, qa_dot,
-              sigma_dot, virtual_work, f_res);
+              sigma_dot, NULL, virtual_work, f_res);
     return PCW_OK;
 }
 
 void pcw_ground_compensation_c(const pcw_ground_coeffs_t *c, float inv_eps_roll,
                                float inv_eps_twist, const pcw_kin_t *k, const float qa_dot[8],
-                               const float sigma_dot[4], pcw_vec3_t *f_comp)
+                               const float sigma_dot[4], const float q[4], pcw_vec3_t *f_comp)
 {
     pcw_vec3_t f;
-    fres_core(c, inv_eps_roll, inv_eps_twist, k, qa_dot, sigma_dot, true, &f);
+    fres_core(c, inv_eps_roll, inv_eps_twist, k, qa_dot, sigma_dot, q, true, &f);
     f_comp->v[0] = -f.v[0];
     f_comp->v[1] = -f.v[1];
     f_comp->v[2] = -f.v[2];

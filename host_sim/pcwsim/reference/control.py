@@ -24,7 +24,7 @@ import numpy as np
 
 from . import distribution as dist
 from .dynamics import model
-from .ground import F_res, F_res_joints, limits as ground_limits, wheel_loads
+from .ground import F_res, F_res_joints, joint_rates, limits as ground_limits, wheel_loads
 from .kinematics import J_F, J_I, odometry_step, slip_residual, wrap_angle
 from .params import Params
 
@@ -82,11 +82,18 @@ class CtrlOutput:
 
 
 def inverse_dynamics(p: Params, phi, xdot_b, xdd_b, compensation: bool = True) -> np.ndarray:
-    """F* = Lambda* xdd + mu* (+ F_comp with qa_dot = J_I xdot), base frame, no feedback."""
+    """F* = Lambda* xdd + mu* (+ F_comp with qa_dot = J_I xdot and each wheel's load at the
+    physical acceleration of the centre, xdd without the rotating-frame term), base frame, no
+    feedback."""
     Lam, mu = model(p, phi, xdot_b)
-    F = Lam @ np.asarray(xdd_b, dtype=float) + mu
+    xdot_b = np.asarray(xdot_b, dtype=float)
+    xdd_b = np.asarray(xdd_b, dtype=float)
+    F = Lam @ xdd_b + mu
     if compensation:
-        F -= F_res(p, phi, xdot_b)
+        acc = xdd_b[:2] - np.array([xdot_b[2] * xdot_b[1], -xdot_b[2] * xdot_b[0]])
+        q = wheel_loads(p, phi, acc)
+        rho_d, sig_d = joint_rates(p, phi, xdot_b)
+        F -= F_res_joints(p, phi, rho_d, sig_d, q=q)
     return F
 
 
@@ -113,13 +120,13 @@ def step(p: Params, state: CtrlState, phi, qa_dot, dt: float, ref_pose, ref_vel,
     xdd = world_to_base_accel(th, xhat, a_w)
     Lam, mu = model(p, phi, xhat)
     F = Lam @ xdd + mu
-    f_comp = np.zeros(3)
-    if compensation:
-        f_comp = -F_res_joints(p, phi, qa_dot[0::2], xhat[2] - qa_dot[1::2])
-        F = F + f_comp
     c, s = np.cos(th), np.sin(th)
     acc_b = np.array([c * a_w[0] + s * a_w[1], -s * a_w[0] + c * a_w[1]])
     q = wheel_loads(p, phi, acc_b)
+    f_comp = np.zeros(3)
+    if compensation:
+        f_comp = -F_res_joints(p, phi, qa_dot[0::2], xhat[2] - qa_dot[1::2], q=q)
+        F = F + f_comp
     T = ground_limits(p, q)["t_lim"]
     flags = 0
     try:
@@ -298,6 +305,8 @@ class Workspace:
         self._model(xd)
         F = np.matmul(self.L, self.xdd, out=self.F)
         F += self.mu
+        acc_b = np.array([ct * a[0] + st * a[1], -st * a[0] + ct * a[1]])
+        q = wheel_loads(p, phi, acc_b)
         self.f_comp.fill(0.0)
         if compensation:
             er, et = p.eps_roll, p.eps_twist
@@ -310,6 +319,9 @@ class Workspace:
                 np.tanh(self.sig / et, out=self.s_sig)
             else:
                 np.sign(self.sig, out=self.s_sig)
+            # each wheel's resistances with its load
+            self.s_rho *= q / p.Q
+            self.s_sig *= q / p.Q
             # F_comp = -F_res = M_R J_rho^T s_rho - M_T J_phi^T s_sig + M_T sum(s_sig) e3
             np.matmul(self.JI[0::2].T, self.s_rho, out=self.t3)
             self.f_comp += p.M_R * self.t3
@@ -341,8 +353,7 @@ class Workspace:
                         np.subtract(np.eye(8), self.N, out=self.N)
         gamma, limited, delivered, scaled, infeasible = self.gp, 0, 1.0, False, False
         if limits:
-            acc_b = np.array([ct * a[0] + st * a[1], -st * a[0] + ct * a[1]])
-            T = ground_limits(p, wheel_loads(p, phi, acc_b))["t_lim"]
+            T = ground_limits(p, q)["t_lim"]
             if np.any(np.abs(self.gp) > T):
                 if int(p.redistribution) == dist.EXACT:
                     gamma, limited, delivered = dist.exact(self.JI, self.gp, self.F, T, p.alloc_backoff)

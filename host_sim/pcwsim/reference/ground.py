@@ -22,10 +22,14 @@ def wheel_loads(p: Params, phi, acc=None) -> np.ndarray:
     """Q_i (4,), N, MATH.md §4a: rigid chassis on four equally compliant contacts, so the loads are
     affine in the contact position, Q_i = c0 + c . p_C,i (the minimum-norm loads), with
     sum Q_i = m g and sum Q_i p_C,i = -m z_c acc (moments about the ground; centre of mass at the
-    robot centre, acc its horizontal acceleration in B). acc None or load_transfer off: static.
-    Loads below 0.25 % of m g are held there (a wheel about to lift)."""
+    robot centre, acc its horizontal acceleration in B, at most mu g in magnitude: beyond it the
+    wheels slide). acc None or load_transfer off: static. Loads below 0.25 % of m g are held
+    there (a wheel about to lift)."""
     pC = geometry(p, phi)[4]
     a = np.zeros(2) if acc is None or not p.load_transfer else np.asarray(acc, dtype=float)
+    an = float(np.hypot(a[0], a[1]))
+    if an > p.mu * p.g:
+        a = a * (p.mu * p.g / an)
     W = p.total_mass * p.g
     A = np.vstack([np.ones(4), pC[:, 0], pC[:, 1]])           # (3, 4)
     rhs = np.array([W, -p.mass_height * a[0], -p.mass_height * a[1]])
@@ -77,12 +81,15 @@ def joint_resistance(p: Params, rho_dot, sigma_dot, eps_roll=None, eps_twist=Non
     return out
 
 
-def F_res_joints(p: Params, phi, rho_dot, sigma_dot, eps_roll=None, eps_twist=None) -> np.ndarray:
-    """F_res (3) by virtual work at given wheel spin and twist rates."""
+def F_res_joints(p: Params, phi, rho_dot, sigma_dot, eps_roll=None, eps_twist=None,
+                 q=None) -> np.ndarray:
+    """F_res (3) by virtual work at given wheel spin and twist rates; q: the wheel loads (each
+    wheel's M_R and M_T scale with its load), None: the static Q."""
     er, et = _eps(p, eps_roll, eps_twist)
     JI = J_I(p, phi)
-    s_rho = smooth_sign(rho_dot, er)
-    s_sig = smooth_sign(sigma_dot, et)
+    ls = 1.0 if q is None else np.asarray(q, dtype=float) / p.Q
+    s_rho = ls * smooth_sign(rho_dot, er)
+    s_sig = ls * smooth_sign(sigma_dot, et)
     F = -p.M_R * (JI[0::2].T @ s_rho)
     F += p.M_T * (JI[1::2].T @ s_sig)
     F[2] -= p.M_T * np.sum(s_sig)

@@ -9,10 +9,13 @@
  *     integral is frozen on a step whose previous output was scaled, anti-windup);
  *  4. world command a_w = xdd_d + Kv e_v + Kp e_p + Ki I; converted to base-frame components
  *     including the rotating-frame term: xdd_b = R^T a_w,xy + [w vy, -w vx], wdot = a_w,theta;
- *  5. F* = Lambda*(phi) xdd_b + mu*(phi, xhat) + F_comp (if compensation on), in B;
- *     F_comp = -F_res with measured rho_dot_i and sigma_dot_i = what - phi_dot_i, smooth signs;
- *  6. wheel loads Q_i from the commanded acceleration of the centre, R^T a_w,xy (load transfer,
- *     pcw_ground_wheel_loads(); static with load_transfer = 0);
+ *  5. wheel loads Q_i from the commanded acceleration of the centre, R^T a_w,xy, at most mu g
+ *     (load transfer, pcw_ground_wheel_loads(); static with load_transfer = 0);
+ *  6. F* = Lambda*(phi) xdd_b + mu*(phi, xhat) + F_comp (if compensation on), in B;
+ *     F_comp = -F_res with measured rho_dot_i and sigma_dot_i = what - phi_dot_i, smooth signs,
+ *     each wheel's resistances with its load Q_i (the plant's follow its loads: with the static
+ *     load instead the compensation is off by up to 30 % per wheel, and that mismatch drives a
+ *     yaw limit cycle, docs/RESULTS.md);
  *  7. distribution with the scheme, with or without limits: T_j = min(actuator, Eq. 12 with Q_i),
  *     the friction circle mu Q_i if friction_circle; redistribution exact (default, warm-started
  *     from the last step's active set) or paper (pcw_dist.h).

@@ -119,6 +119,8 @@ typedef struct {
     bool backed_off;                 /* infeasible with d > 0: act2 is the set at (1 + d) s* */
     uint8_t n2;
     uint8_t act2[PCW_DIST_WARM_MAX];
+    bool has_lambda;                 /* box limits: the dual multiplier of the last solve */
+    float lambda[3];
 } pcw_dist_warm_t;
 
 typedef struct {
@@ -166,6 +168,22 @@ pcw_status_t pcw_dist_limits_check(const pcw_dist_limits_t *lim);
  * limit_reason, delivered; not achieved. */
 pcw_status_t pcw_dist_exact(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
                             const pcw_dist_limits_t *lim, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
+
+/* The largest fraction alpha* >= 0 of the wrench f the box |G_j| <= t_lim[j] can deliver in its
+ * own direction (alpha* f in J_I^T box), NOT capped at 1: > 1 says how much room there is
+ * (FLT_MAX for f = 0). Closed form from the zonotope's 28 facet normals (pcw_dist_box.c), about
+ * 2,000 M4 instructions; for the planner (is a planned wrench deliverable, by how much). Box
+ * only: the friction circle is not in it. */
+pcw_status_t pcw_dist_max_fraction(const pcw_mat8x3_t *j_i, const pcw_vec3_t *f, const float t_lim[8],
+                                   float *alpha);
+
+/* Internal (pcw_dist_box.c, used by pcw_dist_exact without the friction circle; the inputs are
+ * checked by the callers): the same alpha*, and the minimising facet's normal (u . f > 0) in u
+ * (may be NULL); the whole box allocation into out (gamma, limited, flags, passes,
+ * limit_reason, delivered). */
+float pcw_dist_box_fraction(const pcw_mat8x3_t *j_i, const float f[3], const float t_lim[8], float u[3]);
+void pcw_dist_box_solve(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
+                        const pcw_dist_limits_t *lim, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
 
 /* The whole distribution: Gp, and with cfg->limits the chosen redistribution. PAPER forms the
  * projector's factors (N = E - U Vt) only when Gp violates a limit, except for MIFDC_EQ28, whose

@@ -35,7 +35,8 @@ typedef struct {
  * robot centre at the height z_c of pcw_params_mass_height() / pcw_params_total_mass():
  *   sum_i Q_i = m g,  sum_i Q_i p_C,i = -m z_c acc   (moments about the ground),
  * p_C,i the contact points of k, acc the horizontal acceleration of the centre of mass in B
- * (m/s^2). acc NULL or p->load_transfer == 0: acc = 0 (the static loads at these contacts).
+ * (m/s^2), limited in magnitude to mu g (beyond it the wheels slide: the robot cannot have that
+ * acceleration). acc NULL or p->load_transfer == 0: acc = 0 (the static loads at these contacts).
  * A load below 1 % of m g / 4 (a wheel about to lift) is held there. */
 pcw_status_t pcw_ground_wheel_loads(const pcw_params_t *p, const pcw_kin_t *k, const float acc[2],
                                     float q[4]);
@@ -81,10 +82,12 @@ pcw_status_t pcw_ground_compensation(const pcw_params_t *p, const pcw_kin_t *k,
 
 /* F_comp = -F_res with the coefficients c of the parameter set (pcw_ground_coeffs, computed once
  * per set) and the smooth signs' 1 / eps (pcw_ground_inv_eps), without the input checks: the
- * rates must be finite (the control step checks its inputs once). */
+ * rates must be finite (the control step checks its inputs once). q: the wheel loads (N,
+ * pcw_ground_wheel_loads), each wheel's M_R and M_T scaled by q[i] / c->q (both resistances are
+ * proportional to the load); NULL: the static load c->q for every wheel. */
 void pcw_ground_compensation_c(const pcw_ground_coeffs_t *c, float inv_eps_roll,
                                float inv_eps_twist, const pcw_kin_t *k, const float qa_dot[8],
-                               const float sigma_dot[4], pcw_vec3_t *f_comp);
+                               const float sigma_dot[4], const float q[4], pcw_vec3_t *f_comp);
 
 #ifdef __cplusplus
 }
