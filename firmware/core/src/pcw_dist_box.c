@@ -37,8 +37,9 @@
  * by construction, to float32 rounding; more in symmetric poses, e.g. the four roll joints of
  * aligned casters) */
 #define PLANE_RTOL 1.0e-5f
-/* Newton: converged when |J^T G - b|_1 <= RES_RTOL * scale (scale = |b|_1 + sum T_j |g_j|_1) */
-#define RES_RTOL 1.0e-7f
+/* Newton: converged when |J^T G - b|_1 <= RES_RTOL * scale (scale = |b|_1 + sum T_j |g_j|_1), or at
+ * float32's floor (a step that no longer halves it) below RES_OK_RTOL * scale */
+#define RES_RTOL 2.0e-7f
 /* ... and accepted (else the fallback) at this */
 #define RES_OK_RTOL 1.0e-5f
 /* regularisation of the Newton matrix, relative to its scale */
@@ -193,11 +194,24 @@ static float norm1(const float r[3])
     return fabsf(r[0]) + fabsf(r[1]) + fabsf(r[2]);
 }
 
+/* r minus its component along the unit vector u (u NULL: r unchanged) */
+static void off_normal(float r[3], const float *u)
+{
+    if (u != NULL) {
+        const float c = dot3(r, u);
+        r[0] -= c * u[0];
+        r[1] -= c * u[1];
+        r[2] -= c * u[2];
+    }
+}
+
 /* The dual Newton method (file comment) on the joints in `use`, from lam (updated). g holds the
- * fixed joints' values on entry and the allocation on return. Returns the iterations, or -1 when
- * |J^T G - b| stayed above RES_OK_RTOL * scale. */
+ * fixed joints' values on entry and the allocation on return. un: NULL, or on a face the unit
+ * normal of its plane: the joints in use then lie in the plane, and the residual's component
+ * along un (the face's own rounding, which no lambda changes) is left out of the steps and the
+ * test. Returns the iterations, or -1 when |J^T G - b| stayed above RES_OK_RTOL * scale. */
 static int box_newton(const float (*gj)[3], const float g0[8], const float t[8], uint8_t use,
-                      const float b[3], float lam[3], float g[8], int max_it)
+                      const float b[3], const float *un, float lam[3], float g[8], int max_it)
 {
     float scale = norm1(b);
     float hscale = 0.0f;
@@ -212,9 +226,13 @@ static int box_newton(const float (*gj)[3], const float g0[8], const float t[8],
     uint8_t fm;
     float r[3], v[8];
     dual_point(gj, g0, t, use, b, lam, v, g, &fm, r);
+    off_normal(r, un);
     float rn = norm1(r);
     int it = 0;
-    while (rn > tol && it < max_it) {
+    float rn_prev = FLT_MAX;
+    /* until the tolerance, or the float32 floor: a step that no longer halves the residual */
+    while (rn > tol && it < max_it && !(rn > 0.5f * rn_prev && rn <= tol_ok)) {
+        rn_prev = rn;
         it++;
         /* generalised Hessian over the free joints, regularised */
         pcw_mat3_t h = {{{reg, 0.0f, 0.0f}, {0.0f, reg, 0.0f}, {0.0f, 0.0f, reg}}};
@@ -248,6 +266,7 @@ static int box_newton(const float (*gj)[3], const float g0[8], const float t[8],
                 lam[1] += d3[1];
                 lam[2] += d3[2];
                 dual_point(gj, g0, t, use, b, lam, v, g, &fm, r);
+                off_normal(r, un);
                 rn = norm1(r);
                 moved = true;
             }
@@ -269,7 +288,7 @@ static int solve_at(const float (*gj)[3], const float gp[8], const float f[3], c
     for (size_t j = 0; j < 8; j++) {
         g0[j] = a * gp[j];
     }
-    return box_newton(gj, g0, t, 0xFFu, b, lam, g, PCW_DIST_EXACT_MAX_ITER);
+    return box_newton(gj, g0, t, 0xFFu, b, NULL, lam, g, PCW_DIST_EXACT_MAX_ITER);
 }
 
 /* The closest allocation at a = alpha* on the face of the facet with normal u: the joints off
@@ -280,11 +299,12 @@ static int solve_face(const float (*gj)[3], const float gp[8], const float f[3],
     float g0[8], b[3] = {a * f[0], a * f[1], a * f[2]}, lam[3] = {0.0f, 0.0f, 0.0f};
     uint8_t use = 0xFFu;
     const float un = sqrtf(dot3(u, u));
+    const float uh[3] = {u[0] / un, u[1] / un, u[2] / un};
     for (size_t j = 0; j < 8; j++) {
         g0[j] = a * gp[j];
         g[j] = 0.0f;
-        const float c = dot3(gj[j], u);
-        if (fabsf(c) > PLANE_RTOL * un * sqrtf(dot3(gj[j], gj[j]))) {
+        const float c = dot3(gj[j], uh);
+        if (fabsf(c) > PLANE_RTOL * sqrtf(dot3(gj[j], gj[j]))) {
             g[j] = c > 0.0f ? t[j] : -t[j];
             use = (uint8_t)(use & ~(1u << j));
             b[0] -= g[j] * gj[j][0];
@@ -292,7 +312,7 @@ static int solve_face(const float (*gj)[3], const float gp[8], const float f[3],
             b[2] -= g[j] * gj[j][2];
         }
     }
-    return box_newton(gj, g0, t, use, b, lam, g, PCW_DIST_EXACT_MAX_ITER);
+    return box_newton(gj, g0, t, use, b, uh, lam, g, PCW_DIST_EXACT_MAX_ITER);
 }
 
 /* limited / limit_reason of a box allocation: joints within PCW_DIST_AT_LIMIT_RTOL of T_j */

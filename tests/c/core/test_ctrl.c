@@ -162,7 +162,7 @@ static void test_ctrl_inverse_dynamics_is_the_model(void **state)
     pcw_kin_t k;
     pcw_kin_update(&k, &p, phi);
     const pcw_vec3_t x = {{0.6f, -0.3f, 0.4f}}, a = {{1.0f, 0.5f, -0.7f}};
-    pcw_vec3_t f_on, f_off, mu, lxdd, fr;
+    pcw_vec3_t f_on, f_off, mu, lxdd, fr, fc;
     pcw_mat3_t lam;
     assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &x, &a, true, &f_on), PCW_OK);
     assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &x, &a, false, &f_off), PCW_OK);
@@ -170,10 +170,32 @@ static void test_ctrl_inverse_dynamics_is_the_model(void **state)
     pcw_mat3_mulv(&lam, &a, &lxdd);
     float qd[8], sd[4];
     pcw_kin_joint_rates(&k, &x, qd, sd);
-    pcw_ground_fres(&p, &k, qd, sd, &fr);
+    /* with load transfer: each wheel's resistances at its load for the physical acceleration of
+     * the centre (a without the rotating-frame term) */
+    const float acc[2] = {a.v[0] - x.v[2] * x.v[1], a.v[1] + x.v[2] * x.v[0]};
+    float q[4];
+    pcw_ground_coeffs_t gc;
+    assert_int_equal(pcw_ground_wheel_loads(&p, &k, acc, q), PCW_OK);
+    assert_int_equal(pcw_ground_coeffs(&p, &gc), PCW_OK);
+    assert_true(fabsf(q[0] - gc.q) > 5.0f); /* the loads differ from the static one */
+    pcw_ground_compensation_c(&gc, 1.0f / p.eps_roll, 1.0f / p.eps_twist, &k, qd, sd, q, &fc);
     for (int j = 0; j < 3; j++) {
         assert_near(f_off.v[j], lxdd.v[j] + mu.v[j], 1e-5, 200, "F* = Lambda* xdd + mu*");
-        assert_near(f_on.v[j], lxdd.v[j] + mu.v[j] - fr.v[j], 1e-5, 300, "F* + F_comp");
+        assert_near(f_on.v[j], lxdd.v[j] + mu.v[j] + fc.v[j], 1e-5, 300, "F* + F_comp (loads)");
+    }
+    /* without load transfer: the static loads at these contacts (equal only for a symmetric
+     * layout of the contact points); with all four equal to the parameter set's Q, -F_res */
+    p.load_transfer = 0.0f;
+    assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &x, &a, true, &f_on), PCW_OK);
+    assert_int_equal(pcw_ground_wheel_loads(&p, &k, NULL, q), PCW_OK);
+    pcw_ground_compensation_c(&gc, 1.0f / p.eps_roll, 1.0f / p.eps_twist, &k, qd, sd, q, &fc);
+    const float q_nom[4] = {gc.q, gc.q, gc.q, gc.q};
+    pcw_vec3_t fc_nom;
+    pcw_ground_compensation_c(&gc, 1.0f / p.eps_roll, 1.0f / p.eps_twist, &k, qd, sd, q_nom, &fc_nom);
+    pcw_ground_fres(&p, &k, qd, sd, &fr);
+    for (int j = 0; j < 3; j++) {
+        assert_near(f_on.v[j], lxdd.v[j] + mu.v[j] + fc.v[j], 1e-5, 300, "F* + F_comp (static)");
+        assert_near(fc_nom.v[j], -fr.v[j], 1e-5, 100, "F_comp at the nominal load = -F_res");
     }
     const pcw_vec3_t bad = {{0, NAN, 0}};
     assert_int_equal(pcw_ctrl_inverse_dynamics(&p, &k, &bad, &a, true, &f_on), PCW_ERR_NONFINITE);

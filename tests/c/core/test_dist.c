@@ -3,6 +3,7 @@
  * heuristic and what it does when it fails, the Eq. 28 singularity guard. The exact allocation
  * against independent solvers (HiGHS LP, exhaustive enumeration): tests/python/test_alloc_exact.py. */
 #include "core_test_util.h"
+#include <float.h>
 
 static const pcw_dist_scheme_t k_schemes[3] = {PCW_DIST_SCHEME_MTN, PCW_DIST_SCHEME_MIFDC, PCW_DIST_SCHEME_MIFDC_EQ28};
 
@@ -183,6 +184,88 @@ static void test_dist_exact_limits_never_exceeded(void **state)
                   max_passes, PCW_DIST_EXACT_MAX_ITER, loose, worst_dev, fallbacks);
     assert_true(loose == 0);
     assert_true(fallbacks <= 60); /* 0.5 % */
+}
+
+/* pcw_dist_max_fraction (the zonotope's facets, uncapped) against the active-set homotopy, an
+ * independent method (run through its friction-polygon path with circles too large to bind), and
+ * the box allocation delivering exactly that fraction, strict and with the back-off. */
+static void test_dist_max_fraction_two_methods(void **state)
+{
+    (void)state;
+    pcw_params_t p = default_params();
+    rng_t r = rng_seed(77);
+    int n_in = 0, n_out = 0;
+    double worst = 0.0;
+    for (int n = 0; n < 1500; n++) {
+        float phi[4];
+        rng_phi(&r, phi);
+        pcw_kin_t k;
+        pcw_kin_update(&k, &p, phi);
+        const pcw_vec3_t f = rng_vec3(&r, 300.0, 300.0, 30.0);
+        pcw_dist_limits_t lim;
+        memset(&lim, 0, sizeof(lim));
+        for (int j = 0; j < 8; j++) {
+            lim.t_lim[j] = (j % 2 == 0) ? 2.123f : 2.094f;
+            lim.reason[j] = PCW_DIST_REASON_ACTUATOR;
+        }
+        float a = 0.0f;
+        assert_int_equal(pcw_dist_max_fraction(&k.J_I, &f, lim.t_lim, &a), PCW_OK);
+        assert_true(a > 0.0f);
+        pcw_vec8_t gp;
+        assert_int_equal(pcw_dist_particular(&k, PCW_DIST_SCHEME_MTN, &f, &gp), PCW_OK);
+        /* the homotopy (circles of 1e4 N: never active) */
+        pcw_dist_limits_t lc = lim;
+        lc.circle = true;
+        lc.r = p.r;
+        lc.b = p.b;
+        for (int i = 0; i < 4; i++)
+            lc.circle_force[i] = 1.0e4f;
+        pcw_dist_out_t oh, ob;
+        assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lc, NULL, &oh), PCW_OK);
+        assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &ob), PCW_OK);
+        assert_true((ob.flags & PCW_DIST_FLAG_ITER_CAP) == 0u);
+        for (int j = 0; j < 8; j++)
+            assert_true(fabsf(ob.gamma[j]) <= lim.t_lim[j]);
+        const float want = a < 1.0f ? a : 1.0f;
+        assert_true(fabsf(ob.delivered - want) <= 1e-5f * want);
+        if ((oh.flags & PCW_DIST_FLAG_ITER_CAP) == 0u) {
+            const double e = fabs((double)oh.delivered - (double)want) / want;
+            worst = fmax(worst, e);
+            assert_true(e < 1e-3);
+        }
+        /* the wrench in its own direction */
+        pcw_vec3_t ach;
+        pcw_mat8x3_tmulv(&k.J_I, (const pcw_vec8_t *)ob.gamma, &ach);
+        for (int j = 0; j < 3; j++)
+            assert_true(fabsf(ach.v[j] - ob.delivered * f.v[j]) <= 1e-4f * max_abs3(&f) + 1e-4f);
+        /* with the back-off: min(1, a / (1 + d)) when Gp is beyond the box */
+        lim.backoff = 0.01f;
+        assert_int_equal(pcw_dist_exact(&k.J_I, &gp, &f, &lim, NULL, &ob), PCW_OK);
+        bool inside = true;
+        for (int j = 0; j < 8; j++)
+            inside = inside && fabsf(gp.v[j]) <= lim.t_lim[j];
+        const float want_d = inside ? 1.0f : (a >= 1.01f ? 1.0f : a / 1.01f);
+        assert_true(fabsf(ob.delivered - want_d) <= 1e-5f * want_d);
+        if (a < 1.0f)
+            n_out++;
+        else
+            n_in++;
+    }
+    print_message("max fraction: %d inside, %d outside the limits; the homotopy agrees within %.1e\n", n_in,
+                  n_out, worst);
+    assert_true(n_in > 100 && n_out > 100);
+    /* F = 0: every fraction; bad input */
+    pcw_kin_t k;
+    const float phi0[4] = {0.1f, 0.2f, 0.3f, 0.4f};
+    pcw_kin_update(&k, &p, phi0);
+    const pcw_vec3_t z = {{0.0f, 0.0f, 0.0f}}, bad = {{NAN, 0.0f, 0.0f}};
+    float t[8] = {1, 1, 1, 1, 1, 1, 1, 1}, a;
+    assert_int_equal(pcw_dist_max_fraction(&k.J_I, &z, t, &a), PCW_OK);
+    assert_true(a == FLT_MAX);
+    assert_int_equal(pcw_dist_max_fraction(&k.J_I, &bad, t, &a), PCW_ERR_NONFINITE);
+    assert_int_equal(pcw_dist_max_fraction(NULL, &z, t, &a), PCW_ERR_ARG);
+    t[3] = 0.0f;
+    assert_int_equal(pcw_dist_max_fraction(&k.J_I, &z, t, &a), PCW_ERR_RANGE);
 }
 
 /* Along slowly changing wrenches the warm start gives what a cold solve gives (to rounding) and
@@ -470,6 +553,7 @@ int main(void)
         cmocka_unit_test(test_dist_wrench_identity_without_limits),
         cmocka_unit_test(test_dist_null_spaces_and_eq28_leak),
         cmocka_unit_test(test_dist_exact_limits_never_exceeded),
+        cmocka_unit_test(test_dist_max_fraction_two_methods),
         cmocka_unit_test(test_dist_exact_warm_equals_cold),
         cmocka_unit_test(test_dist_exact_limit_reasons),
         cmocka_unit_test(test_dist_paper_heuristic),
