@@ -28,13 +28,19 @@
  *   between steps for unchanged F* (the SIL runs count the reversals: docs/RESULTS.md); a
  *   fraction d below alpha* the feasible set has an interior and the closest point moves
  *   smoothly. It costs at most a fraction d of the wrench, only where the limits bind.
- *   The method: a parametric active-set homotopy in the limit scale (see the .c file), at most
- *   PCW_DIST_EXACT_MAX_ITER active-set changes, no allocation, no recursion, warm-started from
- *   the last step's active set (pcw_dist_warm_t; accepted only when its KKT conditions, or its
- *   infeasibility certificate, hold). If the cap were reached the output is still within C and
- *   in the direction of F* (flag ITER_CAP; never seen in the tests, which count iterations).
- *   Float32 tolerances: feasibility 1e-5 relative to each bound, multipliers 1e-6; the output is
- *   clamped to the box, so |G_j| <= T_j holds exactly.
+ *   The method (box limits, the default): alpha* in closed form from the facets of the
+ *   zonotope J_I^T box (28 pair normals, no iteration; pcw_dist_max_fraction), then the closest
+ *   allocation by a semismooth Newton method on the 3-D dual (the multiplier lambda of
+ *   J_I^T G = alpha F*, G = clamp(alpha Gp + J_I lambda, -T, T)), at most
+ *   PCW_DIST_EXACT_MAX_ITER steps (at most 10 seen in the tests), warm-started from the last
+ *   step's lambda (pcw_dist_warm_t); pcw_dist_box.c. With the friction polygon: a parametric
+ *   active-set homotopy in the limit scale (pcw_dist_exact.c), at most PCW_DIST_EXACT_MAX_ITER
+ *   active-set changes, warm-started from the last step's active set (accepted only when its
+ *   KKT conditions, or its infeasibility certificate, hold). No allocation, no recursion. If a
+ *   solve does not converge the output is still within C and in the direction of F* (flag
+ *   ITER_CAP: the largest multiple of Gp within the box; never seen in the tests).
+ *   Float32 tolerances: feasibility 1e-5 relative to each bound, J_I^T G = alpha F* to 1e-5 of
+ *   the wrench scale; the output is clamped to the box, so |G_j| <= T_j holds exactly.
  * PAPER (the paper's Sec. V-B heuristic, for comparison):
  *   1. G = Gp; done if every |G_j| <= T_lim_j.
  *   2. S |= {j : |G_j| > T_lim_j}; t_j = sgn(G_j) p T_lim_j; G_o = N_S^T (N_S N_S^T)^-1 (t - Gp)_S.
@@ -76,7 +82,7 @@ typedef enum {
     PCW_DIST_REDIST_PAPER = 1  /* the paper's heuristic, no fallback */
 } pcw_dist_redist_t;
 
-/* Exact allocation: friction polygon sides, cos(pi / sides), active-set changes per solve. */
+/* Exact allocation: friction polygon sides, cos(pi / sides), iterations per solve. */
 #define PCW_DIST_POLY_SIDES 24
 #define PCW_DIST_POLY_COS 0.99144486f
 #define PCW_DIST_ROWS_MAX (4 + PCW_DIST_POLY_SIDES)
@@ -92,7 +98,7 @@ typedef enum {
 /* 0x08 is PCW_CTRL_FLAG_SLIP */
 #define PCW_DIST_FLAG_ITER_CAP 0x10u      /* exact: iteration cap reached (still within limits) */
 #define PCW_DIST_FLAG_EXCEEDED 0x20u      /* paper: the heuristic failed, joints may exceed T_lim */
-#define PCW_DIST_FLAG_WARM 0x40u          /* exact: the warm start's active set was optimal */
+#define PCW_DIST_FLAG_WARM 0x40u          /* exact: solved from the warm start (box: lambda; polygon: active set) */
 
 /* limit reasons, 2 bits per joint */
 #define PCW_DIST_REASON_NONE 0u
@@ -110,7 +116,8 @@ typedef struct {
     float backoff;         /* d in [0, 0.5]: deliver alpha* / (1 + d) (see above); 0 = strict */
 } pcw_dist_limits_t;
 
-/* The last step's active set (the exact allocation's warm start). Zero-initialise. */
+/* The exact allocation's warm start: the last step's dual multiplier (box) or active set
+ * (friction polygon). Zero-initialise. */
 typedef struct {
     uint8_t n;
     uint8_t act[PCW_DIST_WARM_MAX];  /* wheel << 5 | row (infeasible: the set at s*) */
@@ -136,7 +143,7 @@ typedef struct {
     float gamma[8];
     uint8_t limited;       /* bit j = joint j at a limit / regulated */
     uint8_t flags;         /* PCW_DIST_FLAG_* */
-    uint8_t passes;        /* PAPER: passes; EXACT: active-set changes of a cold solve */
+    uint8_t passes;        /* PAPER: passes; EXACT: Newton steps (box) or active-set changes (polygon) */
     uint16_t limit_reason; /* 2 bits per joint, PCW_DIST_REASON_* */
     float delivered;       /* fraction of the wrench delivered (EXACT: alpha; PAPER: 1) */
     pcw_vec3_t achieved;   /* J_I^T gamma */
