@@ -3,7 +3,8 @@
 Oracles (float64): scipy's HiGHS LP for the largest deliverable fraction alpha* (tests/python/
 alloc_oracle.py), the reference's zonotope facets for the same number, and the reference's
 exhaustive active-set enumeration for the closest allocation (on the LP's face when alpha* < 1).
-The C code is a parametric active-set homotopy: three methods, one answer.
+The C code: with box limits the zonotope's facets for alpha* and a semismooth Newton method on the
+3-D dual for G (pcw_dist_box.c); with the friction polygon a parametric active-set homotopy.
 
 Cases: random steering angles, random wrench directions scaled so that the unconstrained MTN /
 MIFDC torques use 0.8 to 2.5 times the limits (about a third feasible, two thirds not), box limits
@@ -78,7 +79,7 @@ def test_exact_allocation_against_lp_and_enumeration(box):
     print(f"\n[exact allocation, {'default' if box is None else box} limits] {stats['feasible']} feasible "
           f"(G err max {stats['g_feas']:.1e} of T), {stats['infeasible']} infeasible (alpha rel err max "
           f"{stats['alpha']:.1e}, G err max {stats['g_inf']:.1e} of T, {stats['thin']} on thin faces not "
-          f"compared), direction err max {stats['dir']:.1e}, at most {stats['iters']} active-set changes")
+          f"compared), direction err max {stats['dir']:.1e}, at most {stats['iters']} iterations")
     assert stats["feasible"] > 200 and stats["infeasible"] > 200
 
 

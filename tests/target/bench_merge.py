@@ -132,16 +132,17 @@ def main(argv):
     if "core_text_bytes" in main_sum:
         data["m4_core_text_bytes"] = main_sum["core_text_bytes"]
     if "alloc_default_cold_max" in vals:
-        # The exact allocation alone (pcw_dist_exact): measured over 2 x 256 limited cases, and the
-        # stated bound: two homotopy passes (back-off) of at most PCW_DIST_EXACT_MAX_ITER = 24
-        # active-set changes at the most expensive change seen.
+        # The exact allocation alone (pcw_dist_exact, box limits: facets + dual Newton): measured
+        # over 2 x 256 limited cases, and a bound: PCW_DIST_EXACT_MAX_ITER = 24 Newton steps at the
+        # most expensive step's share seen (cold / steps, which includes the facets; a step's
+        # line search may take more trials than seen, so it is an estimate, not a proof).
         cold = max(vals["alloc_default_cold_max"], vals["alloc_box2_cold_max"])
         per = max(vals["alloc_default_per_change_max"], vals["alloc_box2_per_change_max"])
         data["m4_alloc_instructions_max"] = int(cold)
         data["m4_alloc_instructions_warm_max"] = int(max(vals["alloc_default_warm_max"], vals["alloc_box2_warm_max"]))
         data["m4_alloc_instructions_mean"] = int(max(vals["alloc_default_cold_mean"], vals["alloc_box2_cold_mean"]))
         data["m4_alloc_changes_max"] = int(max(vals["alloc_default_max_changes"], vals["alloc_box2_max_changes"]))
-        data["m4_alloc_instructions_bound"] = int(2 * 24 * per)
+        data["m4_alloc_instructions_bound"] = int(24 * per)
     if "app_step_max" in vals:
         # The whole pcw_app_step() of the firmware (frames in, control, planner, frames out).
         data["m4_app_step_instructions_max"] = int(vals["app_step_max"])
@@ -174,8 +175,8 @@ def main(argv):
     if "m4_alloc_instructions_max" in data:
         print(f"m4_alloc_instructions (pcw_dist_exact alone): max {data['m4_alloc_instructions_max']} cold, "
               f"{data['m4_alloc_instructions_warm_max']} warm, mean {data['m4_alloc_instructions_mean']}; "
-              f"at most {data['m4_alloc_changes_max']} active-set changes seen; stated bound "
-              f"{data['m4_alloc_instructions_bound']} (2 passes x 24 changes x the costliest change)")
+              f"at most {data['m4_alloc_changes_max']} Newton steps seen; estimated bound "
+              f"{data['m4_alloc_instructions_bound']} (24 steps x the costliest step's share)")
     ok_n = "within" if nominal <= TARGET_NOMINAL else "ABOVE"
     ok_w = "within" if step <= TARGET_WORST else "ABOVE"
     lo_n, hi_n = main_sum["step_us_at_168mhz_est_nominal"]

@@ -179,8 +179,8 @@ static void test_dist_exact_limits_never_exceeded(void **state)
                       counts[s][0], counts[s][1], counts[s][2]);
         assert_true(counts[s][1] > 0 && counts[s][2] > 0 && counts[s][0] > 0); /* every branch hit */
     }
-    print_message("exact allocation: at most %d active-set changes (cap %d); |J_I^T G - alpha F*| / |F*| "
-                  "above 1e-3 in %d of 12000 solves (worst %.1e); %d fell back to a verified breakpoint\n",
+    print_message("exact allocation: at most %d iterations (cap %d); |J_I^T G - alpha F*| / |F*| "
+                  "above 1e-3 in %d of 12000 solves (worst %.1e); %d did not converge (ITER_CAP)\n",
                   max_passes, PCW_DIST_EXACT_MAX_ITER, loose, worst_dev, fallbacks);
     assert_true(loose == 0);
     assert_true(fallbacks <= 60); /* 0.5 % */
