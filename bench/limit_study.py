@@ -135,7 +135,7 @@ def achievable(J_I: np.ndarray, F: np.ndarray, T: np.ndarray) -> float:
 def cmd_offline(args) -> int:
     if args.core_lib:
         os.environ["PCW_CORE_LIB"] = str(Path(args.core_lib).resolve())
-    from pcwsim import native
+    from pcwffi import core as native
     rng = np.random.default_rng(args.seed)
     T = native.torque_limits()
     kw = {}

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from alloc_oracle import exact_alloc, lp_alpha
-from pcwsim import native
+from pcwffi import core as native
 from pcwsim.reference import distribution as dist
 
 N_CASES = 1500          # per scheme and limit set: 6000 solves in all, about 15 s

@@ -9,7 +9,7 @@ robot centre. The difference is the forks' and wheels' offset: about 2 N of 310 
 import numpy as np
 import pytest
 
-from pcwsim import native
+from pcwffi import core as native
 from pcwsim.plant import Plant, PlantParams
 from pcwsim.reference import ground
 from pcwsim.reference.params import Params
