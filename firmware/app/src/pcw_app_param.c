@@ -6,6 +6,8 @@
  * allowed only in IDLE; it writes one value into a copy of the whole set (core parameters and
  * application configuration), validates the copy with every cross rule, and commits it only if
  * valid, so a set is never half-applied. Integer-valued entries must be given integral values.
+ * Exception: the core's live parameters (pcw_params_is_live(): the actuator torque limits) may
+ * also be SET while ENABLED or MOVING (same validation; the running plan keeps its limits).
  */
 #include <math.h>
 #include <stddef.h>
@@ -258,9 +260,12 @@ pcw_app_param_result_t pcw_app_param_set_sm(pcw_app_sm_t *sm, uint32_t index, fl
     if (index >= pcw_app_param_count()) {
         return refuse(sm, index, PCW_APP_PARAM_BAD_INDEX, PCW_APP_REFUSE_RANGE, "no such index");
     }
-    if (sm->state != PCW_APP_STATE_IDLE) {
+    /* the torque limits may change while driving (alloc: limit runs); the rest only in IDLE */
+    const bool live = index < n_core && pcw_params_is_live(index) &&
+                      (sm->state == PCW_APP_STATE_ENABLED || sm->state == PCW_APP_STATE_MOVING);
+    if (sm->state != PCW_APP_STATE_IDLE && !live) {
         return refuse(sm, index, PCW_APP_PARAM_REJECTED_STATE, PCW_APP_REFUSE_STATE,
-                      "SET only in IDLE");
+                      "SET only in IDLE (the torque limits also while ENABLED or MOVING)");
     }
     if (!isfinite(value)) {
         return refuse(sm, index, PCW_APP_PARAM_BAD_VALUE, PCW_APP_REFUSE_NONFINITE,

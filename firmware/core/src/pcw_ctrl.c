@@ -6,6 +6,7 @@
 
 #include "pcw/pcw_ground.h"
 #include "pcw/pcw_mat.h"
+#include "pcw/pcw_nonslip.h"
 
 pcw_status_t pcw_ctrl_init(pcw_ctrl_state_t *s)
 {
@@ -70,6 +71,7 @@ pcw_status_t pcw_ctrl_reset_integral(pcw_ctrl_state_t *s)
     }
     memset(&s->integral, 0, sizeof(s->integral));
     s->last_scaled = false;
+    memset(&s->warm, 0, sizeof(s->warm));
     return PCW_OK;
 }
 
@@ -116,13 +118,22 @@ pcw_status_t pcw_ctrl_inverse_dynamics(const pcw_params_t *p, const pcw_kin_t *k
         f.v[j] += mu.v[j];
     }
     if (compensation) {
-        float qd[8], sd[4];
+        float qd[8], sd[4], q[4];
         pcw_vec3_t fc;
+        pcw_ground_coeffs_t gc;
         (void)pcw_kin_joint_rates(k, xdot, qd, sd);
-        st = pcw_ground_compensation(p, k, qd, sd, &fc);
+        /* each wheel's resistances with its load at the physical acceleration of the centre
+         * (xdd without the rotating-frame term), as the control step has them */
+        const float acc_b[2] = {xdd->v[0] - xdot->v[2] * xdot->v[1], xdd->v[1] + xdot->v[2] * xdot->v[0]};
+        st = pcw_ground_wheel_loads(p, k, acc_b, q);
+        if (st == PCW_OK) {
+            st = pcw_ground_coeffs(p, &gc);
+        }
         if (st != PCW_OK) {
             return st;
         }
+        pcw_ground_compensation_c(&gc, pcw_ground_inv_eps(p->eps_roll), pcw_ground_inv_eps(p->eps_twist), k,
+                                  qd, sd, q, &fc);
         for (size_t j = 0; j < 3; j++) {
             f.v[j] += fc.v[j];
         }
@@ -214,7 +225,15 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     xdd_b.v[0] = ct * aw[0] + sn * aw[1] + xh.v[2] * xh.v[1];
     xdd_b.v[1] = -sn * aw[0] + ct * aw[1] - xh.v[2] * xh.v[0];
     xdd_b.v[2] = aw[2];
-    /* 5. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
+    /* 5. wheel loads from the commanded acceleration of the centre (no rotating-frame term);
+     * the compensation below scales each wheel's resistances with its load */
+    const float acc_b[2] = {ct * aw[0] + sn * aw[1], -sn * aw[0] + ct * aw[1]};
+    float q[4];
+    st = pcw_ground_wheel_loads(p, &kin, acc_b, q);
+    if (st != PCW_OK) {
+        return st;
+    }
+    /* 6. F* = Lambda* xdd + mu* (+ F_comp from the measured joint rates) */
     pcw_mat3_t lam;
     pcw_vec3_t mu, fstar, fcomp = {{0.0f, 0.0f, 0.0f}};
     pcw_dyn_model_c(&c->dyn, &kin, &xh, &lam, &mu);
@@ -225,7 +244,7 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
             sd[i] = xh.v[2] - js->qd[2 * i + 1];
         }
         pcw_ground_compensation_c(&c->ground, c->inv_eps_roll, c->inv_eps_twist, &kin, js->qd, sd,
-                                  &fcomp);
+                                  q, &fcomp);
     }
     for (size_t j = 0; j < 3; j++) {
         fstar.v[j] += mu.v[j] + fcomp.v[j];
@@ -234,27 +253,29 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     if (!pcw_isfinite_n(fstar.v, 3) || !pcw_isfinite_n(pose.v, 3)) {
         return PCW_ERR_NONFINITE;
     }
-    /* 6. distribution */
+    /* 7. distribution */
     pcw_dist_config_t cfg;
     cfg.scheme = mode->scheme;
     cfg.limits = mode->torque_limits;
-    pcw_params_torque_limits(p, cfg.t_lim);
+    cfg.redistribution = p->redistribution != 0.0f ? PCW_DIST_REDIST_PAPER : PCW_DIST_REDIST_EXACT;
+    (void)pcw_nonslip_limits(p, q, &cfg.lim);
     cfg.reg_fraction = p->reg_fraction;
     cfg.eq28_tol = p->eq28_tol;
     pcw_blk8_t ma;
     const pcw_blk8_t *map = NULL;
-    if (mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
+    if (mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28 && cfg.redistribution == PCW_DIST_REDIST_PAPER) {
         (void)pcw_dyn_actuated_mass(p, phi, &ma);
         map = &ma;
     }
     pcw_dist_out_t d;
-    st = pcw_dist_solve(&kin, map, &cfg, &fstar, &d);
+    pcw_dist_warm_t warm = s->warm;
+    st = pcw_dist_solve(&kin, map, &cfg, &fstar, &warm, &d);
     uint8_t extra = 0;
     if (st == PCW_ERR_SINGULAR && mode->scheme == PCW_DIST_SCHEME_MIFDC_EQ28) {
         /* the printed Eq. 28 has no projector here: use the consistent one this cycle */
         extra = PCW_CTRL_FLAG_EQ28_SINGULAR;
         cfg.scheme = PCW_DIST_SCHEME_MIFDC;
-        st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &d);
+        st = pcw_dist_solve(&kin, NULL, &cfg, &fstar, &warm, &d);
     }
     if (st != PCW_OK) {
         return st; /* d.gamma is not copied: out->gamma stays zero */
@@ -265,11 +286,17 @@ pcw_status_t pcw_ctrl_step(pcw_ctrl_state_t *s, const pcw_params_t *p, const pcw
     /* commit */
     s->pose = pose;
     s->integral = integ;
-    s->last_scaled = (d.flags & PCW_DIST_FLAG_SCALED) != 0u;
+    /* anti-windup: freeze the integral while the wrench is beyond the limits (not for the
+     * exact allocation's back-off band, where the full wrench would still be feasible) */
+    s->last_scaled = (d.flags & PCW_DIST_FLAG_INFEASIBLE) != 0u;
     s->steps++;
+    s->warm = warm;
 
     memcpy(out->gamma, d.gamma, sizeof(out->gamma));
     out->limited = d.limited;
+    out->limit_reason = d.limit_reason;
+    memcpy(out->wheel_load, q, sizeof(q));
+    memcpy(out->t_lim, cfg.lim.t_lim, sizeof(out->t_lim));
     out->flags = (uint8_t)(d.flags | extra);
     out->delivered = d.delivered;
     out->achieved = d.achieved;
