@@ -9,8 +9,7 @@
  * any u with u . F > 0 a F in Z implies a (u . F) <= h(u). So
  *   alpha* = min over the 28 pairs (a, b) with u . F > 0 of h(u) / (u . F),
  * exactly (every u is an upper bound, the facets' are attained), no iteration; a pair of parallel
- * generators spans no facet and is skipped. The 28 sums h take the 56 triple products
- * |det(T_a g_a, T_b g_b, T_j g_j)|, each shared by the three pairs of its triple.
+ * generators spans no facet and is skipped.
  *
  * Closest allocation at a fraction a (g0 = a Gp, b = a F):
  *   G = argmin 1/2 |G - g0|^2  s.t. J_I^T G = b, |G_j| <= T_j.
@@ -87,62 +86,41 @@ float pcw_dist_box_fraction(const pcw_mat8x3_t *j_i, const float f[3], const flo
         w[j][2] = t_lim[j] * g[j][2];
         n2[j] = dot3(w[j], w[j]);
     }
-    /* the 28 pair normals c_ab = w_a x w_b, and h(c_ab) = sum_j |w_j . c_ab| from the 56 triple
-     * products: |det(w_a, w_b, w_j)| is the same for the three pairs of a triple */
-    float c[28][3], h[28];
-    uint8_t idx[8][8];
-    size_t n = 0;
+    float best_h = 1.0f, best_f = 0.0f; /* alpha* = best_h / best_f, +inf while best_f = 0 */
     for (size_t a = 0; a < 7; a++) {
         for (size_t b = a + 1; b < 8; b++) {
-            c[n][0] = w[a][1] * w[b][2] - w[a][2] * w[b][1];
-            c[n][1] = w[a][2] * w[b][0] - w[a][0] * w[b][2];
-            c[n][2] = w[a][0] * w[b][1] - w[a][1] * w[b][0];
-            h[n] = 0.0f;
-            idx[a][b] = (uint8_t)n;
-            n++;
-        }
-    }
-    for (size_t a = 0; a < 6; a++) {
-        for (size_t b = a + 1; b < 7; b++) {
-            const float *cab = c[idx[a][b]];
-            for (size_t j = b + 1; j < 8; j++) {
-                const float d = fabsf(dot3(w[j], cab));
-                h[idx[a][b]] += d;
-                h[idx[a][j]] += d;
-                h[idx[b][j]] += d;
-            }
-        }
-    }
-    float best_h = 1.0f, best_f = 0.0f; /* alpha* = best_h / best_f, +inf while best_f = 0 */
-    int best = -1;
-    n = 0;
-    for (size_t a = 0; a < 7; a++) {
-        for (size_t b = a + 1; b < 8; b++, n++) {
-            const float uu = dot3(c[n], c[n]);
+            const float u[3] = {w[a][1] * w[b][2] - w[a][2] * w[b][1], w[a][2] * w[b][0] - w[a][0] * w[b][2],
+                                w[a][0] * w[b][1] - w[a][1] * w[b][0]};
+            const float uu = dot3(u, u);
             if (!(uu > PAR_RTOL * PAR_RTOL * n2[a] * n2[b])) {
                 continue; /* parallel: no facet */
             }
-            const float uf = fabsf(dot3(c[n], f));
+            const float uf = fabsf(dot3(u, f));
+            /* h(u) over the scaled generators; a and b are orthogonal to u */
+            float h = 0.0f;
+            for (size_t j = 0; j < 8; j++) {
+                if (j != a && j != b) {
+                    h += fabsf(dot3(w[j], u));
+                }
+            }
             /* h / uf < best_h / best_f without a division */
-            if (uf * best_h > h[n] * best_f) {
-                best_h = h[n];
+            if (uf * best_h > h * best_f) {
+                best_h = h;
                 best_f = uf;
-                best = (int)n;
+                if (u_out != NULL) {
+                    const float sg = dot3(u, f) < 0.0f ? -1.0f : 1.0f;
+                    u_out[0] = sg * u[0];
+                    u_out[1] = sg * u[1];
+                    u_out[2] = sg * u[2];
+                }
             }
         }
     }
-    if (best < 0 || !(best_f > 0.0f)) {
+    if (!(best_f > 0.0f)) {
         if (u_out != NULL) {
             u_out[0] = u_out[1] = u_out[2] = 0.0f;
         }
         return FLT_MAX; /* F = 0 (or no facet faces it): every fraction */
-    }
-    if (u_out != NULL) {
-        const float *u = c[best];
-        const float sg = dot3(u, f) < 0.0f ? -1.0f : 1.0f;
-        u_out[0] = sg * u[0];
-        u_out[1] = sg * u[1];
-        u_out[2] = sg * u[2];
     }
     return best_h / best_f;
 }

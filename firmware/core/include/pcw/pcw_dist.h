@@ -32,7 +32,7 @@
  *   zonotope J_I^T box (28 pair normals, no iteration; pcw_dist_max_fraction), then the closest
  *   allocation by a semismooth Newton method on the 3-D dual (the multiplier lambda of
  *   J_I^T G = alpha F*, G = clamp(alpha Gp + J_I lambda, -T, T)), at most
- *   PCW_DIST_EXACT_MAX_ITER steps (at most 11 seen in the tests), warm-started from the last
+ *   PCW_DIST_EXACT_MAX_ITER steps (at most 10 seen in the tests), warm-started from the last
  *   step's lambda (pcw_dist_warm_t); pcw_dist_box.c. With the friction polygon: a parametric
  *   active-set homotopy in the limit scale (pcw_dist_exact.c), at most PCW_DIST_EXACT_MAX_ITER
  *   active-set changes, warm-started from the last step's active set (accepted only when its
