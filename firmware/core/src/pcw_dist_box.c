@@ -315,8 +315,7 @@ static int solve_face(const float (*gj)[3], const float gp[8], const float f[3],
     return box_newton(gj, g0, t, use, b, uh, lam, g, PCW_DIST_EXACT_MAX_ITER);
 }
 
-/* limited / limit_reason of a box allocation: joints within PCW_DIST_AT_LIMIT_RTOL of T_j */
-static uint16_t box_reasons(const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited)
+uint16_t pcw_dist_box_reasons(const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited)
 {
     uint16_t rs = 0;
     uint8_t mask = 0;
@@ -345,7 +344,7 @@ void pcw_dist_box_solve(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw
     }
     if (inside) {
         memcpy(out->gamma, gp->v, sizeof(out->gamma));
-        out->limit_reason = box_reasons(lim, out->gamma, &out->limited);
+        out->limit_reason = pcw_dist_box_reasons(lim, out->gamma, &out->limited);
         if (warm != NULL) {
             memset(warm, 0, sizeof(*warm));
         }
@@ -418,5 +417,5 @@ void pcw_dist_box_solve(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw
     if (a_star < 1.0f) {
         out->flags = (uint8_t)(out->flags | PCW_DIST_FLAG_INFEASIBLE);
     }
-    out->limit_reason = box_reasons(lim, out->gamma, &out->limited);
+    out->limit_reason = pcw_dist_box_reasons(lim, out->gamma, &out->limited);
 }

@@ -734,14 +734,8 @@ static bool try_warm(ws_t *ws, const pcw_dist_warm_t *warm, float d, float *s_ou
  * rule as the reference's, so the masks compare. */
 static uint16_t reasons(const ws_t *ws, const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited)
 {
-    uint16_t rs = 0;
     uint8_t mask = 0;
-    for (size_t j = 0; j < 8; j++) {
-        if (fabsf(g[j]) >= lim->t_lim[j] * (1.0f - PCW_DIST_AT_LIMIT_RTOL)) {
-            rs = (uint16_t)(rs | ((unsigned)lim->reason[j] << (2 * j)));
-            mask = (uint8_t)(mask | (1u << j));
-        }
-    }
+    uint16_t rs = pcw_dist_box_reasons(lim, g, &mask);
     for (size_t i = 0; i < 4; i++) {
         for (size_t m = 0; m < ws->n_act[i]; m++) {
             if (ws->act[i][m] >= 4u) {

@@ -191,6 +191,9 @@ pcw_status_t pcw_dist_max_fraction(const pcw_mat8x3_t *j_i, const pcw_vec3_t *f,
 float pcw_dist_box_fraction(const pcw_mat8x3_t *j_i, const float f[3], const float t_lim[8], float u[3]);
 void pcw_dist_box_solve(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
                         const pcw_dist_limits_t *lim, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
+/* limit_reason and limited of the box part: the joints within PCW_DIST_AT_LIMIT_RTOL of T_j,
+ * with their bound's reason. */
+uint16_t pcw_dist_box_reasons(const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited);
 
 /* The whole distribution: Gp, and with cfg->limits the chosen redistribution. PAPER forms the
  * projector's factors (N = E - U Vt) only when Gp violates a limit, except for MIFDC_EQ28, whose
