@@ -271,133 +271,218 @@ def markdown_table(results: dict) -> str:
 
 
 # ----- figures ---------------------------------------------------------------------------------
+# Each fig_* builds one matplotlib Figure from the runs (tests/python/test_figures.py checks them
+# with pcwplot.check_figure); all_figures saves them. Helpers shared with pcwtool plot and the
+# sweep: tools/pcwplot.
+
+FIG6_PAIRS = (("MTN-1", "MIF-1"), ("MTN-2", "MIF-2"))   # these pairs overlap: paired styles
+JOINT_NAMES = ("rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4")
+T_AXIS = "t since move start [s]"
+POS_ERR_FLOOR_MM = 0.01   # the log axis' bottom: smaller errors are drawn on it
+
 
 def _rel_t(run: MoveRun) -> np.ndarray:
     return run.arrays["t"] - run.t_start
 
 
-def _fig_trajectory(out: Path, runs: dict) -> None:
+def shown(run: MoveRun) -> np.ndarray:
+    """The cycles a figure draws: the metrics' window, cut before the abort of a run that did not
+    finish (from the aborting cycle on, FAULT: zero torques, then the reference reset to the pose,
+    which would draw a drop to 0)."""
+    from pcwplot import until
+    t = run.arrays["t"]
+    stop = None if run.ok else run.t_end - 0.5 * float(np.median(np.diff(t)))
+    return window(run) & until(t, stop)
+
+
+def _curve(ax, run: MoveRun, y: np.ndarray, style: dict, label: str) -> None:
+    """y over the shown cycles; an aborted run's curve ends with an x at its abort."""
+    from pcwplot import mark_abort
+    w = shown(run)
+    t = _rel_t(run)[w]
+    ax.plot(t, y[w], label=label, gid=run.spec.name, **{"lw": 1.0, **style})   # gid: tests
+    if not run.ok and len(t):
+        mark_abort(ax, t[-1], y[w][-1], color=style.get("color"), label=None)
+
+
+def _pos_err(run: MoveRun) -> np.ndarray:
+    a = run.arrays
+    return np.hypot(a["ref"][:, 0] - a["pose"][:, 0], a["ref"][:, 1] - a["pose"][:, 1])
+
+
+def _theta_err(run: MoveRun) -> np.ndarray:
+    return wrap(run.arrays["ref"][:, 2] - run.arrays["pose"][:, 2])
+
+
+def _fig6_styles(runs: dict) -> dict:
+    from pcwplot import paired_styles
+    return paired_styles([p for p in FIG6_PAIRS if all(n in runs for n in p)])
+
+
+def fig_trajectory(runs: dict):
+    """Fig. 5: the path of the Fig. 6 runs, their deviation from the reference path (mm, where
+    the runs differ; on the 2 m path they coincide), and the reference over time."""
     import matplotlib.pyplot as plt
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    from pcwplot import figure_legend
+    fig, (ax, axd, axr) = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1.1, 1.2, 1.0]})
     ref_run = runs["MIF-1"]
-    w = window(ref_run)
-    ax.plot(ref_run.arrays["ref"][w, 0], ref_run.arrays["ref"][w, 1], "k--", lw=2,
-            label="reference (firmware)")
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+    w = shown(ref_run)
+    ref = ref_run.arrays["ref"][w]
+    start, end = ref[0, :2], ref[-1, :2]
+    u = (end - start) / max(float(np.linalg.norm(end - start)), 1e-9)   # along the straight path
+    ax.plot(ref[:, 0], ref[:, 1], "k--", lw=2, label="reference (firmware)", zorder=4)
+    styles = _fig6_styles(runs)
+    for name, st in styles.items():
         r = runs[name]
-        w = window(r)
-        ax.plot(r.arrays["pose"][w, 0], r.arrays["pose"][w, 1], lw=1, label=f"{name} (plant truth)")
-    ax.set_xlabel("X [m]")
-    ax.set_ylabel("Y [m]")
-    ax.set_aspect("equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Fig. 5 move: path")
-    t = _rel_t(ref_run)
-    w = window(ref_run)
-    for k, lab in enumerate(("X [m]", "Y [m]", "theta [rad]")):
-        ax2.plot(t[w], ref_run.arrays["ref"][w, k], label=lab)
-    ax2.set_xlabel("t since move start [s]")
-    ax2.set_title(f"reference, T = {ref_run.move_duration:.2f} s (7th-order polynomial)")
-    ax2.grid(True, alpha=0.3)
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "trajectory.png", dpi=120)
-    plt.close(fig)
+        wr = shown(r)
+        pose = r.arrays["pose"][wr]
+        ax.plot(pose[:, 0], pose[:, 1], label=f"{name} (plant truth)", **st)
+        d = pose[:, :2] - start
+        along = d @ u
+        cross = d[:, 0] * u[1] - d[:, 1] * u[0]              # > 0: right of the direction of travel
+        axd.plot(along, cross * 1e3, **st)
+    ax.set(xlabel="X [m]", ylabel="Y [m]", title="Fig. 5 move: path")
+    ax.set_aspect("equal", adjustable="datalim")
+    axd.axhline(0.0, color="k", ls="--", lw=1)
+    axd.set(xlabel="distance along the path [m]", ylabel="deviation across the path [mm]",
+            title="deviation from the reference path (+: right of travel)")
+    t = _rel_t(ref_run)[w]
+    for k, lab, st in ((0, "X", "-"), (1, "Y", "--")):
+        axr.plot(t, ref[:, k], st, color="k", lw=1.5, label=f"reference {lab}")
+    axr.set(xlabel=T_AXIS, ylabel="X, Y [m]",
+            title=f"reference, T = {ref_run.move_duration:.2f} s (7th-order polynomial)")
+    axt = axr.twinx()
+    axt.plot(t, ref[:, 2], ":", color="tab:purple", lw=1.5, label="reference theta")
+    axt.set_ylabel("theta [rad]", color="tab:purple")
+    span = max(float(np.ptp(ref[:, 2])), 0.05)
+    axt.set_ylim(float(ref[:, 2].min()) - span, float(ref[:, 2].max()) + span)
+    for a_ in (ax, axd, axr):
+        a_.grid(True, alpha=0.3)
+    figure_legend(fig, [ax, axr, axt])
+    return fig
 
 
-def _fig_tracking(out: Path, runs: dict) -> None:
-    import matplotlib.pyplot as plt
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim"):
-        r = runs.get(name)
-        if r is None:
-            continue
-        w = window(r)
-        a = r.arrays
-        e = np.hypot(a["ref"][w, 0] - a["pose"][w, 0], a["ref"][w, 1] - a["pose"][w, 1])
-        eth = wrap(a["ref"][w, 2] - a["pose"][w, 2])
-        style = "-" if not name.endswith("lim") else ":"
-        ax.plot(_rel_t(r)[w], e * 1e3, style, lw=1, label=name)
-        ax2.plot(_rel_t(r)[w], eth * 1e3, style, lw=1, label=name)
+def _tracking_column(ax, ax2, runs: dict, names, styles: dict, title: str) -> None:
+    for name in names:
+        r = runs[name]
+        st = styles[name]
+        _curve(ax, r, np.maximum(_pos_err(r) * 1e3, POS_ERR_FLOOR_MM), st, name)
+        _curve(ax2, r, _theta_err(r) * 1e3, st, name)
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=POS_ERR_FLOOR_MM)
     ax.set_ylabel("position error [mm]")
     ax2.set_ylabel("orientation error [mrad]")
-    ax2.set_xlabel("t since move start [s]")
-    ax.set_title("Tracking errors, firmware reference vs plant truth (Fig. 6; -lim: Fig. 7-8 runs)")
+    ax2.set_xlabel(T_AXIS)
+    ax.set_title(title, fontsize=10)
     for a_ in (ax, ax2):
-        a_.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, ncol=4)
-    fig.tight_layout()
-    fig.savefig(out / "tracking_errors.png", dpi=120)
-    plt.close(fig)
+        a_.grid(True, alpha=0.3, which="both" if a_ is ax else "major")
+    aborted = [n for n in names if not runs[n].ok]
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.12), borderaxespad=0.0, fontsize=8,
+              ncol=min(4, len(names)), title=("x: aborted (" + ", ".join(aborted) + ")")
+              if aborted else None, title_fontsize=8)
 
 
-def _fig_torques(out: Path, runs: dict, names, fname: str, title: str) -> None:
+def fig_tracking(runs: dict, limit_runs=None):
+    """Fig. 6 (left) and the limit runs (right), position error on a log axis (the runs span
+    0.01 to 300 mm); aborted runs end where they aborted."""
     import matplotlib.pyplot as plt
+    from pcwplot import run_styles
+    fig6 = [n for p in FIG6_PAIRS for n in p if n in runs]
+    lim = [n for n in (limit_runs if limit_runs is not None else RUN_ORDER)
+           if n in runs and n not in fig6]
+    cols = 1 + bool(lim)
+    fig, axes = plt.subplots(2, cols, figsize=(7.0 * cols, 7.0), sharex=True, squeeze=False,
+                             layout="constrained")
+    _tracking_column(axes[0, 0], axes[1, 0], runs, fig6, _fig6_styles(runs),
+                     "Fig. 6 runs (-1: compensation on, -2: off)")
+    if lim:
+        _tracking_column(axes[0, 1], axes[1, 1], runs, lim, run_styles(lim),
+                         "limit runs (Fig. 7-8)")
+    fig.suptitle("Tracking errors, firmware reference vs plant truth")
+    return fig
+
+
+def fig_torques(runs: dict, names, title: str):
+    """The eight joint torques of each run against T_lim, roll and steer apart."""
+    import matplotlib.pyplot as plt
+    from pcwplot import WHEEL_STYLES, figure_legend
     names = [n for n in names if n in runs]
-    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.6 * len(names)), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.7 * len(names) + 0.8), sharex=True,
+                             squeeze=False, layout="constrained")
     for row, name in enumerate(names):
         r = runs[name]
-        w = window(r)
-        t = _rel_t(r)[w]
-        g = r.arrays["gamma"][w]
+        g = r.arrays["gamma"]
         for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
             ax = axes[row, col]
             for i in range(4):
-                ax.plot(t, g[:, first + 2 * i], lw=0.8, label=f"{lab} {i + 1}")
+                _curve(ax, r, g[:, first + 2 * i], {"lw": 0.9, **WHEEL_STYLES[i]},
+                       f"wheel {i + 1}" if row == 0 and col == 0 else "_")
             lim = r.t_lim[first]
-            ax.axhline(lim, color="r", ls="--", lw=1)
-            ax.axhline(-lim, color="r", ls="--", lw=1, label="T_lim")
-            ax.set_title(f"{name}: {lab} torques [N m]", fontsize=9)
+            ax.axhline(lim, color="r", ls=(0, (6, 3)), lw=1.2, label="+-T_lim" if col else "_")
+            ax.axhline(-lim, color="r", ls=(0, (6, 3)), lw=1.2)
+            ax.set_ylim(-1.25 * lim, 1.25 * lim)
+            state = "" if r.ok else f" ({r.goal_status}, fault {r.fault}: x)"
+            ax.set_title(f"{name}: {lab} torques{state}", fontsize=9)
+            ax.set_ylabel(f"{lab} torque [N m]")
             ax.grid(True, alpha=0.3)
-            if row == 0:
-                ax.legend(fontsize=7, ncol=5)
     for ax in axes[-1]:
-        ax.set_xlabel("t since move start [s]")
+        ax.set_xlabel(T_AXIS)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(out / fname, dpi=110)
-    plt.close(fig)
+    figure_legend(fig, axes[0], ncol=5)
+    return fig
 
 
-def _fig_limited(out: Path, runs: dict) -> None:
+def fig_limited(runs: dict, names=("MTN-lim", "MIF-lim", "MIF28-lim")):
+    """Per limit run: which joints the redistribution regulated (one lane per joint) and, in a
+    panel of its own below, the delivered fraction of the requested wrench."""
     import matplotlib.pyplot as plt
-    names = [n for n in ("MTN-lim", "MIF-lim", "MIF28-lim") if n in runs]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names)), sharex=True,
-                             squeeze=False)
-    for ax, name in zip(axes[:, 0], names):
+    from pcwplot import COLORS
+    names = [n for n in names if n in runs]
+    fig, axes = plt.subplots(2 * len(names), 1, figsize=(10, 3.2 * len(names) + 0.6), sharex=True,
+                             squeeze=False, layout="constrained",
+                             gridspec_kw={"height_ratios": [3, 1.2] * len(names)})
+    for k, name in enumerate(names):
+        ax, axd = axes[2 * k, 0], axes[2 * k + 1, 0]
         r = runs[name]
-        w = window(r)
+        w = shown(r)
         t = _rel_t(r)[w]
         lim = r.arrays["limited"][w].astype(int)
         for j in range(8):
             on = (lim >> j) & 1
-            ax.fill_between(t, j, j + 0.8 * on, step="post", lw=0)
-        ax2 = ax.twinx()
-        ax2.plot(t, r.arrays["delivered"][w], "k", lw=0.8)
-        ax2.set_ylim(0, 1.05)
-        ax2.set_ylabel("delivered")
-        ax.set_yticks(np.arange(8) + 0.4)
-        ax.set_yticklabels(["rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4"],
-                           fontsize=7)
-        ax.set_title(f"{name}: joints regulated by the redistribution, delivered fraction", fontsize=9)
-    axes[-1, 0].set_xlabel("t since move start [s]")
-    fig.tight_layout()
-    fig.savefig(out / "limited_joints.png", dpi=110)
+            ax.fill_between(t, j + 0.1, j + 0.1 + 0.7 * on, step="post", lw=0,
+                            color=COLORS[j // 2], alpha=0.8)
+        ax.set_yticks(np.arange(8) + 0.45, JOINT_NAMES, fontsize=7)
+        ax.set_ylim(-0.1, 8.0)
+        ax.set_ylabel("joint regulated")
+        state = "" if r.ok else f"; {r.goal_status}, fault {r.fault} (x)"
+        ax.set_title(f"{name}: joints regulated by the redistribution{state}", fontsize=9)
+        _curve(axd, r, r.arrays["delivered"], {"color": "k", "lw": 1.0}, "delivered")
+        axd.set_ylim(-0.05, 1.1)
+        axd.set_ylabel("delivered [-]")
+        for a_ in (ax, axd):
+            a_.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel(T_AXIS)
+    return fig
+
+
+def _save(fig, path: Path, dpi: int = 110) -> None:
+    import matplotlib.pyplot as plt
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
 
 def all_figures(out: Path, runs: dict, slip_run=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
-    _fig_trajectory(out, runs)
-    _fig_tracking(out, runs)
-    _fig_torques(out, runs, ("MTN-1", "MIF-1"), "torques_unlimited.png",
-                 "Joint torques without limits (Fig. 7a / 8a)")
-    _fig_torques(out, runs, ("MTN-lim", "MIF-lim", "MIF28-lim"), "torques_limited.png",
-                 "Joint torques with the torque-limit redistribution (Fig. 7b / 8b)")
-    _fig_limited(out, runs)
+    _save(fig_trajectory(runs), out / "trajectory.png", dpi=120)
+    _save(fig_tracking(runs), out / "tracking_errors.png", dpi=120)
+    _save(fig_torques(runs, ("MTN-1", "MIF-1"), "Joint torques without limits (Fig. 7a / 8a)"),
+          out / "torques_unlimited.png")
+    _save(fig_torques(runs, ("MTN-lim", "MIF-lim", "MIF28-lim"),
+                      "Joint torques with the torque-limit redistribution (Fig. 7b / 8b)"),
+          out / "torques_limited.png")
+    _save(fig_limited(runs), out / "limited_joints.png")
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)

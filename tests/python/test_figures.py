@@ -1,20 +1,57 @@
 """The figures people show (issue 14 §3), checked where a machine can check them
 (pcwplot.check_figure): every axes with data has both axes labelled with a unit, no legend covers
-a data point. The slip figure is built from a real SIL run, the sweep's and `pcwtool plot`'s from
-their inputs.
+a data point, and an aborted run's curve ends where it aborted (no drop to 0). The demo's figures
+are built from real SIL runs (short moves); the sweep's and `pcwtool plot`'s from their inputs.
 Looking at the PNGs stays a person's job (GUIDE.md); this keeps what was fixed fixed.
 """
 from __future__ import annotations
+
+import copy
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 import pcwplot  # noqa: E402
-from pcwsim import slip  # noqa: E402
-from pcwsim.scenario import run_move  # noqa: E402
+from pcwsim import paper, slip  # noqa: E402
+from pcwsim.scenario import MoveSpec, run_move  # noqa: E402
+
+GOAL = (0.4, 0.2, 0.0)
+
+
+def _spec(name: str, scheme: str, **kw) -> MoveSpec:
+    return MoveSpec(name=name, scheme=scheme, goal=GOAL, duration=1.2, settle_s=0.3, **kw)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Real SIL runs under the demo's names: MTN / MIFDC, compensation on and off, and a limit
+    run; MIF28-lim is MIF-lim aborted half way, as the recorder records an abort (from the
+    aborting cycle on: FAULT, zero torques, the reference reset to the pose)."""
+    out = {"MTN-1": run_move(_spec("MTN-1", "MTN")),
+           "MIF-1": run_move(_spec("MIF-1", "MIFDC")),
+           "MIF-2": run_move(_spec("MIF-2", "MIFDC", compensation=False)),
+           "MIF-lim": run_move(_spec("MIF-lim", "MIFDC", torque_limits=True))}
+    out["MTN-2"] = copy.deepcopy(out["MIF-2"])
+    out["MTN-lim"] = copy.deepcopy(out["MIF-lim"])
+    out["MIF28-lim"] = aborted(out["MIF-lim"], at=0.5)
+    return out
+
+
+def aborted(run, at: float):
+    r = copy.deepcopy(run)
+    r.spec.name = "MIF28-lim"
+    a = r.arrays
+    k = int(np.searchsorted(a["t"], r.t_start + at))
+    r.t_end = float(a["t"][k])
+    r.goal_status, r.fault, r.final_state = "ABORTED", "TRACKING", "FAULT"
+    a["fw_state"][k:] = 5
+    a["gamma"][k:] = 0.0
+    a["ref"][k:] = a["pose"][k:]
+    return r
 
 
 def assert_clean(fig):
@@ -66,7 +103,46 @@ def test_shared_x_label_on_the_bottom_row_is_enough():
     plt.close(fig)
 
 
-# ---- the slip scenario's figure ------------------------------------------------------------
+# ---- the demo's figures --------------------------------------------------------------------
+
+def test_trajectory(runs):
+    assert_clean(paper.fig_trajectory(runs))
+
+
+def test_tracking_errors(runs):
+    fig = paper.fig_tracking(runs)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log", "position errors span decades: log axis"
+    assert_clean(fig)
+
+
+def test_torques(runs):
+    assert_clean(paper.fig_torques(runs, ("MTN-1", "MIF-1"), "unlimited"))
+    assert_clean(paper.fig_torques(runs, ("MTN-lim", "MIF-lim", "MIF28-lim"), "limited"))
+
+
+def test_limited_joints(runs):
+    assert_clean(paper.fig_limited(runs))
+
+
+@pytest.mark.parametrize("build", [
+    lambda runs: paper.fig_tracking(runs),
+    lambda runs: paper.fig_torques(runs, ("MIF-lim", "MIF28-lim"), "limited"),
+    lambda runs: paper.fig_limited(runs, ("MIF28-lim",)),
+], ids=["tracking", "torques", "limited"])
+def test_an_aborted_run_ends_at_its_abort(runs, build):
+    r = runs["MIF28-lim"]
+    t_abort = r.t_end - r.t_start
+    fig = build(runs)
+    ends = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+            for ax in fig.axes for ln in ax.lines if ln.get_gid() == "MIF28-lim"]
+    plt.close(fig)
+    assert ends, "no curve of the aborted run"
+    for x, y in ends:
+        assert x[-1] < t_abort, f"curve runs to {x[-1]:.3f} s, the run aborted at {t_abort:.3f} s"
+        assert x[-1] > t_abort - 0.01, "curve stops early"
+        assert abs(y[-1]) > 0 or np.all(y == 0), "the curve drops to 0 at the abort"
+
 
 def test_slip_figure_keeps_the_residual_visible():
     run = run_move(slip.slip_spec(slip.SLIP_MU, (1.0, 0.5, 0.0), settle_s=0.3))
