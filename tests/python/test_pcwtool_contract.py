@@ -17,7 +17,9 @@ from pcwtool.cli import build_parser, main
 from pcwtool.subcommands import param as param_cmd
 from test_pcwtool_fakectrl import FakeCtrl, new_channel
 
-SIM = ["--interface", "pcwsim", "-O", "realtime_factor=3"]
+# realtime_factor 2: the 50 ms wall-clock heartbeat is 100 ms of robot time against its 250 ms
+# timeout; at 3 (83 ms of wall clock to spare) a loaded machine tripped HOST_TIMEOUT now and then.
+SIM = ["--interface", "pcwsim", "-O", "realtime_factor=2"]
 
 
 @pytest.fixture
