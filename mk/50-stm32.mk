@@ -207,16 +207,16 @@ bench-m4: $(TGT_OUT)/bench_m4.elf $(TGT_OUT)/bench_m4_prof.elf $(TGT_OUT)/test_a
 # Per-function profile of the control step from QEMU's trace: instructions inclusive and
 # exclusive per call of pcw_ctrl_step, and of its heaviest call (also used by bench-m4 for the
 # cycle estimate). make profile-m4 profiles the nominal scenario; PROFILE_SCENARIOS=2 the limited
-# one (4: MTN, 7: all three).
+# one (4: MTN, 7: all three, 8: the exact allocation alone).
 $(TGT_OUT)/obj/bench_m4_prof.o: $(TGT_DIR)/bench_m4.c $(TGT_DIR)/semihost.h $(STM_FLAGS_FILE)
 	@mkdir -p $(@D)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -MMD -MP -c $< -o $@
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=7u -MMD -MP -c $< -o $@
 $(TGT_OUT)/bench_m4_prof.elf: $(TGT_OUT)/obj/bench_m4_prof.o $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_CORE_OBJ)
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(filter %.o,$^) $(STM_LIBS)
 PROFILE_SCENARIOS ?= 1
 $(TGT_OUT)/bench_m4_prof_s$(PROFILE_SCENARIOS).elf: $(TGT_DIR)/bench_m4.c $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) \
                                                    $(STM_CORE_OBJ)
-	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u \
+	$(STM_CC) $(TGT_CFLAGS) $(TGT_INC) -DBENCH_STEPS=40u -DBENCH_SCENARIOS=$(PROFILE_SCENARIOS)u -DALLOC_CASES=16u \
 	  -c $< -o $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o
 	$(STM_CC) $(TGT_LDFLAGS) -o $@ $(TGT_OUT)/obj/bench_m4_prof_s$(PROFILE_SCENARIOS).o \
 	  $(TGT_OUT)/obj/bench_step.o $(TGT_RT_OBJ) $(STM_CORE_OBJ) $(STM_LIBS)

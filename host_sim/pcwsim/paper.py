@@ -48,8 +48,16 @@ SETTLE_S = 1.0
 # DriveCmd torques are quantised (0.005 N m, the DBC's scale): a sample counts as over its limit only beyond
 # half a step, so rounding of an exactly-at-limit torque is not counted as a violation.
 TORQUE_LSB = pcwproto.signal_scale("DriveCmd12", "TorqueRoll1")
-RUN_ORDER = ("MTN-1", "MTN-2", "MIF-1", "MIF-2", "MTN-lim", "MIF-lim", "MIF28-lim")
+FIG6_RUNS = ("MTN-1", "MTN-2", "MIF-1", "MIF-2")
+# The limit runs (issue 8): runtime limits 30 % below each scheme's own unconstrained peak,
+# exact allocation and the paper's heuristic; then the model-error run of the earlier demo.
+LIM_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim",
+            "MTN-lim-paper", "MIF-lim-paper", "MTN-limC-paper", "MIF28-lim-paper")
+MODEL_ERROR_RUN = "MIF-undeclared-payload"
+RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,)
 SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
+# runtime limits = LIMIT_FRACTION x the unconstrained run's peak |Gamma| (roll and steer apart)
+LIMIT_FRACTION = 0.7
 
 
 # ----- metrics ---------------------------------------------------------------------------------
@@ -107,24 +115,90 @@ def metrics(run: MoveRun) -> dict:
     }
 
 
+# Chatter: a reversal is a tick-to-tick sign change of one joint's torque step where both steps
+# exceed this (N m). Torque total variation alone is not a chatter measure: a quantised, sharply
+# smoothed command raises it without any limit being involved.
+REVERSAL_STEP_NM = 0.05
+
+
+def reversals(gamma: np.ndarray, step: float = REVERSAL_STEP_NM) -> int:
+    """Sign reversals of consecutive torque steps, both above `step`, summed over joints."""
+    d = np.diff(np.asarray(gamma, dtype=float), axis=0)
+    a, b = d[1:], d[:-1]
+    return int(((a * b < 0.0) & (np.abs(a) > step) & (np.abs(b) > step)).sum())
+
+
+def limit_metrics(run: MoveRun) -> dict:
+    """The limit experiments' metrics of one run, on top of metrics().
+
+    Limits: T_lim after the live parameters (what the allocation had to respect during the move).
+    `violations` counts cycles in which the allocation's output (the control core's torques,
+    before the application's actuator guard) exceeds T_lim on any joint by more than half a
+    DriveCmd LSB; `violations_drive` the same on what the drives received (after the guard, which
+    clips to the actuator limits). `reversals` on the drives' torques. Wrench errors against the
+    core's own F*, with the torques the drives received and J_I at the plant's steering angles:
+    `force_error_max_n` = max |(J_I^T Gamma - F*)_xy| (N), `moment_error_max_nm` the yaw part,
+    `dir_error_max_n` the force error beyond the delivered fraction, max
+    |(J_I^T Gamma - delivered F*)_xy| (zero for a direction-preserving allocation, up to the
+    drive commands' quantisation); `alloc_force_error_max_n` the same as the first with the
+    allocation's own output (before the guard).
+    """
+    a = run.arrays
+    w = window(run)
+    t_lim = np.asarray(run.t_lim, dtype=float)
+    ga, gd = a["alloc_gamma"][w], a["gamma"][w]
+    tol = TORQUE_LSB / 2
+    fs, dl = a["f_star"][w], a["delivered"][w]
+    from .reference.kinematics import J_I
+    from .reference.params import Params
+    par = Params()
+    ach = np.array([J_I(par, ph).T @ g for ph, g in zip(a["phi"][w], gd)])
+    err = ach - fs
+    derr = ach - dl[:, None] * fs
+    aerr = a["achieved"][w] - fs
+    clamps = a["torque_clamps"][w]
+    m = metrics(run)
+    return {
+        "violations": int((np.abs(ga) > t_lim + tol).any(axis=1).sum()),
+        "violations_drive": int((np.abs(gd) > t_lim + tol).any(axis=1).sum()),
+        "reversals": reversals(gd),
+        "max_ratio": float((np.abs(ga) / t_lim).max()),
+        "max_ratio_drive": float((np.abs(gd) / t_lim).max()),
+        "scaled_cycles": int((dl < 1.0 - 1e-6).sum()),
+        "limited_cycles": int((a["limited"][w] != 0).sum()),
+        "min_delivered": float(dl.min()),
+        "force_error_max_n": float(np.hypot(err[:, 0], err[:, 1]).max()),
+        "moment_error_max_nm": float(np.abs(err[:, 2]).max()),
+        "dir_error_max_n": float(np.hypot(derr[:, 0], derr[:, 1]).max()),
+        "alloc_force_error_max_n": float(np.hypot(aerr[:, 0], aerr[:, 1]).max()),
+        "guard_clamps": int(clamps[-1] - clamps[0]) if len(clamps) else 0,
+        # exact allocation: cycles that fell back to a verified breakpoint / hit the cap
+        "alloc_fallback_cycles": int(((a["alloc_flags"][w] & 0x10) != 0).sum()),
+        "aborted": run.goal_status != "DONE",
+        "goal_status": run.goal_status,
+        "fault": run.fault,
+        "rms_pos_mm": 1e3 * m["rms_pos_err_m"],
+        "max_pos_mm": 1e3 * m["max_pos_err_m"],
+        "rms_theta_mrad": 1e3 * m["rms_theta_err_rad"],
+        "final_pos_mm": 1e3 * m["final_pos_err_m"],
+        "payload_kg": float(run.spec.plant_params.get("m_payload", 0.0)),
+        "t_lim": t_lim[:2].tolist(),
+        "cycles": int(w.sum()),
+    }
+
+
 # ----- the runs --------------------------------------------------------------------------------
 
 def limit_setup() -> dict:
-    """The -lim runs: what is changed and why (also written to results.json's params)."""
+    """The model-error run: what is changed and why (also written to results.json's params)."""
     return LIMITS
 
 
-# The -lim runs (stated in results.json and RESULTS.md). The firmware's planner never accepts
-# a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned move the
-# redistribution only ever sees what the model does not know. Two changes, both the way a user
-# would meet them:
-# - tau_roll_max = 4.5 N m (SET over the parameter service; default 20, T_lim roll was the
-#   non-slip 10.25): the lowest half N m at which the planner still accepts the common Fig. 5
-#   trajectory for MIFDC (it plans MIFDC at 4.16 s with 4.5 N m, 4.31 s with 4.4 N m, 4.57 s with
-#   4.2 N m, against the common 4.3 s), so MIFDC's roll joints plan close to the 80 % of T_lim
-#   that MTN's steer joints already reach at the default limits (MTN is what sets the common
-#   duration). Both schemes then run the same trajectory from about the same distance to their
-#   limits.
+# The model-error run (MODEL_ERROR_RUN; until issue 8 the demo's only "-lim" runs): the planner
+# never accepts a move whose feed-forward torques exceed plan_margin (0.8) * T_lim, so on a planned
+# move the allocation only sees what the model does not know. Two changes:
+# - tau_roll_max = 4.5 N m (SET over the parameter service; default 20): MIFDC's roll joints plan
+#   close to the 80 % of T_lim that MTN's steer joints reach at the default limits;
 # - an undeclared payload of 60 kg (a 0.6 m x 0.6 m box, centred) on the plant; the firmware keeps
 #   payload_mass = 0. The real robot is 47 % heavier than the model, the feedback asks for the
 #   difference, and joints the planner kept at 80 % of T_lim are pushed past it along the move.
@@ -132,15 +206,14 @@ LIMITS = {
     "fw_params": {"tau_roll_max": 4.5},
     "plant_payload_kg": 60.0,
     "plant_payload_izz_kgm2": 60.0 * (0.6 ** 2 + 0.6 ** 2) / 12.0,
-    "why": "tau_roll_max lowered so that the common trajectory plans at ~80 % of T_lim on the "
-           "roll joints (MIFDC) as on the steer joints (MTN); undeclared payload so that the "
-           "real torque need exceeds what the planner allowed for",
+    "why": "model error: the plant carries 60 kg the firmware does not know; tau_roll_max "
+           "lowered so that the planned move sits near the roll limits",
 }
 
 
 def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> list[MoveSpec]:
     out = []
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+    for name in FIG6_RUNS:
         fam, var = name.split("-")
         out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=(var == "1"),
                             torque_limits=False, goal=tuple(goal), duration=duration,
@@ -148,17 +221,53 @@ def fig6_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> l
     return out
 
 
-def lim_specs(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S,
-              limits: dict | None = None) -> list[MoveSpec]:
+def model_error_spec(duration: float, goal=FIG5_GOAL, settle_s: float = SETTLE_S,
+                     limits: dict | None = None) -> MoveSpec:
     lim = LIMITS if limits is None else limits
     plant = {"m_payload": lim["plant_payload_kg"], "i_payload": lim["plant_payload_izz_kgm2"]}
+    return MoveSpec(name=MODEL_ERROR_RUN, scheme="MIFDC", compensation=True, torque_limits=True,
+                    goal=tuple(goal), duration=duration, settle_s=settle_s,
+                    fw_params=dict(lim["fw_params"]), plant_params=plant)
+
+
+def peak_torques(run: MoveRun) -> tuple[float, float]:
+    """max |Gamma| of the roll joints and of the steer joints over the run's window (what the
+    allocation asked for)."""
+    g = np.abs(run.arrays["alloc_gamma"][window(run)])
+    return float(g[:, 0::2].max()), float(g[:, 1::2].max())
+
+
+def runtime_limits(unlimited: dict) -> dict:
+    """Per scheme (MTN, MIF) the runtime limits: LIMIT_FRACTION x the unconstrained peak."""
+    out = {}
+    for fam, name in (("MTN", "MTN-1"), ("MIF", "MIF-1")):
+        roll, steer = peak_torques(unlimited[name])
+        out[fam] = {"peak_roll_nm": roll, "peak_steer_nm": steer,
+                    "tau_roll_max": round(LIMIT_FRACTION * roll, 3),
+                    "tau_steer_max": round(LIMIT_FRACTION * steer, 3)}
+    return out
+
+
+def lim_specs(duration: float, rt_limits: dict, goal=FIG5_GOAL,
+              settle_s: float = SETTLE_S) -> list[MoveSpec]:
+    """The limit runs. Mechanism: the move is planned with the default limits (the planner would
+    stretch it otherwise); once the planner has accepted the goal the host SETs tau_roll_max and
+    tau_steer_max over the parameter service (live parameters: the actuator limits may change while
+    the robot is enabled or moving, the plan keeps its own copy), so the whole move runs under
+    limits 30 % below what it needs. -paper: redistribution = 1 (the paper's heuristic alone),
+    set in IDLE before the move."""
+    table_ = {"MTN-lim": ("MTN", "MTN"), "MIF-lim": ("MIFDC", "MIF"),
+              "MTN-limC": ("MTN", "MIF"), "MIF28-lim": ("MIFDC_EQ28", "MIF")}
     out = []
-    for name in ("MTN-lim", "MIF-lim", "MIF28-lim"):
-        fam = name.split("-")[0]
-        out.append(MoveSpec(name=name, scheme=SCHEME_OF[fam], compensation=True,
-                            torque_limits=True, goal=tuple(goal), duration=duration,
-                            settle_s=settle_s, fw_params=dict(lim["fw_params"]),
-                            plant_params=plant))
+    for name in LIM_RUNS:
+        base = name.replace("-paper", "")
+        scheme, lim_of = table_[base]
+        lim = rt_limits[lim_of]
+        fw = {"redistribution": 1.0} if name.endswith("-paper") else {}
+        out.append(MoveSpec(name=name, scheme=scheme, compensation=True, torque_limits=True,
+                            goal=tuple(goal), duration=duration, settle_s=settle_s, fw_params=fw,
+                            live_params={"tau_roll_max": lim["tau_roll_max"],
+                                         "tau_steer_max": lim["tau_steer_max"]}))
     return out
 
 
@@ -243,31 +352,47 @@ COLUMNS = (("rms_pos_err_m", "rms e_p [mm]", 1e3, "{:8.2f}"),
            ("duration_s", "T [s]", 1, "{:5.2f}"))
 
 
-def table(results: dict) -> str:
-    head = f"{'run':10s} " + " ".join(f"{h:>{max(8, len(h))}s}" for _, h, _, _ in COLUMNS)
+LIM_COLUMNS = (("violations", "viol", 1, "{:d}"), ("max_ratio", "max|G|/T", 1, "{:.3f}"),
+               ("reversals", "rev", 1, "{:d}"), ("scaled_cycles", "scaled", 1, "{:d}"),
+               ("min_delivered", "min dl", 1, "{:.3f}"), ("force_error_max_n", "|dF| [N]", 1, "{:.1f}"),
+               ("dir_error_max_n", "dir [N]", 1, "{:.1f}"), ("guard_clamps", "clamps", 1, "{:d}"),
+               ("rms_pos_mm", "rms e_p [mm]", 1, "{:.2f}"), ("max_pos_mm", "max e_p [mm]", 1, "{:.2f}"),
+               ("rms_theta_mrad", "rms e_th [mrad]", 1, "{:.2f}"),
+               ("final_pos_mm", "final e_p [mm]", 1, "{:.2f}"), ("aborted", "aborted", 1, "{}"),
+               ("payload_kg", "payload [kg]", 1, "{:.0f}"))
+
+
+def _rows(results: dict, names, columns):
+    for name in names:
+        if name in results:
+            r = results[name]
+            yield name, [fmt.format(r[k] * sc if sc != 1 else r[k]) for k, _, sc, fmt in columns]
+
+
+def table(results: dict, names=FIG6_RUNS + (MODEL_ERROR_RUN,), columns=COLUMNS) -> str:
+    w = [max(8, len(h)) for _, h, _, _ in columns]
+    head = f"{'run':22s} " + " ".join(f"{h:>{wi}s}" for (_, h, _, _), wi in zip(columns, w))
     lines = [head, "-" * len(head)]
-    for name in RUN_ORDER:
-        if name not in results:
-            continue
-        r = results[name]
-        cells = []
-        for key, h, scale, fmt in COLUMNS:
-            v = r[key] * scale if scale != 1 else r[key]
-            cells.append(f"{fmt.format(v):>{max(8, len(h))}s}")
-        lines.append(f"{name:10s} " + " ".join(cells))
+    for name, cells in _rows(results, names, columns):
+        lines.append(f"{name:22s} " + " ".join(f"{c:>{wi}s}" for c, wi in zip(cells, w)))
     return "\n".join(lines)
 
 
-def markdown_table(results: dict) -> str:
-    head = "| run | " + " | ".join(h.replace("|", "&#124;") for _, h, _, _ in COLUMNS) + " |"
-    sep = "|---|" + "---:|" * len(COLUMNS)
+def limit_table(results: dict) -> str:
+    return table(results, LIM_RUNS + (MODEL_ERROR_RUN,), LIM_COLUMNS)
+
+
+def markdown_table(results: dict, names=FIG6_RUNS + (MODEL_ERROR_RUN,), columns=COLUMNS) -> str:
+    head = "| run | " + " | ".join(h.replace("|", "&#124;") for _, h, _, _ in columns) + " |"
+    sep = "|---|" + "---:|" * len(columns)
     rows = [head, sep]
-    for name in RUN_ORDER:
-        if name in results:
-            r = results[name]
-            rows.append(f"| {name} | " + " | ".join(
-                fmt.format(r[k] * s if s != 1 else r[k]).strip() for k, _, s, fmt in COLUMNS) + " |")
+    for name, cells in _rows(results, names, columns):
+        rows.append(f"| {name} | " + " | ".join(c.strip() for c in cells) + " |")
     return "\n".join(rows)
+
+
+def markdown_limit_table(results: dict) -> str:
+    return markdown_table(results, LIM_RUNS + (MODEL_ERROR_RUN,), LIM_COLUMNS)
 
 
 # ----- figures ---------------------------------------------------------------------------------
@@ -278,6 +403,8 @@ def markdown_table(results: dict) -> str:
 FIG6_PAIRS = (("MTN-1", "MIF-1"), ("MTN-2", "MIF-2"))   # these pairs overlap: paired styles
 JOINT_NAMES = ("rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4")
 T_AXIS = "t since move start [s]"
+# the limit runs in the tracking figure (all of them, with the paper's heuristic: limited_joints)
+TRACKING_LIMIT_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", MODEL_ERROR_RUN)
 POS_ERR_FLOOR_MM = 0.01   # the log axis' bottom: smaller errors are drawn on it
 
 
@@ -389,7 +516,7 @@ def fig_tracking(runs: dict, limit_runs=None):
     import matplotlib.pyplot as plt
     from pcwplot import run_styles
     fig6 = [n for p in FIG6_PAIRS for n in p if n in runs]
-    lim = [n for n in (limit_runs if limit_runs is not None else RUN_ORDER)
+    lim = [n for n in (limit_runs if limit_runs is not None else TRACKING_LIMIT_RUNS)
            if n in runs and n not in fig6]
     cols = 1 + bool(lim)
     fig, axes = plt.subplots(2, cols, figsize=(7.0 * cols, 7.0), sharex=True, squeeze=False,
@@ -398,7 +525,7 @@ def fig_tracking(runs: dict, limit_runs=None):
                      "Fig. 6 runs (-1: compensation on, -2: off)")
     if lim:
         _tracking_column(axes[0, 1], axes[1, 1], runs, lim, run_styles(lim),
-                         "limit runs (Fig. 7-8)")
+                         "limit runs, exact allocation; the model-error run")
     fig.suptitle("Tracking errors, firmware reference vs plant truth")
     return fig
 
@@ -433,36 +560,83 @@ def fig_torques(runs: dict, names, title: str):
     return fig
 
 
-def fig_limited(runs: dict, names=("MTN-lim", "MIF-lim", "MIF28-lim")):
-    """Per limit run: which joints the redistribution regulated (one lane per joint) and, in a
-    panel of its own below, the delivered fraction of the requested wrench."""
+def fig_limits_side_by_side(runs: dict):
+    """Fig. 7b / 8b done fairly: per limit run the joint torques the drives received with the
+    exact allocation (left) and with the paper's heuristic (right), roll and steer apart, against
+    the runtime limits; the titles count the cycles in which the allocation asked for more than
+    T_lim (the application's guard clips those to the actuator limit) and the reversals. An
+    aborted run's torques end at its abort (x)."""
     import matplotlib.pyplot as plt
-    from pcwplot import COLORS
-    names = [n for n in names if n in runs]
-    fig, axes = plt.subplots(2 * len(names), 1, figsize=(10, 3.2 * len(names) + 0.6), sharex=True,
-                             squeeze=False, layout="constrained",
-                             gridspec_kw={"height_ratios": [3, 1.2] * len(names)})
-    for k, name in enumerate(names):
-        ax, axd = axes[2 * k, 0], axes[2 * k + 1, 0]
-        r = runs[name]
-        w = shown(r)
-        t = _rel_t(r)[w]
-        lim = r.arrays["limited"][w].astype(int)
-        for j in range(8):
-            on = (lim >> j) & 1
-            ax.fill_between(t, j + 0.1, j + 0.1 + 0.7 * on, step="post", lw=0,
-                            color=COLORS[j // 2], alpha=0.8)
-        ax.set_yticks(np.arange(8) + 0.45, JOINT_NAMES, fontsize=7)
-        ax.set_ylim(-0.1, 8.0)
-        ax.set_ylabel("joint regulated")
-        state = "" if r.ok else f"; {r.goal_status}, fault {r.fault} (x)"
-        ax.set_title(f"{name}: joints regulated by the redistribution{state}", fontsize=9)
-        _curve(axd, r, r.arrays["delivered"], {"color": "k", "lw": 1.0}, "delivered")
-        axd.set_ylim(-0.05, 1.1)
-        axd.set_ylabel("delivered [-]")
-        for a_ in (ax, axd):
+    from pcwplot import WHEEL_STYLES, figure_legend
+    bases = [b for b in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim") if b in runs]
+    fig, axes = plt.subplots(len(bases), 4, figsize=(17, 2.7 * len(bases) + 1.0), sharex=True,
+                             squeeze=False, layout="constrained")
+    for row, base in enumerate(bases):
+        for half, name in enumerate((base, base + "-paper")):
+            r = runs.get(name)
+            if r is None:
+                continue
+            g = r.arrays["gamma"]
+            m = limit_metrics(r)
+            for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
+                ax = axes[row, 2 * half + col]
+                for i in range(4):
+                    _curve(ax, r, g[:, first + 2 * i], {"lw": 0.8, **WHEEL_STYLES[i]},
+                           f"wheel {i + 1}" if row == 0 and half == 0 and col == 0 else "_")
+                lim = r.t_lim[first]
+                ax.axhline(lim, color="r", ls=(0, (6, 3)), lw=1.2,
+                           label="+-T_lim (runtime)" if row == 0 and half == 0 and col == 0 else "_")
+                ax.axhline(-lim, color="r", ls=(0, (6, 3)), lw=1.2)
+                ax.set_ylim(-1.35 * lim, 1.35 * lim)
+                kind = "exact" if half == 0 else "paper heuristic"
+                ax.set_title(f"{base} {kind}: {lab}\nviol {m['violations']}, rev {m['reversals']}"
+                             f"{', ABORTED (x)' if m['aborted'] else ''}", fontsize=8)
+                ax.set_ylabel(f"{lab} torque [N m]", fontsize=8)
+                ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel(T_AXIS)
+    fig.suptitle("Joint torques under runtime limits 30 % below each scheme's unconstrained peak "
+                 "(drive commands)")
+    figure_legend(fig, axes[0, :1], ncol=5)
+    return fig
+
+
+def fig_delivered(runs: dict):
+    """The limit runs, exact allocation (left) and the paper's heuristic (right): the delivered
+    fraction of the requested wrench (the heuristic reports 1 and clips) and the position error
+    (log: 0.01 to 300 mm). A colour per limit run, the same on both sides."""
+    import matplotlib.pyplot as plt
+    from pcwplot import run_styles
+    bases = [b for b in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim") if b in runs]
+    left = bases + [MODEL_ERROR_RUN] if MODEL_ERROR_RUN in runs else bases
+    styles = run_styles(left)
+    fig, axes = plt.subplots(2, 2, figsize=(14, 7.5), sharex=True, sharey="row", squeeze=False,
+                             layout="constrained")
+    for col, (names, suffix, what) in enumerate(((left, "", "exact allocation"),
+                                                 (bases, "-paper", "the paper's heuristic"))):
+        ax, ax2 = axes[0, col], axes[1, col]
+        for base in names:
+            r = runs.get(base + suffix)
+            if r is None:
+                continue
+            st = styles[base]
+            _curve(ax, r, r.arrays["delivered"], st, base + suffix)
+            _curve(ax2, r, np.maximum(_pos_err(r) * 1e3, POS_ERR_FLOOR_MM), st, base + suffix)
+        ax.set_ylim(-0.05, 1.1)
+        ax.set_ylabel("delivered fraction of F* [-]")
+        ax.set_title(f"{what}", fontsize=10)
+        ax2.set_yscale("log")
+        ax2.set_ylim(bottom=POS_ERR_FLOOR_MM)
+        ax2.set_ylabel("position error [mm]")
+        ax2.set_xlabel(T_AXIS)
+        for a_ in (ax, ax2):
             a_.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel(T_AXIS)
+        aborted = [n + suffix for n in names if (n + suffix) in runs and not runs[n + suffix].ok]
+        ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.1), borderaxespad=0.0, fontsize=8,
+                  ncol=3, title=("x: aborted (" + ", ".join(aborted) + ")") if aborted else None,
+                  title_fontsize=8)
+    fig.suptitle("Limit runs: delivered fraction (exact: alpha; the paper's heuristic reports 1 "
+                 "and clips) and tracking error")
     return fig
 
 
@@ -479,10 +653,8 @@ def all_figures(out: Path, runs: dict, slip_run=None) -> None:
     _save(fig_tracking(runs), out / "tracking_errors.png", dpi=120)
     _save(fig_torques(runs, ("MTN-1", "MIF-1"), "Joint torques without limits (Fig. 7a / 8a)"),
           out / "torques_unlimited.png")
-    _save(fig_torques(runs, ("MTN-lim", "MIF-lim", "MIF28-lim"),
-                      "Joint torques with the torque-limit redistribution (Fig. 7b / 8b)"),
-          out / "torques_limited.png")
-    _save(fig_limited(runs), out / "limited_joints.png")
+    _save(fig_limits_side_by_side(runs), out / "torques_limited.png", dpi=100)
+    _save(fig_delivered(runs), out / "limited_joints.png")
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)
@@ -496,11 +668,12 @@ def main(argv=None) -> int:
         description="Reproduce the paper's simulations (Sec. V, Fig. 5-8) and the slip scenario "
                     "in SIL: the firmware library against the plant, over CAN frames.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off), MTN-lim, MIF-lim, "
-               "MIF28-lim\n(redistribution on, tau_roll_max = 4.5 N m over CAN, 60 kg payload "
-               "the firmware\ndoes not know), all on one planner-accepted trajectory; slip: "
-               "mu = 0.2 floor.\nwrites OUT/results.json, OUT/slip.json and PNG figures; "
-               "docs/RESULTS.md explains them.")
+        epilog="runs: MTN-1, MTN-2, MIF-1, MIF-2 (compensation on/off) on one planner-accepted\n"
+               "trajectory; then MTN-lim, MIF-lim (limits 30 % below each scheme's own peak,\n"
+               "applied once the move is planned), MTN-limC, MIF28-lim (MIFDC's limits), exact\n"
+               "allocation and -paper (the paper's heuristic alone); MIF-undeclared-payload\n"
+               "(60 kg the firmware does not know); slip: mu = 0.2 floor.\n"
+               "writes OUT/results.json, OUT/slip.json and PNG figures; docs/RESULTS.md explains them.")
     ap.add_argument("--out", default="out/paper", help="output folder (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                     help="runs in parallel processes (default: %(default)s)")
@@ -530,14 +703,23 @@ def main(argv=None) -> int:
           + ", ".join(f"{k} {v:.3f} s" for k, v in planned.items())
           + f"; every run requests {common:.1f} s")
 
-    # 2. every run, spread over the processes
-    specs = fig6_specs(common, goal, args.settle) + lim_specs(common, goal, args.settle)
+    # 2. the unconstrained runs, the model-error run and the slip scenario, spread over the processes
+    specs = fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
     slip_specs = {}
     if not args.no_slip:
         from . import slip
         slip_specs = slip.specs(goal)
     runs = run_all(specs + list(slip_specs.values()), args.jobs, "SIL runs")
+    # 3. the limit runs: runtime limits from the unconstrained runs' own peaks
+    rt = runtime_limits({n: runs[n][0] for n in ("MTN-1", "MIF-1")})
+    print("runtime limits (0.7 x the unconstrained peak, roll / steer): "
+          + ", ".join(f"{k} {v['tau_roll_max']:.3f} / {v['tau_steer_max']:.3f} N m" for k, v in rt.items()))
+    lspecs = lim_specs(common, rt, goal, args.settle)
+    runs.update(run_all(lspecs, args.jobs, "SIL limit runs"))
+    specs += lspecs
     results = {name: metrics(runs[name][0]) for name in RUN_ORDER}
+    for name in LIM_RUNS + (MODEL_ERROR_RUN,):
+        results[name].update(limit_metrics(runs[name][0]))
     sim_s = sum(v[1] for v in plans.values()) + sum(r.sim_time_s for r, _ in runs.values())
     cpu_s = sum(v[2] for v in plans.values()) + sum(c for _, c in runs.values())
     slip_res = slip_run = None
@@ -555,6 +737,11 @@ def main(argv=None) -> int:
         "fig6_duration_s": common,
         "settle_s": args.settle,
         "limits": LIMITS,
+        "runtime_limits": rt,
+        "runtime_limit_mechanism": "planned with the default limits; once the goal is accepted the "
+                                   "host SETs tau_roll_max / tau_steer_max (live parameters) so the "
+                                   "move runs under LIMIT_FRACTION x the unconstrained peak",
+        "limit_fraction": LIMIT_FRACTION,
         "specs": {s.name: s.as_dict() for s in specs},
         "fw_params": {name: runs[name][0].fw_params for name in RUN_ORDER},
         "t_lim": {name: runs[name][0].t_lim.tolist() for name in RUN_ORDER},
@@ -569,6 +756,12 @@ def main(argv=None) -> int:
             "pos_err": "firmware reference vs plant true pose (not odometry)",
             "limit_violation_samples": "(cycle, joint) samples with |Gamma| > T_lim + LSB/2",
             "torque_tv_nm_per_s": "sum over joints and cycles of |dGamma|, per second",
+            "violations": "cycles in which the allocation's output exceeds T_lim (+ LSB/2) on any "
+                          "joint (before the application's actuator guard)",
+            "reversals": "tick-to-tick sign reversals of a joint's torque step, both steps above "
+                         f"{REVERSAL_STEP_NM} N m (drive commands)",
+            "force_error_max_n": "max |(J_I^T Gamma - F*)_xy|; dir_error_max_n the same against "
+                                 "delivered * F*",
         },
     }
     timing = {"wall_s": wall, "sim_s": sim_s, "cpu_s_runs": cpu_s,
@@ -583,6 +776,8 @@ def main(argv=None) -> int:
         all_figures(out, {n: runs[n][0] for n in RUN_ORDER}, slip_run)
     print()
     print(table(results))
+    print()
+    print(limit_table(results))
     if slip_res is not None:
         from . import slip
         print()

@@ -36,8 +36,11 @@ def runs():
            "MIF-2": run_move(_spec("MIF-2", "MIFDC", compensation=False)),
            "MIF-lim": run_move(_spec("MIF-lim", "MIFDC", torque_limits=True))}
     out["MTN-2"] = copy.deepcopy(out["MIF-2"])
-    out["MTN-lim"] = copy.deepcopy(out["MIF-lim"])
+    for name in ("MTN-lim", "MTN-limC", paper.MODEL_ERROR_RUN):
+        out[name] = copy.deepcopy(out["MIF-lim"])
     out["MIF28-lim"] = aborted(out["MIF-lim"], at=0.5)
+    for base in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim"):
+        out[base + "-paper"] = copy.deepcopy(out[base])
     return out
 
 
@@ -121,15 +124,22 @@ def test_torques(runs):
     assert_clean(paper.fig_torques(runs, ("MTN-lim", "MIF-lim", "MIF28-lim"), "limited"))
 
 
-def test_limited_joints(runs):
-    assert_clean(paper.fig_limited(runs))
+def test_limit_runs_side_by_side(runs):
+    assert_clean(paper.fig_limits_side_by_side(runs))
+
+
+def test_delivered_and_errors_of_the_limit_runs(runs):
+    fig = paper.fig_delivered(runs)
+    assert all(ax.get_yscale() == "log" for ax in fig.axes if "error" in ax.get_ylabel())
+    assert_clean(fig)
 
 
 @pytest.mark.parametrize("build", [
-    lambda runs: paper.fig_tracking(runs),
     lambda runs: paper.fig_torques(runs, ("MIF-lim", "MIF28-lim"), "limited"),
-    lambda runs: paper.fig_limited(runs, ("MIF28-lim",)),
-], ids=["tracking", "torques", "limited"])
+    lambda runs: paper.fig_tracking(runs, ("MIF-lim", "MIF28-lim")),
+    lambda runs: paper.fig_limits_side_by_side(runs),
+    lambda runs: paper.fig_delivered(runs),
+], ids=["torques", "tracking", "side-by-side", "delivered"])
 def test_an_aborted_run_ends_at_its_abort(runs, build):
     r = runs["MIF28-lim"]
     t_abort = r.t_end - r.t_start

@@ -23,6 +23,57 @@ pcw_status_t pcw_ground_patch_radius(float a, float b, float *p)
     return PCW_OK;
 }
 
+pcw_status_t pcw_ground_wheel_loads(const pcw_params_t *p, const pcw_kin_t *k, const float acc[2],
+                                    float q[4])
+{
+    if (p == NULL || k == NULL || q == NULL) {
+        return PCW_ERR_ARG;
+    }
+    float ax = 0.0f, ay = 0.0f;
+    if (acc != NULL && p->load_transfer != 0.0f) {
+        if (!pcw_isfinite_n(acc, 2)) {
+            return PCW_ERR_NONFINITE;
+        }
+        ax = acc[0];
+        ay = acc[1];
+        /* beyond mu g the wheels slide: the centre accelerates at what friction gives, and the
+         * loads follow that (a commanded acceleration the robot cannot have, e.g. the feedback
+         * of a move beyond its limits, must not unload wheels it does not unload) */
+        const float a2 = ax * ax + ay * ay, amax = p->mu * p->g;
+        if (a2 > amax * amax) {
+            const float sc = amax / sqrtf(a2);
+            ax *= sc;
+            ay *= sc;
+        }
+    }
+    const float w = pcw_params_total_mass(p) * p->g;
+    const float mz = pcw_params_mass_height(p);
+    /* Q_i = c0 + c1 x_i + c2 y_i with (sum [1 x y]^T [1 x y]) c = [W, -mz ax, -mz ay] */
+    pcw_mat3_t m = {{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}}};
+    for (size_t i = 0; i < 4; i++) {
+        const float v[3] = {1.0f, k->pc[i][0], k->pc[i][1]};
+        for (size_t a = 0; a < 3; a++) {
+            for (size_t b = 0; b < 3; b++) {
+                m.m[a][b] += v[a] * v[b];
+            }
+        }
+    }
+    pcw_mat3_t l;
+    pcw_status_t st = pcw_mat3_chol(&m, PCW_MAT_CHOL_RTOL, &l);
+    if (st != PCW_OK) {
+        return st;
+    }
+    const pcw_vec3_t rhs = {{w, -mz * ax, -mz * ay}};
+    pcw_vec3_t c;
+    pcw_mat3_chol_solve(&l, &rhs, &c);
+    const float q_min = 0.0025f * w;
+    for (size_t i = 0; i < 4; i++) {
+        const float qi = c.v[0] + c.v[1] * k->pc[i][0] + c.v[2] * k->pc[i][1];
+        q[i] = qi > q_min ? qi : q_min;
+    }
+    return PCW_OK;
+}
+
 pcw_status_t pcw_ground_coeffs(const pcw_params_t *p, pcw_ground_coeffs_t *out)
 {
     if (p == NULL || out == NULL) {
@@ -142,12 +193,15 @@ pcw_status_t pcw_ground_joint_resistance(const pcw_params_t *p, const float qa_d
 /* F_res (virtual_work) or the Eq. 11 form, unchecked: M_R, M_T of c, 1 / eps as sgn_inv */
 static void fres_core(const pcw_ground_coeffs_t *c, float inv_eps_roll, float inv_eps_twist,
                       const pcw_kin_t *k, const float qa_dot[8], const float sigma_dot[4],
-                      bool virtual_work, pcw_vec3_t *f_res)
+                      const float q[4], bool virtual_work, pcw_vec3_t *f_res)
 {
     float f0 = 0.0f, f1 = 0.0f, f2 = 0.0f;
+    const float inv_q = q != NULL ? 1.0f / c->q : 0.0f;
     for (size_t i = 0; i < 4; i++) {
-        const float sr = c->m_r * sgn_inv(qa_dot[2 * i], inv_eps_roll);
-        const float st_ = c->m_t * sgn_inv(sigma_dot[i], inv_eps_twist);
+        /* both resistances are proportional to the wheel's load */
+        const float ls = q != NULL ? q[i] * inv_q : 1.0f;
+        const float sr = ls * c->m_r * sgn_inv(qa_dot[2 * i], inv_eps_roll);
+        const float st_ = ls * c->m_t * sgn_inv(sigma_dot[i], inv_eps_twist);
         const float *jr = k->J_I.m[2 * i], *jp = k->J_I.m[2 * i + 1];
         f0 -= sr * jr[0];
         f1 -= sr * jr[1];
@@ -183,16 +237,16 @@ static pcw_status_t fres_impl(const pcw_params_t *p, const pcw_kin_t *k, const f
         return st;
     }
     fres_core(&c, pcw_ground_inv_eps(eps_roll), pcw_ground_inv_eps(eps_twist), k, qa_dot,
-              sigma_dot, virtual_work, f_res);
+              sigma_dot, NULL, virtual_work, f_res);
     return PCW_OK;
 }
 
 void pcw_ground_compensation_c(const pcw_ground_coeffs_t *c, float inv_eps_roll,
                                float inv_eps_twist, const pcw_kin_t *k, const float qa_dot[8],
-                               const float sigma_dot[4], pcw_vec3_t *f_comp)
+                               const float sigma_dot[4], const float q[4], pcw_vec3_t *f_comp)
 {
     pcw_vec3_t f;
-    fres_core(c, inv_eps_roll, inv_eps_twist, k, qa_dot, sigma_dot, true, &f);
+    fres_core(c, inv_eps_roll, inv_eps_twist, k, qa_dot, sigma_dot, q, true, &f);
     f_comp->v[0] = -f.v[0];
     f_comp->v[1] = -f.v[1];
     f_comp->v[2] = -f.v[2];

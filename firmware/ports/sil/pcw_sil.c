@@ -19,6 +19,8 @@
 #include "pcw_runner.h"
 
 #define SIL_MAGIC 0x5053494Cu /* "PSIL" */
+/* The per-joint limit reason of the core's output (pcw_ctrl_out_t.limit_reason). */
+#define PCW_SIL_LIMIT_REASON(o) ((uint32_t)(o)->limit_reason)
 #define SIL_OUT_LEN 64u        /* frames the "controller" holds until pcw_sil_tx_pop() */
 
 /* The SIL's port: a transmit FIFO in place of a CAN controller. */
@@ -86,7 +88,7 @@ void pcw_port_watchdog_kick(pcw_port_t *port)
 /* ------------------------------------------------------------------------ SIL API -------- */
 
 _Static_assert(alignof(sil_t) <= 16, "instances must fit malloc/ctypes alignment");
-_Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u),
+_Static_assert(sizeof(pcw_sil_status_t) == 4u * (11u + 1u + 1u + 7u + 7u + 3u + 15u + 8u + 8u + 6u + 3u),
                "pcw_sil_status_t must stay a flat array of 4-byte fields");
 
 static sil_t *as_sil(void *mem)
@@ -300,6 +302,21 @@ int pcw_sil_get_status(const void *mem, pcw_sil_status_t *out)
     }
     for (size_t j = 0; j < 8u; j++) {
         out->torque[j] = i.torque[j];
+    }
+    /* the core's own output (pcw_app_t is caller-visible): what the allocation asked for */
+    /* (a simulator's view into the state machine, which the app's accessors do not export) */
+    const pcw_ctrl_out_t *o = &s->app.sm.out;
+    out->out_valid = s->app.sm.out_valid ? 1u : 0u;
+    if (s->app.sm.out_valid) {
+        for (size_t j = 0; j < 8u; j++) {
+            out->alloc_gamma[j] = o->gamma[j];
+        }
+        for (size_t a = 0; a < 3u; a++) {
+            out->f_star[a] = o->f_star.v[a];
+            out->achieved[a] = o->achieved.v[a];
+        }
+        out->alloc_flags = o->flags;
+        out->limit_reason = PCW_SIL_LIMIT_REASON(o);
     }
     return PCW_OK;
 }
