@@ -55,6 +55,8 @@ void pcw_params_default(pcw_params_t *p)
     p->payload_com_height = 0.40f;
     p->load_transfer = 1.0f;
     p->alloc_backoff = 0.01f;
+    p->plan_mode = 0.0f;
+    p->plan_jerk = 40.0f;
 }
 
 /* One row per float field; the index into this table is the public parameter index. */
@@ -117,6 +119,8 @@ static const param_row_t k_rows[] = {
     ROW(payload_com_height, "payload_com_height", "m", 0.0f, 3.0f, 0.40f),
     ROW(load_transfer, "load_transfer", "-", 0.0f, 1.0f, 1.0f),
     ROW(alloc_backoff, "alloc_backoff", "-", 0.0f, 0.5f, 0.01f),
+    ROW(plan_mode, "plan_mode", "-", 0.0f, 1.0f, 0.0f),
+    ROW(plan_jerk, "plan_jerk", "m/s^3", 0.5f, 1000.0f, 40.0f),
 };
 
 #define N_ROWS (sizeof(k_rows) / sizeof(k_rows[0]))
@@ -254,6 +258,9 @@ pcw_status_t pcw_params_validate(const pcw_params_t *p, const char **reason)
     }
     if (!(p->load_transfer == 0.0f || p->load_transfer == 1.0f)) {
         return fail(reason, "load_transfer: 0 or 1");
+    }
+    if (!(p->plan_mode == 0.0f || p->plan_mode == 1.0f)) {
+        return fail(reason, "plan_mode: 0 (septic) or 1 (time-optimal)");
     }
     return PCW_OK;
 }

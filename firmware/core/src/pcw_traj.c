@@ -49,21 +49,34 @@ pcw_status_t pcw_traj_init(pcw_traj_t *tr, const pcw_vec3_t *start, const pcw_ve
     tr->start = *start;
     tr->goal = *goal;
     tr->duration = duration;
+    tr->kind = PCW_TRAJ_KIND_SEPTIC;
+    tr->prof.n = 0;
+    tr->prof.length = 0.0f;
     return PCW_OK;
 }
 
-pcw_status_t pcw_traj_eval(const pcw_traj_t *tr, float t, pcw_vec3_t *x, pcw_vec3_t *xd,
-                           pcw_vec3_t *xdd)
+/* Pose, velocity, acceleration along the straight path at s, s_dot, s_ddot (TOPP kind). */
+static void path_eval(const pcw_traj_t *tr, float s, float sd, float sdd, pcw_vec3_t *x,
+                      pcw_vec3_t *xd, pcw_vec3_t *xdd)
 {
-    if (tr == NULL) {
-        return PCW_ERR_ARG;
+    const float il = (tr->prof.length > 0.0f) ? 1.0f / tr->prof.length : 0.0f;
+    for (size_t j = 0; j < 3; j++) {
+        const float dq = (tr->goal.v[j] - tr->start.v[j]) * il;
+        if (x != NULL) {
+            x->v[j] = (s >= tr->prof.length) ? tr->goal.v[j] : tr->start.v[j] + dq * s;
+        }
+        if (xd != NULL) {
+            xd->v[j] = dq * sd;
+        }
+        if (xdd != NULL) {
+            xdd->v[j] = dq * sdd;
+        }
     }
-    if (!isfinite(t)) {
-        return PCW_ERR_NONFINITE;
-    }
-    if (!(tr->duration > 0.0f)) {
-        return PCW_ERR_RANGE;
-    }
+}
+
+static void septic_eval(const pcw_traj_septic_t *tr, float t, pcw_vec3_t *x, pcw_vec3_t *xd,
+                        pcw_vec3_t *xdd)
+{
     const float it = 1.0f / tr->duration;
     float s, ds, dds;
     pcw_traj_profile(t * it, &s, &ds, &dds, NULL);
@@ -83,14 +96,37 @@ pcw_status_t pcw_traj_eval(const pcw_traj_t *tr, float t, pcw_vec3_t *x, pcw_vec
             xdd->v[j] = d * dds * it * it;
         }
     }
+}
+
+
+pcw_status_t pcw_traj_eval(const pcw_traj_t *tr, float t, pcw_vec3_t *x, pcw_vec3_t *xd,
+                           pcw_vec3_t *xdd)
+{
+    if (tr == NULL) {
+        return PCW_ERR_ARG;
+    }
+    if (!isfinite(t)) {
+        return PCW_ERR_NONFINITE;
+    }
+    if (!(tr->duration > 0.0f)) {
+        return PCW_ERR_RANGE;
+    }
+    if (tr->kind == PCW_TRAJ_KIND_TOPP) {
+        float s, sd, sdd;
+        pcw_topp_profile_eval(&tr->prof, t, &s, &sd, &sdd);
+        path_eval(tr, s, sd, sdd, x, xd, xdd);
+        return PCW_OK;
+    }
+    const pcw_traj_septic_t se = {tr->start, tr->goal, tr->duration};
+    septic_eval(&se, t, x, xd, xdd);
     return PCW_OK;
 }
 
 /* Base-frame twist and acceleration (with the rotating-frame term) of the trajectory at t. */
-static void base_motion(const pcw_traj_t *tr, float t, pcw_vec3_t *xb, pcw_vec3_t *ab, float acc_w[2])
+static void base_motion(const pcw_traj_septic_t *tr, float t, pcw_vec3_t *xb, pcw_vec3_t *ab, float acc_w[2])
 {
     pcw_vec3_t x, v, a;
-    (void)pcw_traj_eval(tr, t, &x, &v, &a);
+    septic_eval(tr, t, &x, &v, &a);
     const float c = cosf(x.v[2]), s = sinf(x.v[2]);
     xb->v[0] = c * v.v[0] + s * v.v[1];
     xb->v[1] = -s * v.v[0] + c * v.v[1];
@@ -127,10 +163,15 @@ static pcw_status_t check_begin(pcw_traj_check_t *c, const pcw_params_t *p, cons
 {
     memset(c, 0, sizeof(*c));
     c->early_exit = early_exit;
-    pcw_status_t st = pcw_traj_init(&c->traj, start, goal, duration);
-    if (st != PCW_OK) {
-        return st;
+    if (!pcw_isfinite_n(start->v, 3) || !pcw_isfinite_n(goal->v, 3) || !isfinite(duration)) {
+        return PCW_ERR_NONFINITE;
     }
+    if (!(duration > 0.0f)) {
+        return PCW_ERR_RANGE;
+    }
+    c->traj.start = *start;
+    c->traj.goal = *goal;
+    c->traj.duration = duration;
     memcpy(c->phi, phi0, sizeof(c->phi));
     for (size_t i = 0; i < 4; i++) {
         c->ps[i][0] = p->h * cosf(p->beta[i]);
@@ -356,6 +397,13 @@ pcw_status_t pcw_traj_plan_begin(pcw_traj_planner_t *pl, const pcw_params_t *p,
     pl->phase = (request == PCW_TRAJ_REQUEST_SHORTEST) ? PCW_TRAJ_PHASE_BRACKET : PCW_TRAJ_PHASE_REQUEST;
     pl->outcome = PCW_TRAJ_OUTCOME_NONE;
     pl->status = PCW_OK;
+    if (request == PCW_TRAJ_REQUEST_SHORTEST && p->plan_mode == 1.0f) {
+        pcw_status_t st = pcw_topp_begin(&pl->topp, p, start, goal, phi0);
+        if (st != PCW_OK) {
+            return st;
+        }
+        pl->phase = PCW_TRAJ_PHASE_TOPP;
+    }
     return PCW_OK;
 }
 
@@ -381,6 +429,7 @@ static float next_candidate(const pcw_traj_planner_t *pl)
     }
     case PCW_TRAJ_PHASE_BISECT:
         return 0.5f * (pl->lo + pl->hi);
+    case PCW_TRAJ_PHASE_TOPP:
     case PCW_TRAJ_PHASE_IDLE:
     case PCW_TRAJ_PHASE_DONE:
         break;
@@ -435,6 +484,7 @@ static void on_verdict(pcw_traj_planner_t *pl, bool passed)
             pl->lo = t;
         }
         break;
+    case PCW_TRAJ_PHASE_TOPP:
     case PCW_TRAJ_PHASE_IDLE:
     case PCW_TRAJ_PHASE_DONE:
         return;
@@ -454,6 +504,22 @@ pcw_status_t pcw_traj_plan_iterate(pcw_traj_planner_t *pl, bool *done)
         return PCW_ERR_NOT_READY;
     }
     pl->iterations++;
+    if (pl->phase == PCW_TRAJ_PHASE_TOPP) {
+        bool tdone = false;
+        (void)pcw_topp_iterate(&pl->topp, PCW_TOPP_BUDGET, &tdone);
+        if (tdone) {
+            if (pl->topp.phase == PCW_TOPP_PHASE_DONE) {
+                pl->topp_used = true;
+                pl->hi = pl->topp.prof.t[pl->topp.prof.n - 1u];
+                finish(pl, PCW_TRAJ_OUTCOME_SHORTEST);
+            } else {
+                pl->topp_fail = pl->topp.fail; /* fall back to the septic search */
+                pl->phase = PCW_TRAJ_PHASE_BRACKET;
+            }
+        }
+        *done = (pl->phase == PCW_TRAJ_PHASE_DONE);
+        return pl->status;
+    }
     int32_t budget = PCW_TRAJ_BUDGET;
     while (pl->phase != PCW_TRAJ_PHASE_DONE && budget > 0) {
         if (!pl->check.running) {
@@ -495,9 +561,15 @@ pcw_status_t pcw_traj_plan_result(const pcw_traj_planner_t *pl, pcw_traj_plan_re
     res->t_min = (pl->outcome == PCW_TRAJ_OUTCOME_SHORTEST || pl->outcome == PCW_TRAJ_OUTCOME_STRETCHED)
                      ? pl->hi
                      : 0.0f;
+    res->topp = pl->topp_used;
+    res->topp_fail = pl->topp_fail;
     if (pl->outcome == PCW_TRAJ_OUTCOME_SHORTEST || pl->outcome == PCW_TRAJ_OUTCOME_STRETCHED ||
         pl->outcome == PCW_TRAJ_OUTCOME_ACCEPTED) {
         (void)pcw_traj_init(&res->traj, &pl->start, &pl->goal, pl->hi);
+        if (pl->topp_used) {
+            res->traj.kind = PCW_TRAJ_KIND_TOPP;
+            res->traj.prof = pl->topp.prof;
+        }
     }
     return PCW_OK;
 }

@@ -81,6 +81,9 @@ class Params:
     payload_com_height: float = 0.40    # the payload's own centre of mass, m
     load_transfer: float = 1.0          # 1: wheel loads from the commanded acceleration
     alloc_backoff: float = 0.01         # exact allocation: deliver alpha* / (1 + d) (MATH.md §6a)
+    # Planner: 0 = the septic profile stretched, 1 = time-optimal time scaling (pcw_topp.h).
+    plan_mode: float = 0.0
+    plan_jerk: float = 40.0             # time-optimal plan: jerk limit of the ends, m/s^3
 
     # ---- derived -------------------------------------------------------------------------
     @property

@@ -70,6 +70,10 @@ typedef struct {
     float load_transfer;      /* 1 = wheel loads from the commanded acceleration (default), 0 = static */
     /* exact allocation: deliver alpha* / (1 + d) where the limits bind (pcw_dist.h), d = 0.01 */
     float alloc_backoff;
+    /* planner (pcw_traj.h): 0 = the 7th-order profile stretched to a safe duration, 1 = the
+     * time-optimal time scaling of the straight path (pcw_topp.h), septic as its fallback */
+    float plan_mode;
+    float plan_jerk; /* time-optimal plan: jerk limit of the ends, m/s^3 (path coordinate), 40 */
 } pcw_params_t;
 
 /* Table I defaults plus MATH.md's modelling choices (see the field comments). */

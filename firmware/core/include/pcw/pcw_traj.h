@@ -29,6 +29,7 @@
 
 #include "pcw/pcw_dist.h"
 #include "pcw/pcw_params.h"
+#include "pcw/pcw_topp.h"
 #include "pcw/pcw_types.h"
 
 #ifdef __cplusplus
@@ -46,16 +47,35 @@ extern "C" {
 #define PCW_CFG_TRAJ_BUDGET 24
 #endif
 #define PCW_TRAJ_BUDGET PCW_CFG_TRAJ_BUDGET
+/* Work units of the time-optimal planner per iterate call (pcw_topp.h's units). */
+#ifndef PCW_CFG_TOPP_BUDGET
+#define PCW_CFG_TOPP_BUDGET 8
+#endif
+#define PCW_TOPP_BUDGET PCW_CFG_TOPP_BUDGET
 #define PCW_TRAJ_CHECKS 128
 #define PCW_TRAJ_CHECK_COST 8
 #define PCW_TRAJ_REL_TOL 0.01f
 #define PCW_TRAJ_MAX_STEPS 32768 /* integration steps per candidate */
 #define PCW_TRAJ_T_MIN 0.05f     /* shortest duration considered, s */
 
+/* The septic profile's data alone (the planner's candidate checks). */
+typedef struct {
+    pcw_vec3_t start;
+    pcw_vec3_t goal;
+    float duration;
+} pcw_traj_septic_t;
+
+typedef enum {
+    PCW_TRAJ_KIND_SEPTIC = 0, /* the 7th-order profile s(t / T) */
+    PCW_TRAJ_KIND_TOPP = 1    /* the time-optimal time scaling of the straight path (pcw_topp.h) */
+} pcw_traj_kind_t;
+
 typedef struct {
     pcw_vec3_t start; /* world pose at t = 0 */
     pcw_vec3_t goal;  /* world pose at t = T */
     float duration;   /* T > 0, s */
+    pcw_traj_kind_t kind;
+    pcw_topp_profile_t prof; /* KIND_TOPP: s(t) along the path, s in [0, prof.length] */
 } pcw_traj_t;
 
 /* s(tau) and its first three derivatives with respect to tau, tau clamped to [0, 1]. */
@@ -94,7 +114,7 @@ typedef enum {
 
 /* Incremental check of one candidate duration. */
 typedef struct {
-    pcw_traj_t traj;
+    pcw_traj_septic_t traj;
     float phi[4];
     float ps[4][2];       /* steering axes in B (constant, cached) */
     uint32_t n_steps;     /* integration steps of this candidate */
@@ -112,6 +132,7 @@ typedef enum {
     PCW_TRAJ_PHASE_REQUEST,  /* checking the requested duration */
     PCW_TRAJ_PHASE_BRACKET,  /* doubling up to a feasible duration */
     PCW_TRAJ_PHASE_BISECT,
+    PCW_TRAJ_PHASE_TOPP,     /* plan_mode 1: the time-optimal scaling (septic on failure) */
     PCW_TRAJ_PHASE_DONE
 } pcw_traj_phase_t;
 
@@ -131,6 +152,9 @@ typedef struct {
     uint32_t iterations;  /* iterate calls */
     pcw_traj_outcome_t outcome;
     pcw_status_t status;
+    pcw_topp_t topp;      /* plan_mode 1 */
+    bool topp_used;       /* the result is the time-optimal profile */
+    pcw_topp_fail_t topp_fail; /* why it fell back to the septic search (NONE if it did not) */
 } pcw_traj_planner_t;
 
 typedef struct {
@@ -139,6 +163,8 @@ typedef struct {
     float t_min;           /* shortest safe duration found (0 if not searched) */
     uint32_t candidates;
     uint32_t iterations;
+    bool topp;             /* traj is the time-optimal profile */
+    pcw_topp_fail_t topp_fail;
 } pcw_traj_plan_result_t;
 
 /* Starts a plan from start (current pose) to goal with the current steering angles phi0 and

@@ -1,0 +1,144 @@
+/*
+ * pcw_topp.h - time-optimal time scaling of the straight point-to-point path (TOPP-RA style).
+ *
+ * Path: q(s) = start + (goal - start) s / L in (X, Y, theta), s in [0, L],
+ * L = sqrt(dX^2 + dY^2 + ((h + b) dtheta)^2) (a turn counts as the travel of the steering axes).
+ * Why the straight path: it is the shortest in (X, Y, theta) and, with theta held, the one on
+ * which the robot's friction and its load transfer are used along one fixed direction; the
+ * casters' swing is part of it (phi(s) follows from phi_dot = J_I,phi xdot, a function of s
+ * only: a caster cannot steer while the base is still, so the swing costs path, not time at
+ * rest). Letting the casters swing first on a detour does not shorten the Fig. 5 move: the
+ * swing takes a few b (2 cm) of travel at low speed, where the friction cone is not the limit.
+ *
+ * Grid: s_0 = 0 < ... < s_{n-1} = L, finer where the casters swing (spacing at most
+ * PCW_TOPP_DPHI / max |dphi_i/ds|), at most PCW_TOPP_N points; phi(s) integrated by RK2 in
+ * steps of at most 0.1 b of travel between them.
+ *
+ * Per grid point, with u = s_ddot and x = s_dot^2 (TOPP-RA's variables):
+ *   F*(u, x) = Lambda*(phi) (A1 u + A2 x) + mu*(phi, xdot_1) x + F_comp   (xdot_1: s_dot = 1)
+ *   Q_i(u)   = the wheel loads with the centre's acceleration q'_xy u (load transfer, MATH.md §4a)
+ *   the allocation's feasible set: some Gamma with J_I^T Gamma = F*(u, x), per joint
+ *   |Gamma_j| <= m tau_max_j (actuator), per wheel the contact force (Gamma_rho/r, Gamma_phi/b)
+ *   inside the inscribed PCW_TOPP_POLY-gon of the friction circle m mu Q_i(u) (which implies
+ *   Eq. 12 at m mu Q_i); m = plan_margin. Gamma = Gp(F*) + N w, N a basis of the null space of
+ *   J_I^T: all of it is linear in (u, x, w), so each grid point is a small LP in 7 variables.
+ *   F_comp is the resistances' compensation with the exact sign of the path's joint rates
+ *   (their magnitude at speed: the smooth sign saturated, conservative at low speed).
+ *   Also 0 <= x <= x_cap: every joint rate below PCW_TOPP_RATE_MAX, and the jerk limit of the
+ *   ends as the speed a ramp of jerk J reaches over the distance d to either end,
+ *   v_J(d) = (6 d)^(2/3) J^(1/3) / 2 (so the acceleration starts and ends at zero, |jerk| <= J
+ *   there; the switch from acceleration to braking in the middle is not jerk-limited).
+ * Backward pass: K_i = [0, H_i], H_{n-1} = 0, H_i = max x subject to the point's LP and
+ * 0 <= x + 2 d_i u <= H_{i+1}. Forward pass: x_0 = 0, u_i = max u at x_i with
+ * x_i + 2 d_i u <= H_{i+1}; x_{i+1} = x_i + 2 d_i u_i. Times from the exact constant-u segments.
+ *
+ * The LP: a primal active-set method from a feasible point (warm-started from the last grid
+ * point's active set when that vertex is feasible), at most PCW_TOPP_LP_ITER changes.
+ * Bounded work: each pcw_topp_iterate() call spends at most `budget` units (an RK2 step 1, a grid
+ * point's set-up PCW_TOPP_SETUP_COST, an LP iteration PCW_TOPP_LP_COST).
+ * Memory: everything in pcw_topp_t (sizeof stated in firmware/core/README.md).
+ */
+#ifndef PCW_TOPP_H
+#define PCW_TOPP_H
+
+#include "pcw/pcw_params.h"
+#include "pcw/pcw_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PCW_TOPP_N 128          /* grid points, at most */
+#define PCW_TOPP_POLY 16        /* sides of the inscribed friction polygon (1.9 % inside) */
+#define PCW_TOPP_NV 7           /* LP variables: u, x, w[5] */
+#define PCW_TOPP_ROWS (16 + 4 * PCW_TOPP_POLY + 4)
+#define PCW_TOPP_LP_ITER 60     /* active-set changes per LP */
+#define PCW_TOPP_RATE_MAX 150.0f /* joint rate limit, rad/s (a drive's speed limit) */
+#define PCW_TOPP_DPHI 0.15f     /* max steering change between grid points, rad */
+#define PCW_TOPP_END_GRADE 0.25f /* spacing at most this fraction of the distance to an end */
+#define PCW_TOPP_END_STEP 0.0005f /* ... plus this, m */
+#define PCW_TOPP_SETUP_COST 3
+#define PCW_TOPP_LP_COST 1
+
+/* The time scaling: s(t) piecewise quadratic between the grid points. */
+typedef struct {
+    uint16_t n;               /* grid points, 2..PCW_TOPP_N */
+    float length;             /* L, m */
+    float s[PCW_TOPP_N];      /* path coordinate of each point */
+    float t[PCW_TOPP_N];      /* time at each point, t[0] = 0, t[n-1] = duration */
+    float v[PCW_TOPP_N];      /* s_dot at each point */
+} pcw_topp_profile_t;
+
+typedef enum {
+    PCW_TOPP_PHASE_IDLE = 0,
+    PCW_TOPP_PHASE_GRID,
+    PCW_TOPP_PHASE_BACKWARD,
+    PCW_TOPP_PHASE_FORWARD,
+    PCW_TOPP_PHASE_DONE,
+    PCW_TOPP_PHASE_FAILED
+} pcw_topp_phase_t;
+
+typedef enum {
+    PCW_TOPP_FAIL_NONE = 0,
+    PCW_TOPP_FAIL_REST = 1,       /* the resistances alone exceed the limits at a grid point */
+    PCW_TOPP_FAIL_INFEASIBLE = 2, /* an LP without a feasible point (float32 round-off) */
+    PCW_TOPP_FAIL_LP = 3,         /* LP iteration cap or unbounded */
+    PCW_TOPP_FAIL_NUMERIC = 4,    /* non-finite values, singular kinematics, too long a path */
+    PCW_TOPP_FAIL_TIME = 5        /* longer than plan_t_max */
+} pcw_topp_fail_t;
+
+/* The LP in its working state (fixed size). */
+typedef struct {
+    float a[PCW_TOPP_ROWS][PCW_TOPP_NV];
+    float b[PCW_TOPP_ROWS];
+    float c[PCW_TOPP_NV];
+    float z[PCW_TOPP_NV];
+    float slack[PCW_TOPP_ROWS];   /* b - a z per row */
+    uint8_t m;                    /* rows */
+    uint8_t nw;                   /* working set size */
+    uint8_t n_eff;                /* rank a vertex needs (7, or 6 with x fixed) */
+    uint8_t w[PCW_TOPP_NV];       /* working set (row indices) */
+    uint8_t iter;
+    bool running;
+} pcw_topp_lp_t;
+
+typedef struct {
+    pcw_params_t params;
+    pcw_vec3_t start, goal;
+    float dq[3];                  /* q'(s) = (goal - start) / L */
+    float scale[PCW_TOPP_NV];     /* variable scales of the LP */
+    pcw_topp_phase_t phase;
+    pcw_topp_fail_t fail;
+    /* grid */
+    uint16_t n;
+    uint16_t i;                   /* current point of the phase */
+    float phi_run[4];             /* steering angles at s_run (grid phase) */
+    float s_run;
+    float s_next;                 /* next grid point (grid phase) */
+    float phi[PCW_TOPP_N][4];
+    float h[PCW_TOPP_N];          /* H_i of the backward pass */
+    float zb[PCW_TOPP_N][PCW_TOPP_NV]; /* the backward LP's optimum (forward's feasible start) */
+    float x[PCW_TOPP_N];          /* forward pass: s_dot^2 */
+    bool setup_done;              /* the LP of point i is built */
+    uint8_t warm_n;
+    uint8_t warm[PCW_TOPP_NV];    /* the last optimum's active set */
+    pcw_topp_lp_t lp;
+    uint32_t lp_iterations;       /* total, for diagnostics and the bench */
+    uint32_t units;               /* total work units spent */
+    pcw_topp_profile_t prof;
+} pcw_topp_t;
+
+/* Starts a plan (params validated by the caller; start/goal/phi0 finite). */
+pcw_status_t pcw_topp_begin(pcw_topp_t *tp, const pcw_params_t *p, const pcw_vec3_t *start,
+                            const pcw_vec3_t *goal, const float phi0[4]);
+/* Spends at most budget units; *done when the phase is DONE or FAILED. */
+pcw_status_t pcw_topp_iterate(pcw_topp_t *tp, int32_t budget, bool *done);
+
+/* s, s_dot, s_ddot of the profile at time t (clamped to [0, duration]). */
+void pcw_topp_profile_eval(const pcw_topp_profile_t *pr, float t, float *s, float *sd, float *sdd);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PCW_TOPP_H */
