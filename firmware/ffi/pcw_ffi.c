@@ -657,6 +657,42 @@ int pcw_ffi_traj_plan(const float *params, int scheme, const float start[3], con
     return PCW_OK;
 }
 
+/* The time-optimal plan alone (pcw_topp.h): status of the plan in *fail (pcw_topp_fail_t), the
+ * grid (n points, at most PCW_TOPP_N: s, t, v and phi[4] per point) and the work (units, LP
+ * iterations). Arrays may be NULL. */
+int pcw_ffi_topp_plan(const float *params, const float start[3], const float goal[3], const float phi0[4],
+                      int *fail, int *n, float *s, float *t, float *v, float *phi, int *units, int *lp_iters)
+{
+    static pcw_topp_t tp; /* 12 KB; the FFI is single-threaded per process */
+    pcw_params_t p;
+    if (start == NULL || goal == NULL || phi0 == NULL || fail == NULL || n == NULL) {
+        return PCW_ERR_ARG;
+    }
+    TRY(load(params, &p));
+    const pcw_vec3_t a = {{start[0], start[1], start[2]}}, b = {{goal[0], goal[1], goal[2]}};
+    TRY(pcw_topp_begin(&tp, &p, &a, &b, phi0));
+    bool done = false;
+    while (!done) {
+        TRY(pcw_topp_iterate(&tp, PCW_TOPP_BUDGET, &done));
+    }
+    *fail = (int)tp.fail;
+    *n = (tp.phase == PCW_TOPP_PHASE_DONE) ? (int)tp.prof.n : 0;
+    for (int i = 0; i < *n; i++) {
+        if (s) s[i] = tp.prof.s[i];
+        if (t) t[i] = tp.prof.t[i];
+        if (v) v[i] = tp.prof.v[i];
+        if (phi) memcpy(&phi[4 * i], tp.phi[i], 4 * sizeof(float));
+    }
+    if (units) *units = (int)tp.units;
+    if (lp_iters) *lp_iters = (int)tp.lp_iterations;
+    return PCW_OK;
+}
+
+int pcw_ffi_topp_max_points(void)
+{
+    return PCW_TOPP_N;
+}
+
 int pcw_ffi_ctrl_state_size(void)
 {
     return (int)sizeof(pcw_ctrl_state_t);

@@ -117,6 +117,9 @@ int pcw_ffi_traj_eval(const float start[3], const float goal[3], float duration,
                       float xd[3], float xdd[3]);
 int pcw_ffi_traj_check(const float *params, int scheme, const float start[3], const float goal[3],
                        const float phi0[4], float duration, int *passed, int *fail, float *worst_util);
+int pcw_ffi_topp_plan(const float *params, const float start[3], const float goal[3], const float phi0[4],
+                      int *fail, int *n, float *s, float *t, float *v, float *phi, int *units, int *lp_iters);
+int pcw_ffi_topp_max_points(void);
 int pcw_ffi_traj_plan(const float *params, int scheme, const float start[3], const float goal[3],
                       const float phi0[4], int request, float t_request, int *outcome, float *duration,
                       int *candidates, int *iterations);

@@ -123,6 +123,8 @@ def lib() -> C.CDLL:
         "pcw_ffi_traj_eval": (C.c_int, [_FP, _FP, C.c_float, C.c_float, _FP, _FP, _FP]),
         "pcw_ffi_traj_check": (C.c_int, [_FP, C.c_int, _FP, _FP, _FP, C.c_float, _IP, _IP, _FP]),
         "pcw_ffi_traj_plan": (C.c_int, [_FP, C.c_int, _FP, _FP, _FP, C.c_int, C.c_float, _IP, _FP, _IP, _IP]),
+        "pcw_ffi_topp_plan": (C.c_int, [_FP, _FP, _FP, _FP, _IP, _IP, _FP, _FP, _FP, _FP, _IP, _IP]),
+        "pcw_ffi_topp_max_points": (C.c_int, []),
         "pcw_ffi_ctrl_state_size": (C.c_int, []),
         "pcw_ffi_ctrl_init": (C.c_int, [C.c_void_p]),
         "pcw_ffi_ctrl_set_pose": (C.c_int, [C.c_void_p, _FP]),
@@ -625,6 +627,40 @@ def traj_plan(start: Sequence[float], goal: Sequence[float], phi0: Sequence[floa
                                    _p(_vec(goal, 3, "goal")), _p(_vec(phi0, 4, "phi0")), REQUESTS[request],
                                    float(t_request), C.byref(oc), C.byref(d), C.byref(nc), C.byref(ni)), "traj_plan")
     return Plan(OUTCOMES.get(oc.value, str(oc.value)), float(d.value), nc.value, ni.value)
+
+
+TOPP_FAILS = {0: "NONE", 1: "REST", 2: "INFEASIBLE", 3: "LP", 4: "NUMERIC", 5: "TIME"}
+
+
+@dataclass(frozen=True)
+class ToppPlan:
+    """The firmware's time-optimal plan (pcw_topp.h): grid s, times t, speeds v = s_dot, steering
+    angles phi (n, 4) at the grid points; fail names why it failed (then n = 0)."""
+    fail: str
+    s: np.ndarray
+    t: np.ndarray
+    v: np.ndarray
+    phi: np.ndarray
+    units: int
+    lp_iterations: int
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1]) if len(self.t) else float("nan")
+
+
+def topp_plan(start: Sequence[float], goal: Sequence[float], phi0: Sequence[float] = (0, 0, 0, 0),
+              params: Any = None) -> ToppPlan:
+    nmax = lib().pcw_ffi_topp_max_points()
+    s, t, v = (np.zeros(nmax, dtype=np.float32) for _ in range(3))
+    phi = np.zeros(4 * nmax, dtype=np.float32)
+    fail, n, units, it = C.c_int(), C.c_int(), C.c_int(), C.c_int()
+    _check(lib().pcw_ffi_topp_plan(_p(params_array(params)), _p(_vec(start, 3, "start")), _p(_vec(goal, 3, "goal")),
+                                   _p(_vec(phi0, 4, "phi0")), C.byref(fail), C.byref(n), _p(s), _p(t), _p(v),
+                                   _p(phi), C.byref(units), C.byref(it)), "topp_plan")
+    k = n.value
+    return ToppPlan(TOPP_FAILS.get(fail.value, str(fail.value)), s[:k].astype(float), t[:k].astype(float),
+                    v[:k].astype(float), phi[:4 * k].reshape(k, 4).astype(float), units.value, it.value)
 
 
 # ---- control step -------------------------------------------------------------------------

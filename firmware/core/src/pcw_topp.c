@@ -21,6 +21,7 @@
 #define DIR_TOL 1.0e-9f   /* |d|^2 below this: the working set's vertex / face is stationary */
 #define MULT_TOL 1.0e-6f
 #define NULL_DIM 5
+#define PAIRED_TAIL (16u + 4u * PCW_TOPP_POLY + 4u) /* rows from here come in opposite pairs */
 #define VU 0              /* variable index of u */
 #define VX 1              /* variable index of x */
 
@@ -149,7 +150,7 @@ static lp_state_t lp_iter(pcw_topp_lp_t *lp, float slack[PCW_TOPP_ROWS])
         for (size_t j = 0; j < lp->m; j++) {
             ad[j] = dot7(lp->a[j], d);
             const size_t pj = j ^ 1u; /* the opposite row of a pair (box, x bounds, coupling) */
-            const bool paired = (j < 16u || j >= 16u + 4u * PCW_TOPP_POLY) && pj < lp->m;
+            const bool paired = (j < 16u || j >= PAIRED_TAIL) && pj < lp->m;
             if (((inw[j / 32u] >> (j % 32u)) & 1u) || (paired && ((inw[pj / 32u] >> (pj % 32u)) & 1u))) {
                 continue;
             }
@@ -318,7 +319,7 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
     a2.v[1] = -tp->dq[2] * xb.v[0];
     a2.v[2] = 0.0f;
     pcw_mat3_t lam;
-    pcw_vec3_t mu1, fa, fx, fc, fres;
+    pcw_vec3_t mu1, fa, fx, fc;
     st = pcw_dyn_model(p, &k, &xb, &lam, &mu1);
     if (st != PCW_OK) {
         return st;
@@ -328,19 +329,24 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
     for (size_t j = 0; j < 3; j++) {
         fx.v[j] += mu1.v[j];
     }
-    float qd[8], sd[4];
-    (void)pcw_kin_joint_rates(&k, &xb, qd, sd);
-    st = pcw_ground_fres_eps(p, &k, qd, sd, 0.0f, 0.0f, &fres);
-    if (st != PCW_OK) {
-        return st;
-    }
-    for (size_t j = 0; j < 3; j++) {
-        fc.v[j] = -fres.v[j];
-    }
     float q0[4], q1l[4];
     const float acc1[2] = {xb.v[0], xb.v[1]};
     if (pcw_ground_wheel_loads(p, &k, NULL, q0) != PCW_OK || pcw_ground_wheel_loads(p, &k, acc1, q1l) != PCW_OK) {
         return PCW_ERR_SINGULAR;
+    }
+    /* the compensation with each wheel's load (as the control step), exact signs: affine in u */
+    float qd[8], sd[4];
+    (void)pcw_kin_joint_rates(&k, &xb, qd, sd);
+    pcw_ground_coeffs_t gc;
+    st = pcw_ground_coeffs(p, &gc);
+    if (st != PCW_OK) {
+        return st;
+    }
+    pcw_vec3_t fc1;
+    pcw_ground_compensation_c(&gc, 1.0e6f, 1.0e6f, &k, qd, sd, q0, &fc);
+    pcw_ground_compensation_c(&gc, 1.0e6f, 1.0e6f, &k, qd, sd, q1l, &fc1);
+    for (size_t j = 0; j < 3; j++) {
+        fa.v[j] += fc1.v[j] - fc.v[j];
     }
     float qb[3][8], rit[3][3], nb[NULL_DIM][8];
     if (!null_basis(&k.J_I, qb, rit, nb)) {
@@ -370,20 +376,35 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
         add_row(lp, coef[j], tmax - g0[j]);
         add_row(lp, neg, tmax + g0[j]);
     }
+    /* Per wheel two polygons of radius m mu Q_i(u): on Gamma / (r, b) (what the allocation
+     * limits) and on the contact force, which differs from it by the rolling resistance
+     * (M_R = f_o Q r opposes the spin, so a braking wheel's contact force is |Gamma_rho| / r +
+     * f_o Q). Both have the same edge normals n_k, so their intersection is one row per edge:
+     * n_k . Gamma/(r, b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn(rho_dot))) Q_i(u). */
     const float rad = m * p->mu * cosf(TOPP_PI / (float)PCW_TOPP_POLY);
     const float ir = 1.0f / p->r, ib = 1.0f / p->b;
     for (size_t w = 0; w < 4; w++) {
         const float qa = q1l[w] - q0[w];
+        const float sgn = (qd[2 * w] > 0.0f) ? 1.0f : ((qd[2 * w] < 0.0f) ? -1.0f : 0.0f);
         for (size_t e = 0; e < PCW_TOPP_POLY; e++) {
             float se, ce;
             pcw_kin_sincos(2.0f * TOPP_PI * (float)e / (float)PCW_TOPP_POLY, &se, &ce);
+            const float rk = rad - p->f_o * fmaxf(0.0f, -ce * sgn);
             float row[PCW_TOPP_NV];
             for (size_t q = 0; q < PCW_TOPP_NV; q++) {
                 row[q] = ce * ir * coef[2 * w][q] + se * ib * coef[2 * w + 1][q];
             }
-            row[VU] -= rad * qa * tp->scale[VU];
-            add_row(lp, row, rad * q0[w] - (ce * ir * g0[2 * w] + se * ib * g0[2 * w + 1]));
+            row[VU] -= rk * qa * tp->scale[VU];
+            add_row(lp, row, rk * q0[w] - (ce * ir * g0[2 * w] + se * ib * g0[2 * w + 1]));
         }
+    }
+    /* no wheel unloaded below PCW_TOPP_Q_MIN of its static share (a lifting wheel slides on
+     * any force): Q_i(u) = q0 + qa u >= q_min */
+    const float qmin = PCW_TOPP_Q_MIN * pcw_params_wheel_load(p);
+    for (size_t w = 0; w < 4; w++) {
+        float row[PCW_TOPP_NV] = {0.0f};
+        row[VU] = -(q1l[w] - q0[w]) * tp->scale[VU];
+        add_row(lp, row, q0[w] - qmin);
     }
     /* 0 <= x <= cap: joint rates and the jerk-limited ends */
     float rmax = 0.0f;

@@ -51,7 +51,8 @@ extern "C" {
 #define PCW_TOPP_N 128          /* grid points, at most */
 #define PCW_TOPP_POLY 16        /* sides of the inscribed friction polygon (1.9 % inside) */
 #define PCW_TOPP_NV 7           /* LP variables: u, x, w[5] */
-#define PCW_TOPP_ROWS (16 + 4 * PCW_TOPP_POLY + 4)
+#define PCW_TOPP_ROWS (16 + 4 * PCW_TOPP_POLY + 4 + 4)
+#define PCW_TOPP_Q_MIN 0.3f     /* no wheel load below this fraction of the static one */
 #define PCW_TOPP_LP_ITER 60     /* active-set changes per LP */
 #define PCW_TOPP_RATE_MAX 150.0f /* joint rate limit, rad/s (a drive's speed limit) */
 #define PCW_TOPP_DPHI 0.15f     /* max steering change between grid points, rad */
