@@ -11,6 +11,10 @@
  *            directions, magnitudes 1..3x the limits; default limits and a 2 N m box), cold and
  *            warm-started from the previous case's neighbour: max / mean instructions, the most
  *            active-set changes seen, and the instructions per change of the worst case
+ *   plan     the time-optimal plan of the Fig. 5 move (2 m, 1 m, theta held, casters from 0; the
+ *            MIF-fast parameters of the demo) through pcw_traj_plan_iterate, one call per
+ *            control cycle as the application does: total instructions, calls, the most
+ *            instructions in one call, the duration planned (us)
  * Output lines "BENCH <key> <value>" are merged into out/bench.json by bench_merge.py.
  */
 #include <stdint.h>
@@ -21,6 +25,7 @@
 #include "pcw/pcw_kin.h"
 #include "pcw/pcw_nonslip.h"
 #include "pcw/pcw_params.h"
+#include "pcw/pcw_traj.h"
 #include "semihost.h"
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
@@ -32,9 +37,10 @@
 #ifndef BENCH_STEPS
 #define BENCH_STEPS 200u
 #endif
-/* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn, 8 alloc (the profile can pick one). */
+/* Scenarios to run, a bit mask: 1 nominal, 2 limited, 4 mtn, 8 alloc, 16 plan (the profile can
+ * pick one). */
 #ifndef BENCH_SCENARIOS
-#define BENCH_SCENARIOS 15u
+#define BENCH_SCENARIOS 31u
 #endif
 #ifndef ALLOC_CASES
 #define ALLOC_CASES 256u
@@ -208,6 +214,58 @@ static void report(const char *key, const bench_result_t *r, float ipt, uint32_t
     put_key(key, "_flags", r->flags_or);
 }
 
+static pcw_traj_planner_t g_planner; /* 12 KB, as in the application's state */
+
+/* The Fig. 5 plan with the demo's MIF-fast parameters (host_sim/pcwsim/paper.py FAST_FW). */
+static int run_plan(float ipt, uint32_t overhead)
+{
+    pcw_params_t p;
+    pcw_params_default(&p);
+    p.plan_mode = 1.0f;
+    p.com_height = 0.25f;
+    p.mu = 0.44f;
+    p.plan_margin = 1.0f;
+    p.friction_circle = 1.0f;
+    const pcw_vec3_t a = {{0.0f, 0.0f, 0.0f}}, b = {{2.0f, 1.0f, 0.0f}};
+    const float phi0[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    uint32_t t0 = bench_clock_now();
+    if (pcw_traj_plan_begin(&g_planner, &p, PCW_DIST_SCHEME_MIFDC, &a, &b, phi0,
+                            PCW_TRAJ_REQUEST_SHORTEST, 0.0f) != PCW_OK) {
+        return 1;
+    }
+    uint32_t t1 = bench_clock_now();
+    float total = (float)bench_clock_elapsed(t0, t1) * ipt - (float)overhead;
+    float worst = 0.0f;
+    uint32_t calls = 0;
+    bool done = false;
+    while (!done && calls < 100000u) {
+        t0 = bench_clock_now();
+        const pcw_status_t st = pcw_traj_plan_iterate(&g_planner, &done);
+        t1 = bench_clock_now();
+        if (st != PCW_OK) {
+            return 1;
+        }
+        const float ins = (float)bench_clock_elapsed(t0, t1) * ipt - (float)overhead;
+        total += ins;
+        worst = (ins > worst) ? ins : worst;
+        calls++;
+    }
+    pcw_traj_plan_result_t r;
+    if (!done || pcw_traj_plan_result(&g_planner, &r) != PCW_OK || !r.topp) {
+        sh_puts("bench: the Fig. 5 plan did not come from the time-optimal planner\n");
+        return 1;
+    }
+    put_kv("plan_fig5_instructions", (uint32_t)(total + 0.5f));
+    put_kv("plan_fig5_calls", calls);
+    put_kv("plan_fig5_call_max", (uint32_t)(worst + 0.5f));
+    put_kv("plan_fig5_duration_us", (uint32_t)(r.traj.duration * 1.0e6f + 0.5f));
+    put_kv("plan_fig5_grid_points", r.traj.prof.n);
+    put_kv("plan_fig5_lp_iterations", g_planner.topp.lp_iterations);
+    put_kv("plan_planner_bytes", (uint32_t)sizeof(pcw_traj_planner_t));
+    put_kv("plan_traj_bytes", (uint32_t)sizeof(pcw_traj_t));
+    return 0;
+}
+
 int main(void)
 {
     systick_start();
@@ -256,6 +314,10 @@ int main(void)
             sh_puts("bench: pcw_dist_exact failed\n");
             return 1;
         }
+    }
+    if ((BENCH_SCENARIOS & 16u) != 0u && run_plan(ipt, overhead) != 0) {
+        sh_puts("bench: the plan failed\n");
+        return 1;
     }
     return 0;
 }

@@ -27,6 +27,7 @@ import sys
 F_CPU_HZ = 168e6
 TARGET_NOMINAL = 5000  # issue 12
 TARGET_WORST = 8000
+TARGET_PLAN = 4_000_000
 CORE_OBJ_RE = re.compile(r"/(firmware/core/src|core-O[0-3s])/[^/]+\.o$|/core-O[0-3s]/")
 
 
@@ -131,6 +132,11 @@ def main(argv):
     data["m4_image_text_bytes"] = main_sum["image_text_bytes"]
     if "core_text_bytes" in main_sum:
         data["m4_core_text_bytes"] = main_sum["core_text_bytes"]
+    if "plan_fig5_instructions" in vals:
+        # issue 12: the time-optimal plan of the Fig. 5 move, all of it (<= 4 M), and per call
+        data["m4_plan_instructions_fig5"] = int(vals["plan_fig5_instructions"])
+        data["m4_plan_fig5_detail"] = {k[len("plan_"):]: int(v) for k, v in sorted(vals.items())
+                                       if k.startswith("plan_")}
     if "alloc_default_cold_max" in vals:
         # The exact allocation alone (pcw_dist_exact): measured over 2 x 256 limited cases, and the
         # stated bound: two homotopy passes (back-off) of at most PCW_DIST_EXACT_MAX_ITER = 24
@@ -176,6 +182,14 @@ def main(argv):
               f"{data['m4_alloc_instructions_warm_max']} warm, mean {data['m4_alloc_instructions_mean']}; "
               f"at most {data['m4_alloc_changes_max']} active-set changes seen; stated bound "
               f"{data['m4_alloc_instructions_bound']} (2 passes x 24 changes x the costliest change)")
+    if "m4_plan_instructions_fig5" in data:
+        d = data["m4_plan_fig5_detail"]
+        tot = data["m4_plan_instructions_fig5"]
+        print(f"m4_plan_instructions_fig5 = {tot} ({'within' if tot <= TARGET_PLAN else 'ABOVE'} "
+              f"{TARGET_PLAN}): {d['fig5_calls']} planner calls (one per cycle), at most "
+              f"{d['fig5_call_max']} per call; {d['fig5_grid_points']} grid points, "
+              f"{d['fig5_lp_iterations']} LP iterations; planned {d['fig5_duration_us'] / 1e6:.3f} s; "
+              f"planner state {d['planner_bytes']} B, trajectory {d['traj_bytes']} B")
     ok_n = "within" if nominal <= TARGET_NOMINAL else "ABOVE"
     ok_w = "within" if step <= TARGET_WORST else "ABOVE"
     lo_n, hi_n = main_sum["step_us_at_168mhz_est_nominal"]

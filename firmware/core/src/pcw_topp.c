@@ -21,9 +21,19 @@
 #define DIR_TOL 1.0e-9f   /* |d|^2 below this: the working set's vertex / face is stationary */
 #define MULT_TOL 1.0e-6f
 #define NULL_DIM 5
-#define PAIRED_TAIL (16u + 4u * PCW_TOPP_POLY + 4u) /* rows from here come in opposite pairs */
+#define POLY_ROWS (4u * PCW_TOPP_POLY + 4u) /* polygons and load rows: not in opposite pairs */
 #define VU 0              /* variable index of u */
 #define VX 1              /* variable index of x */
+
+static float fmax2(float a, float b)
+{
+    return (a > b) ? a : b;
+}
+
+static float fmin2(float a, float b)
+{
+    return (a < b) ? a : b;
+}
 
 /* ---- path ------------------------------------------------------------------------------- */
 
@@ -44,11 +54,10 @@ static void phi_slopes(const pcw_topp_t *tp, const float phi[4], float s, float 
     pcw_vec3_t xb;
     unit_twist(tp, s, &xb);
     for (size_t i = 0; i < 4; i++) {
-        float sb, cb, sp, cp;
-        pcw_kin_sincos(p->beta[i], &sb, &cb);
+        float sp, cp;
         pcw_kin_sincos(p->beta[i] - phi[i], &sp, &cp);
-        const float pcx = p->h * cb + p->b * cp;
-        const float pcy = p->h * sb + p->b * sp;
+        const float pcx = tp->ps[i][0] + p->b * cp;
+        const float pcy = tp->ps[i][1] + p->b * sp;
         const float vcx = xb.v[0] - xb.v[2] * pcy;
         const float vcy = xb.v[1] + xb.v[2] * pcx;
         out[i] = (-sp * vcx + cp * vcy) / p->b;
@@ -150,12 +159,12 @@ static lp_state_t lp_iter(pcw_topp_lp_t *lp, float slack[PCW_TOPP_ROWS])
         for (size_t j = 0; j < lp->m; j++) {
             ad[j] = dot7(lp->a[j], d);
             const size_t pj = j ^ 1u; /* the opposite row of a pair (box, x bounds, coupling) */
-            const bool paired = (j < 16u || j >= PAIRED_TAIL) && pj < lp->m;
+            const bool paired = (j < lp->n_box || j >= lp->n_box + POLY_ROWS) && pj < lp->m;
             if (((inw[j / 32u] >> (j % 32u)) & 1u) || (paired && ((inw[pj / 32u] >> (pj % 32u)) & 1u))) {
                 continue;
             }
             if (ad[j] > dtol) {
-                const float t = fmaxf(slack[j], 0.0f) / ad[j];
+                const float t = fmax2(slack[j], 0.0f) / ad[j];
                 if (t < tbest) {
                     tbest = t;
                     jbest = j;
@@ -300,12 +309,18 @@ static void add_row(pcw_topp_lp_t *lp, const float a[PCW_TOPP_NV], float b)
     lp->m++;
 }
 
+static void raw_add(pcw_topp_t *tp, const float a[PCW_TOPP_NV], float b)
+{
+    memcpy(tp->raw_a[tp->raw_m], a, sizeof(tp->raw_a[0]));
+    tp->raw_b[tp->raw_m] = b;
+    tp->raw_m++;
+}
+
 /* The rows of grid point i in the scaled variables z (u = scale0 z0, x = scale1 z1, w = ...):
  * actuator box, friction polygons at Q_i(u), 0 <= x <= cap. */
-static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
+static pcw_status_t build_raw(pcw_topp_t *tp, size_t i)
 {
     const pcw_params_t *p = &tp->params;
-    pcw_topp_lp_t *lp = &tp->lp;
     const float s = tp->prof.s[i];
     pcw_kin_t k;
     pcw_status_t st = pcw_kin_update(&k, p, tp->phi[i]);
@@ -337,14 +352,9 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
     /* the compensation with each wheel's load (as the control step), exact signs: affine in u */
     float qd[8], sd[4];
     (void)pcw_kin_joint_rates(&k, &xb, qd, sd);
-    pcw_ground_coeffs_t gc;
-    st = pcw_ground_coeffs(p, &gc);
-    if (st != PCW_OK) {
-        return st;
-    }
     pcw_vec3_t fc1;
-    pcw_ground_compensation_c(&gc, 1.0e6f, 1.0e6f, &k, qd, sd, q0, &fc);
-    pcw_ground_compensation_c(&gc, 1.0e6f, 1.0e6f, &k, qd, sd, q1l, &fc1);
+    pcw_ground_compensation_c(&tp->gc, 1.0e6f, 1.0e6f, &k, qd, sd, q0, &fc);
+    pcw_ground_compensation_c(&tp->gc, 1.0e6f, 1.0e6f, &k, qd, sd, q1l, &fc1);
     for (size_t j = 0; j < 3; j++) {
         fa.v[j] += fc1.v[j] - fc.v[j];
     }
@@ -360,42 +370,48 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
     float coef[8][PCW_TOPP_NV];
     for (size_t j = 0; j < 8; j++) {
         coef[j][VU] = ga[j] * tp->scale[VU];
-        coef[j][VX] = gx[j] * tp->scale[VX];
+        coef[j][VX] = gx[j]; /* x unscaled here: its scale is per point (build_point) */
         for (size_t q = 0; q < NULL_DIM; q++) {
             coef[j][2 + q] = nb[q][j] * tp->scale[2 + q];
         }
     }
     const float m = p->plan_margin;
-    lp->m = 0;
+    tp->raw_m = 0;
     for (size_t j = 0; j < 8; j++) {
         const float tmax = m * (((j & 1u) == 0u) ? p->tau_roll_max : p->tau_steer_max);
+        /* the friction polygon already bounds |Gamma_j| by (r | b) m mu Q_max: then the
+         * actuator row cannot bind (the default limits: never) */
+        const float fric = (((j & 1u) == 0u) ? p->r : p->b) * m * p->mu * tp->q_max;
+        if (tmax >= fric) {
+            continue;
+        }
         float neg[PCW_TOPP_NV];
         for (size_t q = 0; q < PCW_TOPP_NV; q++) {
             neg[q] = -coef[j][q];
         }
-        add_row(lp, coef[j], tmax - g0[j]);
-        add_row(lp, neg, tmax + g0[j]);
+        raw_add(tp, coef[j], tmax - g0[j]);
+        raw_add(tp, neg, tmax + g0[j]);
     }
     /* Per wheel two polygons of radius m mu Q_i(u): on Gamma / (r, b) (what the allocation
      * limits) and on the contact force, which differs from it by the rolling resistance
      * (M_R = f_o Q r opposes the spin, so a braking wheel's contact force is |Gamma_rho| / r +
      * f_o Q). Both have the same edge normals n_k, so their intersection is one row per edge:
      * n_k . Gamma/(r, b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn(rho_dot))) Q_i(u). */
+    tp->raw_box = tp->raw_m;
     const float rad = m * p->mu * cosf(TOPP_PI / (float)PCW_TOPP_POLY);
     const float ir = 1.0f / p->r, ib = 1.0f / p->b;
     for (size_t w = 0; w < 4; w++) {
         const float qa = q1l[w] - q0[w];
         const float sgn = (qd[2 * w] > 0.0f) ? 1.0f : ((qd[2 * w] < 0.0f) ? -1.0f : 0.0f);
         for (size_t e = 0; e < PCW_TOPP_POLY; e++) {
-            float se, ce;
-            pcw_kin_sincos(2.0f * TOPP_PI * (float)e / (float)PCW_TOPP_POLY, &se, &ce);
-            const float rk = rad - p->f_o * fmaxf(0.0f, -ce * sgn);
+            const float ce = tp->poly[e][0], se = tp->poly[e][1];
+            const float rk = rad - p->f_o * fmax2(0.0f, -ce * sgn);
             float row[PCW_TOPP_NV];
             for (size_t q = 0; q < PCW_TOPP_NV; q++) {
                 row[q] = ce * ir * coef[2 * w][q] + se * ib * coef[2 * w + 1][q];
             }
             row[VU] -= rk * qa * tp->scale[VU];
-            add_row(lp, row, rk * q0[w] - (ce * ir * g0[2 * w] + se * ib * g0[2 * w + 1]));
+            raw_add(tp, row, rk * q0[w] - (ce * ir * g0[2 * w] + se * ib * g0[2 * w + 1]));
         }
     }
     /* no wheel unloaded below PCW_TOPP_Q_MIN of its static share (a lifting wheel slides on
@@ -404,18 +420,52 @@ static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
     for (size_t w = 0; w < 4; w++) {
         float row[PCW_TOPP_NV] = {0.0f};
         row[VU] = -(q1l[w] - q0[w]) * tp->scale[VU];
-        add_row(lp, row, q0[w] - qmin);
+        raw_add(tp, row, q0[w] - qmin);
     }
-    /* 0 <= x <= cap: joint rates and the jerk-limited ends */
+    /* the joint-rate cap of x (the jerk cap depends on s: build_point) */
     float rmax = 0.0f;
     for (size_t j = 0; j < 8; j++) {
-        rmax = fmaxf(rmax, fabsf(qd[j]));
+        rmax = fmax2(rmax, fabsf(qd[j]));
     }
-    float cap = (rmax > 0.0f) ? (PCW_TOPP_RATE_MAX / rmax) * (PCW_TOPP_RATE_MAX / rmax) : 1.0e6f;
+    tp->raw_cap = (rmax > 0.0f) ? (PCW_TOPP_RATE_MAX / rmax) * (PCW_TOPP_RATE_MAX / rmax) : 1.0e6f;
+    return PCW_OK;
+}
+
+/* The LP rows of grid point i in the scaled variables z (u = scale0 z0, x = scale1 z1, w = ...):
+ * actuator box, friction polygons at Q_i(u), wheel loads, 0 <= x <= cap, normalised. The
+ * kinematic part (build_raw) is reused while the steering angles and the heading are those of
+ * the last build (the cruise: casters aligned, every point alike). */
+static pcw_status_t build_point(pcw_topp_t *tp, size_t i)
+{
+    const pcw_params_t *p = &tp->params;
+    pcw_topp_lp_t *lp = &tp->lp;
+    const float s = tp->prof.s[i];
+    bool same = tp->raw_valid && tp->dq[2] == 0.0f;
+    for (size_t w = 0; w < 4 && same; w++) {
+        const float d = tp->phi[i][w] - tp->raw_phi[w];
+        same = (d < PCW_TOPP_REUSE_RAD) && (d > -PCW_TOPP_REUSE_RAD);
+    }
+    if (!same) {
+        tp->raw_valid = false;
+        const pcw_status_t st = build_raw(tp, i);
+        if (st != PCW_OK) {
+            return st;
+        }
+        memcpy(tp->raw_phi, tp->phi[i], sizeof(tp->raw_phi));
+        tp->raw_valid = true;
+    }
+    lp->m = 0;
+    for (size_t r = 0; r < tp->raw_m; r++) {
+        float row[PCW_TOPP_NV];
+        memcpy(row, tp->raw_a[r], sizeof(row));
+        row[VX] *= tp->scale[VX];
+        add_row(lp, row, tp->raw_b[r]);
+    }
+    lp->n_box = tp->raw_box;
     const float jr = cbrtf(p->plan_jerk);
-    const float dend = fminf(s, tp->prof.length - s);
+    const float dend = fmin2(s, tp->prof.length - s);
     const float vj = 0.5f * jr * cbrtf(36.0f * dend * dend);
-    cap = fminf(cap, vj * vj);
+    const float cap = fmin2(tp->raw_cap, vj * vj);
     float rx[PCW_TOPP_NV] = {0.0f};
     rx[VX] = -1.0f;
     add_row(lp, rx, 0.0f);
@@ -454,10 +504,25 @@ pcw_status_t pcw_topp_begin(pcw_topp_t *tp, const pcw_params_t *p, const pcw_vec
     tp->prof.length = len;
     const float q = pcw_params_wheel_load(p);
     tp->scale[VU] = p->mu * p->g;
-    tp->scale[VX] = fmaxf(p->mu * p->g * len, 0.01f);
+    tp->scale[VX] = fmax2(p->mu * p->g * len, 0.01f);
     for (size_t j = 2; j < PCW_TOPP_NV; j++) {
         tp->scale[j] = p->mu * q * p->r;
     }
+    for (size_t e = 0; e < PCW_TOPP_POLY; e++) {
+        pcw_kin_sincos(2.0f * TOPP_PI * (float)e / (float)PCW_TOPP_POLY, &tp->poly[e][1], &tp->poly[e][0]);
+    }
+    for (size_t i = 0; i < 4; i++) {
+        float sb, cb;
+        pcw_kin_sincos(p->beta[i], &sb, &cb);
+        tp->ps[i][0] = p->h * cb;
+        tp->ps[i][1] = p->h * sb;
+    }
+    pcw_status_t gst = pcw_ground_coeffs(p, &tp->gc);
+    if (gst != PCW_OK) {
+        return gst;
+    }
+    /* the largest load any wheel can have (loads from an acceleration of at most mu g) */
+    tp->q_max = pcw_params_wheel_load(p) + pcw_params_mass_height(p) * p->mu * p->g / (p->h - p->b);
     memcpy(tp->phi_run, phi0, sizeof(tp->phi_run));
     memcpy(tp->phi[0], phi0, sizeof(tp->phi[0]));
     tp->prof.s[0] = 0.0f;
@@ -483,17 +548,18 @@ static void grid_step(pcw_topp_t *tp, int32_t *budget)
         phi_slopes(tp, tp->phi_run, tp->s_run, sl);
         float smax = 0.0f;
         for (size_t i = 0; i < 4; i++) {
-            smax = fmaxf(smax, fabsf(sl[i]));
+            smax = fmax2(smax, fabsf(sl[i]));
         }
+        tp->slope_max = smax;
         const float left = (float)(PCW_TOPP_N - tp->n);
         float d = 2.5f * len / (float)PCW_TOPP_N;
         if (smax > 0.0f) {
-            d = fminf(d, PCW_TOPP_DPHI / smax);
+            d = fmin2(d, PCW_TOPP_DPHI / smax);
         }
         /* graded towards both ends, where the jerk-limited ramps are (x ~ d^(4/3)) */
-        d = fminf(d, PCW_TOPP_END_GRADE * fminf(tp->s_run, len - tp->s_run) + PCW_TOPP_END_STEP);
+        d = fmin2(d, PCW_TOPP_END_GRADE * fmin2(tp->s_run, len - tp->s_run) + PCW_TOPP_END_STEP);
         if (left < 8.0f) {
-            d = fmaxf(d, (len - tp->s_run) / left); /* the last points share what is left */
+            d = fmax2(d, (len - tp->s_run) / left); /* the last points share what is left */
         }
         float sn = tp->s_run + d;
         if (sn > len - 0.3f * d || tp->n == PCW_TOPP_N - 1) {
@@ -503,12 +569,15 @@ static void grid_step(pcw_topp_t *tp, int32_t *budget)
         *budget -= 1;
         return;
     }
-    const float hmax = STEP_B * tp->params.b;
-    const float h = fminf(hmax, tp->s_next - tp->s_run);
+    /* RK2 steps of 0.1 b while a caster swings, 0.5 b once they all follow (|dphi/ds| < 1/m) */
+    const float hmax = ((tp->slope_max > 1.0f) ? STEP_B : 5.0f * STEP_B) * tp->params.b;
+    const float h = fmin2(hmax, tp->s_next - tp->s_run);
     float k1[4], k2[4], mid[4];
     phi_slopes(tp, tp->phi_run, tp->s_run, k1);
+    tp->slope_max = 0.0f;
     for (size_t i = 0; i < 4; i++) {
         mid[i] = tp->phi_run[i] + 0.5f * h * k1[i];
+        tp->slope_max = fmax2(tp->slope_max, k1[i] < 0.0f ? -k1[i] : k1[i]);
     }
     phi_slopes(tp, mid, tp->s_run + 0.5f * h, k2);
     for (size_t i = 0; i < 4; i++) {
@@ -559,10 +628,11 @@ static void lp_start(pcw_topp_t *tp, const float z_cold[PCW_TOPP_NV], float slac
             if (lp->c[VX] == 0.0f) {
                 z[VX] = z_cold[VX]; /* forward pass: x is fixed (its coefficients are zero) */
             }
+            /* slacks at the warm point; feasible if none is below -FEAS_TOL */
             warm = true;
-            for (size_t j = 0; j < lp->m && warm; j++) {
-                const float sl = lp->b[j] - dot7(lp->a[j], z);
-                warm = sl > -FEAS_TOL;
+            for (size_t j = 0; j < lp->m; j++) {
+                slack[j] = lp->b[j] - dot7(lp->a[j], z);
+                warm = warm && (slack[j] > -FEAS_TOL);
             }
             if (warm) {
                 memcpy(lp->z, z, sizeof(z));
@@ -572,9 +642,9 @@ static void lp_start(pcw_topp_t *tp, const float z_cold[PCW_TOPP_NV], float slac
     if (!warm) {
         lp->nw = 0;
         memcpy(lp->z, z_cold, sizeof(lp->z));
-    }
-    for (size_t j = 0; j < lp->m; j++) {
-        slack[j] = lp->b[j] - dot7(lp->a[j], lp->z);
+        for (size_t j = 0; j < lp->m; j++) {
+            slack[j] = lp->b[j] - dot7(lp->a[j], lp->z);
+        }
     }
     lp->iter = 0;
     lp->running = true;
@@ -622,6 +692,10 @@ static void backward_step(pcw_topp_t *tp, int32_t *budget)
     const size_t i = (size_t)tp->i - 1u;
     float *slack = lp->slack;
     if (!tp->setup_done) {
+        if (*budget < PCW_TOPP_SETUP_COST) {
+            *budget = 0; /* a point's set-up is not split: it starts with the next call */
+            return;
+        }
         *budget -= PCW_TOPP_SETUP_COST;
         const float d = tp->prof.s[i + 1] - tp->prof.s[i];
         tp->scale[VX] = x_scale(tp, i);
@@ -659,7 +733,7 @@ static void backward_step(pcw_topp_t *tp, int32_t *budget)
         return;
     }
     tp->scale[VX] = x_scale(tp, i);
-    tp->h[i] = fmaxf(lp->z[VX] * tp->scale[VX], 0.0f);
+    tp->h[i] = fmax2(lp->z[VX] * tp->scale[VX], 0.0f);
     memcpy(tp->zb[i], lp->z, sizeof(lp->z));
     tp->warm_n = lp->nw;
     memcpy(tp->warm, lp->w, sizeof(tp->warm));
@@ -674,7 +748,7 @@ static void finish_profile(pcw_topp_t *tp)
     tp->x[n - 1] = 0.0f;
     pr->t[0] = 0.0f;
     for (size_t i = 0; i < n; i++) {
-        pr->v[i] = sqrtf(fmaxf(tp->x[i], 0.0f));
+        pr->v[i] = sqrtf(fmax2(tp->x[i], 0.0f));
     }
     for (size_t i = 0; i + 1 < n; i++) {
         const float vs = pr->v[i] + pr->v[i + 1];
@@ -700,9 +774,13 @@ static void forward_step(pcw_topp_t *tp, int32_t *budget)
         return;
     }
     float *slack = lp->slack;
-    const float xi = fminf(tp->x[i], tp->h[i]);
+    const float xi = fmin2(tp->x[i], tp->h[i]);
     const float d = tp->prof.s[i + 1] - tp->prof.s[i];
     if (!tp->setup_done) {
+        if (*budget < PCW_TOPP_SETUP_COST) {
+            *budget = 0; /* a point's set-up is not split: it starts with the next call */
+            return;
+        }
         *budget -= PCW_TOPP_SETUP_COST;
         tp->scale[VX] = x_scale(tp, i);
         if (build_point(tp, i) != PCW_OK) {
@@ -743,7 +821,7 @@ static void forward_step(pcw_topp_t *tp, int32_t *budget)
     }
     tp->scale[VX] = x_scale(tp, i);
     const float u = lp->z[VU] * tp->scale[VU];
-    tp->x[i + 1] = fminf(fmaxf(xi + 2.0f * d * u, 0.0f), tp->h[i + 1]);
+    tp->x[i + 1] = fmin2(fmax2(xi + 2.0f * d * u, 0.0f), tp->h[i + 1]);
     tp->warm_n = lp->nw;
     memcpy(tp->warm, lp->w, sizeof(tp->warm));
     tp->setup_done = false;
@@ -806,7 +884,7 @@ void pcw_topp_profile_eval(const pcw_topp_profile_t *pr, float t, float *s, floa
     const float ds = pr->s[lo + 1] - pr->s[lo];
     const float u = (pr->v[lo + 1] * pr->v[lo + 1] - pr->v[lo] * pr->v[lo]) / (2.0f * ds);
     const float tau = t - pr->t[lo];
-    *s = fminf(pr->s[lo] + pr->v[lo] * tau + 0.5f * u * tau * tau, pr->s[lo + 1]);
+    *s = fmin2(pr->s[lo] + pr->v[lo] * tau + 0.5f * u * tau * tau, pr->s[lo + 1]);
     *sd = pr->v[lo] + u * tau;
     *sdd = u;
 }

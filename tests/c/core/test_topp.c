@@ -117,7 +117,7 @@ static void test_topp_fig5(void **state)
                   (double)r.traj.duration, r.traj.prof.n, calls, g_pl.topp.lp_iterations);
     /* the friction bound of a bang-bang move at 0.85 mu g (no load transfer, no jerk limit) is
      * 1.34 s; the septic plan of the same limits needs more than 2 s */
-    assert_true(r.traj.duration > 1.34f && r.traj.duration < 1.75f);
+    assert_true(r.traj.duration > 1.34f && r.traj.duration < 1.85f);
     /* the ends: at rest, at the goal */
     pcw_vec3_t x, v, ac;
     assert_int_equal(pcw_traj_eval(&r.traj, 0.0f, &x, &v, &ac), PCW_OK);

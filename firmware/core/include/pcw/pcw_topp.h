@@ -41,6 +41,7 @@
 #ifndef PCW_TOPP_H
 #define PCW_TOPP_H
 
+#include "pcw/pcw_ground.h"
 #include "pcw/pcw_params.h"
 #include "pcw/pcw_types.h"
 
@@ -56,9 +57,10 @@ extern "C" {
 #define PCW_TOPP_LP_ITER 60     /* active-set changes per LP */
 #define PCW_TOPP_RATE_MAX 150.0f /* joint rate limit, rad/s (a drive's speed limit) */
 #define PCW_TOPP_DPHI 0.15f     /* max steering change between grid points, rad */
-#define PCW_TOPP_END_GRADE 0.25f /* spacing at most this fraction of the distance to an end */
+#define PCW_TOPP_END_GRADE 0.4f /* spacing at most this fraction of the distance to an end */
 #define PCW_TOPP_END_STEP 0.0005f /* ... plus this, m */
-#define PCW_TOPP_SETUP_COST 3
+#define PCW_TOPP_REUSE_RAD 1.0e-5f /* steering angles this close: a grid point's model is reused */
+#define PCW_TOPP_SETUP_COST 6
 #define PCW_TOPP_LP_COST 1
 
 /* The time scaling: s(t) piecewise quadratic between the grid points. */
@@ -98,6 +100,7 @@ typedef struct {
     uint8_t m;                    /* rows */
     uint8_t nw;                   /* working set size */
     uint8_t n_eff;                /* rank a vertex needs (7, or 6 with x fixed) */
+    uint8_t n_box;                /* actuator rows (in opposite pairs) before the polygons */
     uint8_t w[PCW_TOPP_NV];       /* working set (row indices) */
     uint8_t iter;
     bool running;
@@ -108,6 +111,11 @@ typedef struct {
     pcw_vec3_t start, goal;
     float dq[3];                  /* q'(s) = (goal - start) / L */
     float scale[PCW_TOPP_NV];     /* variable scales of the LP */
+    float poly[PCW_TOPP_POLY][2]; /* edge normals (cos, sin) of the friction polygon */
+    float ps[4][2];               /* steering axes in B */
+    float q_max;                  /* the largest wheel load at an acceleration of mu g, N */
+    float slope_max;              /* max |dphi_i/ds| at the last step (grid phase) */
+    pcw_ground_coeffs_t gc;       /* the resistances' magnitudes */
     pcw_topp_phase_t phase;
     pcw_topp_fail_t fail;
     /* grid */
@@ -124,6 +132,14 @@ typedef struct {
     uint8_t warm_n;
     uint8_t warm[PCW_TOPP_NV];    /* the last optimum's active set */
     pcw_topp_lp_t lp;
+    /* the last point's rows before the x scale and the normalisation (reused while phi holds) */
+    float raw_a[PCW_TOPP_ROWS][PCW_TOPP_NV];
+    float raw_b[PCW_TOPP_ROWS];
+    float raw_phi[4];
+    float raw_cap;
+    uint8_t raw_m;
+    uint8_t raw_box;
+    bool raw_valid;
     uint32_t lp_iterations;       /* total, for diagnostics and the bench */
     uint32_t units;               /* total work units spent */
     pcw_topp_profile_t prof;

@@ -49,9 +49,10 @@ extern "C" {
 #define PCW_TRAJ_BUDGET PCW_CFG_TRAJ_BUDGET
 /* Work units of the time-optimal planner per iterate call (pcw_topp.h's units). */
 #ifndef PCW_CFG_TOPP_BUDGET
-#define PCW_CFG_TOPP_BUDGET 8
+#define PCW_CFG_TOPP_BUDGET 10
 #endif
 #define PCW_TOPP_BUDGET PCW_CFG_TOPP_BUDGET
+_Static_assert(PCW_TOPP_BUDGET >= PCW_TOPP_SETUP_COST, "a call must fit one grid point's set-up");
 #define PCW_TRAJ_CHECKS 128
 #define PCW_TRAJ_CHECK_COST 8
 #define PCW_TRAJ_REL_TOL 0.01f
