@@ -353,8 +353,12 @@ static pcw_status_t build_raw(pcw_topp_t *tp, size_t i)
     float qd[8], sd[4];
     (void)pcw_kin_joint_rates(&k, &xb, qd, sd);
     pcw_vec3_t fc1;
-    pcw_ground_compensation_c(&tp->gc, 1.0e6f, 1.0e6f, &k, qd, sd, q0, &fc);
-    pcw_ground_compensation_c(&tp->gc, 1.0e6f, 1.0e6f, &k, qd, sd, q1l, &fc1);
+    /* smooth signs at the rates of s_dot = 1 m/s: saturated while the wheels roll and the
+     * casters swing, zero for the creep of aligned casters (whose exact sign is arbitrary) */
+    pcw_ground_compensation_c(&tp->gc, pcw_ground_inv_eps(p->eps_roll), pcw_ground_inv_eps(p->eps_twist), &k,
+                              qd, sd, q0, &fc);
+    pcw_ground_compensation_c(&tp->gc, pcw_ground_inv_eps(p->eps_roll), pcw_ground_inv_eps(p->eps_twist), &k,
+                              qd, sd, q1l, &fc1);
     for (size_t j = 0; j < 3; j++) {
         fa.v[j] += fc1.v[j] - fc.v[j];
     }
