@@ -12,6 +12,9 @@ Runs, each the firmware (libpcw_sil.so) against the plant, commanded over CAN on
 - MTN-lim, MIF-lim, MIF28-lim (Fig. 7-8): the torque-limit redistribution on, for MTN, MIFDC
   (consistent projector) and MIFDC with the paper's Eq. 28 projector; see `limit_setup()` for
   the limits and why.
+- MIF-fast, MTN-fast (issue 12): the Fig. 5 displacement as fast as the time-optimal planner
+  allows (plan_mode 1, pcw_topp.h) on the plant with load transfer, centre of mass 0.25 m up;
+  see `fast_setup()`.
 - the low-friction slip scenario (pcwsim.slip).
 
 Output in --out: results.json, slip.json, PNG figures, and the table on the terminal.
@@ -54,7 +57,8 @@ FIG6_RUNS = ("MTN-1", "MTN-2", "MIF-1", "MIF-2")
 LIM_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim",
             "MTN-lim-paper", "MIF-lim-paper", "MTN-limC-paper", "MIF28-lim-paper")
 MODEL_ERROR_RUN = "MIF-undeclared-payload"
-RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,)
+FAST_RUNS = ("MIF-fast", "MTN-fast")
+RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,) + FAST_RUNS
 SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
 # runtime limits = LIMIT_FRACTION x the unconstrained run's peak |Gamma| (roll and steer apart)
 LIMIT_FRACTION = 0.7
@@ -272,6 +276,80 @@ def lim_specs(duration: float, rt_limits: dict, goal=FIG5_GOAL,
 
 
 _PROGRESS = None
+
+
+# ----- the time-optimal runs (issue 12) --------------------------------------------------------
+
+FAST_COM_HEIGHT_M = 0.25
+# The firmware's parameters of the fast runs:
+# - plan_mode 1: the time-optimal time scaling of the straight path (pcw_topp.h), the septic stretch
+#   as its fallback; plan_jerk 40 m/s^3 at the ends;
+# - friction_circle 1: the exact allocation keeps each wheel inside its friction circle at its
+#   load Q_i(a) (without it MIFDC's own torques load the unloaded wheel beyond its share: the
+#   issue's 2.00 s bound);
+# - mu 0.44, plan_margin 1: the friction the firmware may use, declared as 0.85 of the floor's
+#   0.6 less f_o = 0.06. Why: the allocation's circle bounds Gamma / r, while a braking wheel's
+#   contact force is |Gamma_rho| / r + f_o Q (the rolling resistance opposes the spin too), and
+#   the allocation puts the unloaded wheel on its circle; so the floor sees at most
+#   (0.44 + 0.06) / 0.6 = 0.83 of its friction from the allocation. The planner's own polygon
+#   includes the resistance (pcw_topp.h), so its plan is feasible in that set.
+# - com_height 0.25: the load transfer the firmware models; the plant's bodies are raised to the
+#   same centre of mass (fast_plant_params()).
+FAST_FW = {"plan_mode": 1.0, "plan_jerk": 40.0, "friction_circle": 1.0, "mu": 0.44,
+           "plan_margin": 1.0, "com_height": FAST_COM_HEIGHT_M}
+FAST_TARGETS = {"duration_s": 1.8, "slip_time_s": 0.0, "friction_use_max": 0.85, "final_pos_mm": 2.0}
+
+
+def fast_plant_params(com_height: float = FAST_COM_HEIGHT_M) -> dict:
+    """Plant overrides that put the robot's centre of mass at com_height (the base links raised;
+    wheel centres at r and forks where they are)."""
+    from .plant.params import PlantParams
+    pp = PlantParams()
+    m_mod = pp.m_wheel + pp.m_fork + pp.m_base
+    z_base = (com_height * m_mod - pp.m_wheel * pp.r - pp.m_fork * pp.z_fork) / pp.m_base
+    return {"z_base": z_base, "load_transfer": True}
+
+
+def fast_specs(goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> list[MoveSpec]:
+    return [MoveSpec(name=name, scheme=SCHEME_OF[name.split("-")[0]], compensation=True,
+                     torque_limits=True, goal=tuple(goal), duration=0.0, settle_s=settle_s,
+                     fw_params=dict(FAST_FW), plant_params=fast_plant_params())
+            for name in FAST_RUNS]
+
+
+def fast_metrics(run: MoveRun) -> dict:
+    """The issue's figures of a fast run, from the plant's ground truth."""
+    m = metrics(run)
+    w = window(run)
+    fr = run.arrays["friction_ratio"][w]
+    out = {
+        "duration_s": m["duration_s"],
+        "slip_time_s": m["slip_time_s"],
+        "friction_use_max": float(fr.max()),
+        "friction_use_max_wheel": int(np.argmax(fr.max(axis=0))) + 1,
+        "final_pos_mm": m["final_pos_err_m"] * 1e3,
+        "rms_pos_mm": m["rms_pos_err_m"] * 1e3,
+        "max_pos_mm": m["max_pos_err_m"] * 1e3,
+        "load_transfer": bool(run.spec.plant_params.get("load_transfer", True)),
+        "com_height_m": FAST_COM_HEIGHT_M,
+        "planner": "time-optimal" if run.spec.fw_params.get("plan_mode") == 1.0 else "septic",
+        "targets": FAST_TARGETS,
+    }
+    out["met"] = {"duration_s": out["duration_s"] <= FAST_TARGETS["duration_s"],
+                  "no_slip": out["slip_time_s"] <= FAST_TARGETS["slip_time_s"],
+                  "friction_use_max": out["friction_use_max"] <= FAST_TARGETS["friction_use_max"],
+                  "final_pos_mm": out["final_pos_mm"] <= FAST_TARGETS["final_pos_mm"]}
+    return out
+
+
+FAST_COLUMNS = (("duration_s", "T [s]", 1, "{:.3f}"), ("slip_time_s", "slip [s]", 1, "{:.3f}"),
+                ("friction_use_max", "friction use", 1, "{:.3f}"),
+                ("final_pos_mm", "final e_p [mm]", 1, "{:.2f}"), ("rms_pos_mm", "rms e_p [mm]", 1, "{:.2f}"),
+                ("max_pos_mm", "max e_p [mm]", 1, "{:.2f}"))
+
+
+def fast_table(results: dict) -> str:
+    return table(results, FAST_RUNS, FAST_COLUMNS)
 
 
 def _init_worker(q):
@@ -551,6 +629,49 @@ def _fig_delivered(out: Path, runs: dict) -> None:
     plt.close(fig)
 
 
+def _fig_fast(out: Path, runs: dict) -> None:
+    """The time-optimal run against the septic plan: speed, friction use per wheel, wheel loads."""
+    import matplotlib.pyplot as plt
+    fast, slow = runs.get("MIF-fast"), runs.get("MIF-1")
+    if fast is None:
+        return
+    fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    for r, lab, style in ((slow, "MIF-1: septic profile", "--"), (fast, "MIF-fast: time-optimal", "-")):
+        if r is None:
+            continue
+        w = window(r)
+        t = _rel_t(r)[w]
+        dt = float(r.arrays["t"][1] - r.arrays["t"][0])
+        ref = r.arrays["ref"][w]
+        v_ref = np.hypot(*np.gradient(ref[:, :2], dt, axis=0).T)
+        v_true = np.hypot(r.arrays["twist_world"][w, 0], r.arrays["twist_world"][w, 1])
+        ax.plot(t, v_ref, style, color="k" if r is slow else "C0", lw=1.5,
+                label=f"{lab}, reference (T = {r.move_duration:.2f} s)")
+        ax.plot(t, v_true, style, color="0.6" if r is slow else "C1", lw=1, label=f"{lab}, plant")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title("Fig. 5 move (2 m, 1 m, theta held), load transfer, centre of mass "
+                 f"{FAST_COM_HEIGHT_M} m")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    w = window(fast)
+    t = _rel_t(fast)[w]
+    for i in range(4):
+        ax2.plot(t, fast.arrays["friction_ratio"][w, i], lw=1, label=f"wheel {i + 1}")
+        ax3.plot(t, fast.arrays["wheel_load"][w, i], lw=1, label=f"wheel {i + 1}")
+    ax2.axhline(FAST_TARGETS["friction_use_max"], color="r", ls=":", lw=1, label="target 0.85")
+    ax2.set_ylabel("MIF-fast: |F_contact| / (mu Q_i)")
+    ax2.set_ylim(0.0, 1.05)
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.04), frameon=False)
+    ax3.set_ylabel("MIF-fast: wheel load Q_i [N]")
+    ax3.set_xlabel("t since move start [s]")
+    ax3.grid(True, alpha=0.3)
+    ax3.legend(fontsize=8, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.22), frameon=False)
+    fig.tight_layout()
+    fig.savefig(out / "fast.png", dpi=120)
+    plt.close(fig)
+
+
 def all_figures(out: Path, runs: dict, slip_run=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -560,6 +681,7 @@ def all_figures(out: Path, runs: dict, slip_run=None) -> None:
                  "Joint torques without limits (Fig. 7a / 8a)")
     _fig_limits_side_by_side(out, runs)
     _fig_delivered(out, runs)
+    _fig_fast(out, runs)
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)
@@ -609,7 +731,8 @@ def main(argv=None) -> int:
           + f"; every run requests {common:.1f} s")
 
     # 2. the unconstrained runs, the model-error run and the slip scenario, spread over the processes
-    specs = fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
+    specs = (fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
+             + fast_specs(goal, args.settle))
     slip_specs = {}
     if not args.no_slip:
         from . import slip
@@ -625,6 +748,8 @@ def main(argv=None) -> int:
     results = {name: metrics(runs[name][0]) for name in RUN_ORDER}
     for name in LIM_RUNS + (MODEL_ERROR_RUN,):
         results[name].update(limit_metrics(runs[name][0]))
+    for name in FAST_RUNS:
+        results[name].update(fast_metrics(runs[name][0]))
     sim_s = sum(v[1] for v in plans.values()) + sum(r.sim_time_s for r, _ in runs.values())
     cpu_s = sum(v[2] for v in plans.values()) + sum(c for _, c in runs.values())
     slip_res = slip_run = None
@@ -683,6 +808,11 @@ def main(argv=None) -> int:
     print(table(results))
     print()
     print(limit_table(results))
+    print()
+    print("time-optimal plans (plan_mode 1, load transfer, centre of mass "
+          f"{FAST_COM_HEIGHT_M} m; targets: T <= {FAST_TARGETS['duration_s']} s, no slip, "
+          f"friction use <= {FAST_TARGETS['friction_use_max']}, final <= {FAST_TARGETS['final_pos_mm']} mm)")
+    print(fast_table(results))
     if slip_res is not None:
         from . import slip
         print()
