@@ -9,12 +9,6 @@
 #include "pcw/pcw_kin.h"
 #include "pcw/pcw_mat.h"
 
-#ifdef PCW_TOPP_DEBUG
-#include <stdio.h>
-#define TOPP_DBG(...) fprintf(stderr, __VA_ARGS__)
-#else
-#define TOPP_DBG(...) ((void)0)
-#endif
 #define TOPP_PI 3.14159265358979f
 #define STEP_B 0.1f       /* RK2 step: at most this fraction of b of travel */
 #define FEAS_TOL 1.0e-4f  /* row slack tolerance (rows normalised to unit norm, scaled variables) */
@@ -128,13 +122,6 @@ static lp_state_t lp_iter(pcw_topp_lp_t *lp, float slack[PCW_TOPP_ROWS])
             rhs[i] = dot7(lp->a[lp->w[i]], lp->c);
         }
         if (!gram_solve(lp, rhs, lam)) {
-            TOPP_DBG("gram singular nw %u\n", lp->nw);
-#ifdef PCW_TOPP_DEBUG
-            for (size_t i = 0; i < lp->nw; i++) {
-                const float *r = lp->a[lp->w[i]];
-                TOPP_DBG(" row %u: %.4f %.4f %.4f %.4f %.4f %.4f %.4f | %.5f\n", lp->w[i], (double)r[0], (double)r[1], (double)r[2], (double)r[3], (double)r[4], (double)r[5], (double)r[6], (double)lp->b[lp->w[i]]);
-            }
-#endif
             return LP_FAILED;
         }
         for (size_t i = 0; i < lp->nw; i++) {
@@ -172,7 +159,6 @@ static lp_state_t lp_iter(pcw_topp_lp_t *lp, float slack[PCW_TOPP_ROWS])
             }
         }
         if (jbest == PCW_TOPP_ROWS || !isfinite(tbest) || lp->nw >= PCW_TOPP_NV) {
-            TOPP_DBG("ratio: jbest %u nw %u dn %g d %g %g %g %g %g %g %g\n", (unsigned)jbest, lp->nw, (double)dn, (double)d[0], (double)d[1], (double)d[2], (double)d[3], (double)d[4], (double)d[5], (double)d[6]);
             return LP_FAILED; /* unbounded (the caps bound every LP) or no room */
         }
         for (size_t j = 0; j < PCW_TOPP_NV; j++) {
@@ -362,7 +348,8 @@ static pcw_status_t build_raw(pcw_topp_t *tp, size_t i)
     for (size_t j = 0; j < 3; j++) {
         fa.v[j] += fc1.v[j] - fc.v[j];
     }
-    float qb[3][8], rit[3][3], nb[NULL_DIM][8];
+    float qb[3][8], rit[3][3];
+    float(*nb)[8] = tp->ws_null; /* scratch in the state: the stack stays below 1.5 KiB */
     if (!null_basis(&k.J_I, qb, rit, nb)) {
         return PCW_ERR_SINGULAR;
     }
@@ -371,7 +358,7 @@ static pcw_status_t build_raw(pcw_topp_t *tp, size_t i)
     particular(qb, rit, &fx, gx);
     particular(qb, rit, &fc, g0);
     /* joint j as coef[j] . z + g0[j] */
-    float coef[8][PCW_TOPP_NV];
+    float(*coef)[PCW_TOPP_NV] = tp->ws_coef;
     for (size_t j = 0; j < 8; j++) {
         coef[j][VU] = ga[j] * tp->scale[VU];
         coef[j][VX] = gx[j]; /* x unscaled here: its scale is per point (build_point) */

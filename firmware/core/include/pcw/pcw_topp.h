@@ -3,40 +3,64 @@
  *
  * Path: q(s) = start + (goal - start) s / L in (X, Y, theta), s in [0, L],
  * L = sqrt(dX^2 + dY^2 + ((h + b) dtheta)^2) (a turn counts as the travel of the steering axes).
- * Why the straight path: it is the shortest in (X, Y, theta) and, with theta held, the one on
- * which the robot's friction and its load transfer are used along one fixed direction; the
- * casters' swing is part of it (phi(s) follows from phi_dot = J_I,phi xdot, a function of s
- * only: a caster cannot steer while the base is still, so the swing costs path, not time at
- * rest). Letting the casters swing first on a detour does not shorten the Fig. 5 move: the
- * swing takes a few b (2 cm) of travel at low speed, where the friction cone is not the limit.
+ * Why the straight path: it is the shortest in (X, Y, theta), and with theta held the friction
+ * and the load transfer act along one fixed direction. The casters' swing is part of it:
+ * phi(s) follows from phi_dot = J_I,phi xdot, a function of s only (a caster cannot steer while
+ * the base is still), so the swing costs path, not time at rest. Swinging first does not pay:
+ * the Fig. 5 move planned with the casters already aligned is 0.028 s (1.5 %) shorter, less
+ * than any manoeuvre that would align them (they swing within the first 0.1 m, at low speed).
  *
- * Grid: s_0 = 0 < ... < s_{n-1} = L, finer where the casters swing (spacing at most
- * PCW_TOPP_DPHI / max |dphi_i/ds|), at most PCW_TOPP_N points; phi(s) integrated by RK2 in
- * steps of at most 0.1 b of travel between them.
+ * Grid: s_0 = 0 < ... < s_{n-1} = L, at most PCW_TOPP_N points: spacing 2.5 L / PCW_TOPP_N,
+ * at most PCW_TOPP_DPHI / max |dphi_i/ds| where the casters swing, and graded towards both ends
+ * (PCW_TOPP_END_GRADE of the distance to the end plus PCW_TOPP_END_STEP) where the jerk-limited
+ * ramps are; phi(s) integrated by RK2 in steps of 0.1 b of travel (0.5 b once every caster
+ * follows, |dphi/ds| < 1 rad/m).
  *
  * Per grid point, with u = s_ddot and x = s_dot^2 (TOPP-RA's variables):
- *   F*(u, x) = Lambda*(phi) (A1 u + A2 x) + mu*(phi, xdot_1) x + F_comp   (xdot_1: s_dot = 1)
- *   Q_i(u)   = the wheel loads with the centre's acceleration q'_xy u (load transfer, MATH.md §4a)
- *   the allocation's feasible set: some Gamma with J_I^T Gamma = F*(u, x), per joint
- *   |Gamma_j| <= m tau_max_j (actuator), per wheel the contact force (Gamma_rho/r, Gamma_phi/b)
- *   inside the inscribed PCW_TOPP_POLY-gon of the friction circle m mu Q_i(u) (which implies
- *   Eq. 12 at m mu Q_i); m = plan_margin. Gamma = Gp(F*) + N w, N a basis of the null space of
- *   J_I^T: all of it is linear in (u, x, w), so each grid point is a small LP in 7 variables.
- *   F_comp is the resistances' compensation with the exact sign of the path's joint rates
- *   (their magnitude at speed: the smooth sign saturated, conservative at low speed).
+ *   F*(u, x) = Lambda*(phi) (A1 u + A2 x) + mu*(phi, xdot_1) x + F_comp(Q(u))  (xdot_1: s_dot = 1)
+ *   Q_i(u)   = the wheel loads with the centre's acceleration q'_xy u (load transfer, MATH.md §4a);
+ *   F_comp   = the resistances' compensation with each wheel's load (as the control step) and
+ *              the smooth signs at the joint rates of s_dot = 1 m/s: saturated while the wheels
+ *              roll and the casters swing, zero for the creep of aligned casters (whose sign is
+ *              arbitrary); affine in u through Q(u).
+ *   The allocation's feasible set (the exact allocation with the friction circle): some Gamma
+ *   with J_I^T Gamma = F*(u, x) and
+ *     |Gamma_j| <= m tau_max_j (actuator; rows left out where the friction polygon already
+ *       bounds |Gamma_j| below it, at the largest load an acceleration of mu g gives),
+ *     per wheel and edge k of the inscribed PCW_TOPP_POLY-gon (normals n_k):
+ *       n_k . (Gamma_rho/r, Gamma_phi/b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn rho_dot)) Q_i(u),
+ *       the intersection of the polygon on Gamma/(r, b) (what the allocation limits) with the one
+ *       on the contact force, which for a braking wheel is |Gamma_rho|/r + f_o Q (the rolling
+ *       resistance opposes the spin); it implies Eq. 12 at m mu Q_i;
+ *     Q_i(u) >= PCW_TOPP_Q_MIN Q (no wheel unloaded below 30 % of its static share: a lifting
+ *       wheel slides on any force, and the plant's loads lag the commanded ones by 10 ms);
+ *   m = plan_margin. Gamma = Gp(F*) + N w, N an orthonormal basis of the null space of J_I^T:
+ *   everything is linear in (u, x, w), so each grid point is an LP in 7 variables.
  *   Also 0 <= x <= x_cap: every joint rate below PCW_TOPP_RATE_MAX, and the jerk limit of the
- *   ends as the speed a ramp of jerk J reaches over the distance d to either end,
- *   v_J(d) = (6 d)^(2/3) J^(1/3) / 2 (so the acceleration starts and ends at zero, |jerk| <= J
- *   there; the switch from acceleration to braking in the middle is not jerk-limited).
+ *   ends, plan_jerk = J, as the speed a ramp of jerk J reaches over the distance d to either end,
+ *   v_J(d) = (6 d)^(2/3) J^(1/3) / 2: the acceleration starts and ends at zero and rises at J
+ *   (per grid segment: constant u). The switch from acceleration to braking in the middle is
+ *   not jerk-limited.
  * Backward pass: K_i = [0, H_i], H_{n-1} = 0, H_i = max x subject to the point's LP and
  * 0 <= x + 2 d_i u <= H_{i+1}. Forward pass: x_0 = 0, u_i = max u at x_i with
  * x_i + 2 d_i u <= H_{i+1}; x_{i+1} = x_i + 2 d_i u_i. Times from the exact constant-u segments.
+ * The constraints hold at the grid points (TOPP-RA); between them the steering angles move on.
  *
- * The LP: a primal active-set method from a feasible point (warm-started from the last grid
- * point's active set when that vertex is feasible), at most PCW_TOPP_LP_ITER changes.
+ * The LP: a primal active-set method from a feasible point (the backward pass: the origin, the
+ * rest with the resistances; the forward pass: the backward optimum scaled to x_i), warm-started
+ * from the last grid point's active set when that vertex is feasible; at most PCW_TOPP_LP_ITER
+ * changes. A grid point's model (kinematics, dynamics, loads, null basis, rows) is reused while
+ * the steering angles stay within PCW_TOPP_REUSE_RAD of the last build (the cruise).
+ * Failure (pcw_topp_fail_t) leaves the profile invalid; pcw_traj falls back to the septic plan.
+ *
  * Bounded work: each pcw_topp_iterate() call spends at most `budget` units (an RK2 step 1, a grid
- * point's set-up PCW_TOPP_SETUP_COST, an LP iteration PCW_TOPP_LP_COST).
- * Memory: everything in pcw_topp_t (sizeof stated in firmware/core/README.md).
+ * point's set-up PCW_TOPP_SETUP_COST, never split across calls, an LP iteration PCW_TOPP_LP_COST).
+ * Measured on the Cortex-M4 (make bench-m4, QEMU -icount, core -O3), the Fig. 5 move with the
+ * demo's MIF-fast parameters: 3.76 M instructions in 209 calls of PCW_TOPP_BUDGET = 10 units, at
+ * most 45k per call; 82 grid points, 317 LP iterations.
+ * Memory: pcw_topp_t 14.8 KB (the grid's phi, H, the backward optima, the LP's rows, the cached
+ * rows) inside pcw_traj_planner_t (15.2 KB); the profile pcw_topp_profile_t 1.5 KB inside
+ * pcw_traj_t. No heap, no recursion, fixed sizes.
  */
 #ifndef PCW_TOPP_H
 #define PCW_TOPP_H
@@ -140,6 +164,8 @@ typedef struct {
     uint8_t raw_m;
     uint8_t raw_box;
     bool raw_valid;
+    float ws_null[5][8];          /* scratch of a build: the null basis of J_I^T */
+    float ws_coef[8][PCW_TOPP_NV]; /* scratch of a build: each joint's torque in z */
     uint32_t lp_iterations;       /* total, for diagnostics and the bench */
     uint32_t units;               /* total work units spent */
     pcw_topp_profile_t prof;

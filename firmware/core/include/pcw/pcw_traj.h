@@ -20,6 +20,12 @@
  * Requested-duration mode: the request is checked; if it fails the request is either rejected
  * (PCW_TRAJ_OUTCOME_REJECTED) or stretched to the shortest safe duration (..._STRETCHED).
  *
+ * Time-optimal mode (parameter plan_mode = 1, request SHORTEST): the plan is the time-optimal
+ * time scaling of the straight path under the exact allocation's feasible set with the load
+ * transfer (pcw_topp.h), the result a pcw_traj_t of kind PCW_TRAJ_KIND_TOPP (s(t) along the
+ * path); if it fails (pcw_traj_plan_result_t.topp_fail) the septic search below runs instead.
+ * Requested durations (REJECT / STRETCH) always use the septic profile.
+ *
  * Bounded work: pcw_traj_plan_begin() does O(1) work; each pcw_traj_plan_iterate() call does at
  * most PCW_TRAJ_BUDGET work units (one integration step = 1, one torque check =
  * PCW_TRAJ_CHECK_COST), so it fits in a control cycle; call it once per cycle until *done.
