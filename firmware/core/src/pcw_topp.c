@@ -4,6 +4,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "pcw/pcw_dist.h"
 #include "pcw/pcw_dyn.h"
 #include "pcw/pcw_ground.h"
 #include "pcw/pcw_kin.h"
@@ -389,7 +390,8 @@ static pcw_status_t build_raw(pcw_topp_t *tp, size_t i)
      * f_o Q). Both have the same edge normals n_k, so their intersection is one row per edge:
      * n_k . Gamma/(r, b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn(rho_dot))) Q_i(u). */
     tp->raw_box = tp->raw_m;
-    const float rad = m * p->mu * cosf(TOPP_PI / (float)PCW_TOPP_POLY);
+    /* inside the allocation's 24-gon too: the 16-gon inscribed in the 24-gon's inner circle */
+    const float rad = m * p->mu * cosf(TOPP_PI / (float)PCW_TOPP_POLY) * PCW_DIST_POLY_COS;
     const float ir = 1.0f / p->r, ib = 1.0f / p->b;
     for (size_t w = 0; w < 4; w++) {
         const float qa = q1l[w] - q0[w];

@@ -9,7 +9,7 @@ of the torques. This module states the same problem directly and hands it to HiG
     (F_comp with the smooth signs at the joint rates of s_dot = 1 m/s)
     |Gamma_j| <= m tau_max_j,
     per wheel and edge k of the inscribed polygon (sides K):
-        n_k . (Gamma_rho / r, Gamma_phi / b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn rho_dot)) Q_i(u)
+        n_k . (Gamma_rho / r, Gamma_phi / b) <= (m mu cos(pi/K) cos(pi/24) - f_o max(0, -n_k,rho sgn rho_dot)) Q_i(u)
     Q_i(u) >= q_min Q,  0 <= x <= cap(s)  (joint rates, jerk-limited ends),
 
 with the reference's kinematics, dynamics (the 13 bodies), loads and resistances, and the
@@ -34,6 +34,7 @@ from .params import Params
 POLY = 16
 RATE_MAX = 150.0    # rad/s
 Q_MIN = 0.3         # of the static load
+ALLOC_POLY_COS = float(np.cos(np.pi / 24))  # inside the allocation's 24-gon (its inner circle)
 
 
 @dataclass
@@ -103,7 +104,7 @@ def constraints(p: Params, pt: Point):
             rows.append(r)
             rhs.append(taus[j])
     ang = 2 * np.pi * np.arange(POLY) / POLY
-    rad = m * p.mu * np.cos(np.pi / POLY)
+    rad = m * p.mu * np.cos(np.pi / POLY) * ALLOC_POLY_COS
     for i in range(4):
         for c, sn in zip(np.cos(ang), np.sin(ang)):
             rk = rad - p.f_o * max(0.0, -c * pt.sgn_rho[i])

@@ -28,8 +28,9 @@
  *     |Gamma_j| <= m tau_max_j (actuator; rows left out where the friction polygon already
  *       bounds |Gamma_j| below it, at the largest load an acceleration of mu g gives),
  *     per wheel and edge k of the inscribed PCW_TOPP_POLY-gon (normals n_k):
- *       n_k . (Gamma_rho/r, Gamma_phi/b) <= (m mu cos(pi/K) - f_o max(0, -n_k,rho sgn rho_dot)) Q_i(u),
- *       the intersection of the polygon on Gamma/(r, b) (what the allocation limits) with the one
+ *       n_k . (Gamma_rho/r, Gamma_phi/b) <= (m mu cos(pi/K) c24 - f_o max(0, -n_k,rho sgn rho_dot)) Q_i(u),
+ *       c24 = cos(pi/24) (PCW_DIST_POLY_COS): the 16-gon inscribed in the inner circle of the
+ *       allocation's 24-gon, so a plan is inside the allocation's own polygon; the intersection of the polygon on Gamma/(r, b) (what the allocation limits) with the one
  *       on the contact force, which for a braking wheel is |Gamma_rho|/r + f_o Q (the rolling
  *       resistance opposes the spin); it implies Eq. 12 at m mu Q_i;
  *     Q_i(u) >= PCW_TOPP_Q_MIN Q (no wheel unloaded below 30 % of its static share: a lifting
