@@ -352,6 +352,10 @@ def fast_table(results: dict) -> str:
     return table(results, FAST_RUNS, FAST_COLUMNS)
 
 
+def markdown_fast_table(results: dict) -> str:
+    return markdown_table(results, FAST_RUNS, FAST_COLUMNS)
+
+
 def _init_worker(q):
     global _PROGRESS
     _PROGRESS = q

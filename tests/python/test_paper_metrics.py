@@ -4,7 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from pcwsim.paper import (RUN_ORDER, TORQUE_LSB, limit_table, markdown_limit_table, markdown_table, metrics,
+from pcwsim.paper import (RUN_ORDER, TORQUE_LSB, fast_table, limit_table, markdown_fast_table,
+                          markdown_limit_table, markdown_table, metrics,
                           reversals, table)
 from pcwsim.scenario import MoveRun, MoveSpec, torque_limits
 
@@ -89,8 +90,10 @@ def test_tables_list_every_run():
            "force_error_max_n": 0.0, "dir_error_max_n": 0.0, "guard_clamps": 0, "rms_pos_mm": 0.0,
            "max_pos_mm": 0.0, "rms_theta_mrad": 0.0, "final_pos_mm": 0.0, "aborted": False,
            "payload_kg": 0.0}
-    res = {name: dict(r, **lim) for name in RUN_ORDER}
-    txt, md = table(res) + limit_table(res), markdown_table(res) + markdown_limit_table(res)
+    fast = {"friction_use_max": 0.0}
+    res = {name: dict(r, **lim, **fast) for name in RUN_ORDER}
+    txt = table(res) + limit_table(res) + fast_table(res)
+    md = markdown_table(res) + markdown_limit_table(res) + markdown_fast_table(res)
     for name in RUN_ORDER:
         assert name in txt and f"| {name} |" in md
     json.dumps(res)
