@@ -640,7 +640,8 @@ def _fig_fast(out: Path, runs: dict) -> None:
     if fast is None:
         return
     fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
-    for r, lab, style in ((slow, "MIF-1: septic profile", "--"), (fast, "MIF-fast: time-optimal", "-")):
+    for r, lab, style in ((slow, "MIF-1 (Fig. 6 run, septic, CoM 0.15 m)", "--"),
+                          (fast, "MIF-fast: time-optimal", "-")):
         if r is None:
             continue
         w = window(r)

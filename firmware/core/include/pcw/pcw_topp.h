@@ -57,10 +57,10 @@
  * Bounded work: each pcw_topp_iterate() call spends at most `budget` units (an RK2 step 1, a grid
  * point's set-up PCW_TOPP_SETUP_COST, never split across calls, an LP iteration PCW_TOPP_LP_COST).
  * Measured on the Cortex-M4 (make bench-m4, QEMU -icount, core -O3), the Fig. 5 move with the
- * demo's MIF-fast parameters: 3.76 M instructions in 209 calls of PCW_TOPP_BUDGET = 10 units, at
- * most 45k per call; 82 grid points, 317 LP iterations.
- * Memory: pcw_topp_t 14.8 KB (the grid's phi, H, the backward optima, the LP's rows, the cached
- * rows) inside pcw_traj_planner_t (15.2 KB); the profile pcw_topp_profile_t 1.5 KB inside
+ * demo's MIF-fast parameters: 3.91 M instructions in 211 calls of PCW_TOPP_BUDGET = 10 units, at
+ * most 46k per call; 82 grid points, 346 LP iterations.
+ * Memory: pcw_topp_t 15.1 KB (the grid's phi, H, the backward optima, the LP's rows, the cached
+ * rows) inside pcw_traj_planner_t (15.5 KB); the profile pcw_topp_profile_t 1.5 KB inside
  * pcw_traj_t. No heap, no recursion, fixed sizes.
  */
 #ifndef PCW_TOPP_H
