@@ -671,6 +671,25 @@ static float x_scale(const pcw_topp_t *tp, size_t i)
     return tp->h[i + 1] + 2.0f * d * tp->scale[VU];
 }
 
+/* Runs point i's LP by the budget; true once it is optimal (its active set kept as the next
+ * point's warm start, the point's x scale restored); on an LP failure the plan fails. */
+static bool lp_advance(pcw_topp_t *tp, size_t i, int32_t *budget, float slack[PCW_TOPP_ROWS])
+{
+    lp_state_t st = LP_RUNNING;
+    if (!lp_run(tp, budget, &st, slack)) {
+        return false;
+    }
+    if (st != LP_OPTIMAL) {
+        fail(tp, PCW_TOPP_FAIL_LP);
+        return false;
+    }
+    tp->scale[VX] = x_scale(tp, i);
+    tp->warm_n = tp->lp.nw;
+    memcpy(tp->warm, tp->lp.w, sizeof(tp->warm));
+    tp->setup_done = false;
+    return true;
+}
+
 static void backward_step(pcw_topp_t *tp, int32_t *budget)
 {
     pcw_topp_lp_t *lp = &tp->lp;
@@ -717,20 +736,11 @@ static void backward_step(pcw_topp_t *tp, int32_t *budget)
         tp->setup_done = true;
         return;
     }
-    lp_state_t st = LP_RUNNING;
-    if (!lp_run(tp, budget, &st, slack)) {
+    if (!lp_advance(tp, i, budget, slack)) {
         return;
     }
-    if (st != LP_OPTIMAL) {
-        fail(tp, PCW_TOPP_FAIL_LP);
-        return;
-    }
-    tp->scale[VX] = x_scale(tp, i);
     tp->h[i] = fmax2(lp->z[VX] * tp->scale[VX], 0.0f);
     memcpy(tp->zb[i], lp->z, sizeof(lp->z));
-    tp->warm_n = lp->nw;
-    memcpy(tp->warm, lp->w, sizeof(tp->warm));
-    tp->setup_done = false;
     tp->i = (uint16_t)i;
 }
 
@@ -804,20 +814,11 @@ static void forward_step(pcw_topp_t *tp, int32_t *budget)
         tp->setup_done = true;
         return;
     }
-    lp_state_t st = LP_RUNNING;
-    if (!lp_run(tp, budget, &st, slack)) {
+    if (!lp_advance(tp, i, budget, slack)) {
         return;
     }
-    if (st != LP_OPTIMAL) {
-        fail(tp, PCW_TOPP_FAIL_LP);
-        return;
-    }
-    tp->scale[VX] = x_scale(tp, i);
     const float u = lp->z[VU] * tp->scale[VU];
     tp->x[i + 1] = fmin2(fmax2(xi + 2.0f * d * u, 0.0f), tp->h[i + 1]);
-    tp->warm_n = lp->nw;
-    memcpy(tp->warm, lp->w, sizeof(tp->warm));
-    tp->setup_done = false;
     tp->i = (uint16_t)(i + 1u);
 }
 
