@@ -629,7 +629,7 @@ def traj_plan(start: Sequence[float], goal: Sequence[float], phi0: Sequence[floa
     return Plan(OUTCOMES.get(oc.value, str(oc.value)), float(d.value), nc.value, ni.value)
 
 
-TOPP_FAILS = {0: "NONE", 1: "REST", 2: "INFEASIBLE", 3: "LP", 4: "NUMERIC", 5: "TIME"}
+TOPP_FAILS = {0: "NONE", 1: "REST", 2: "LP", 3: "NUMERIC", 4: "TIME"}
 
 
 @dataclass(frozen=True)

@@ -640,7 +640,6 @@ static void lp_start(pcw_topp_t *tp, const float z_cold[PCW_TOPP_NV], float slac
         }
     }
     lp->iter = 0;
-    lp->running = true;
 }
 
 /* Runs the current LP by up to *budget iterations; true when it has finished (see st). */

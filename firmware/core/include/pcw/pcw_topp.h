@@ -109,10 +109,9 @@ typedef enum {
 typedef enum {
     PCW_TOPP_FAIL_NONE = 0,
     PCW_TOPP_FAIL_REST = 1,       /* the resistances alone exceed the limits at a grid point */
-    PCW_TOPP_FAIL_INFEASIBLE = 2, /* an LP without a feasible point (float32 round-off) */
-    PCW_TOPP_FAIL_LP = 3,         /* LP iteration cap or unbounded */
-    PCW_TOPP_FAIL_NUMERIC = 4,    /* non-finite values, singular kinematics, too long a path */
-    PCW_TOPP_FAIL_TIME = 5        /* longer than plan_t_max */
+    PCW_TOPP_FAIL_LP = 2,         /* LP iteration cap, unbounded or a degenerate working set */
+    PCW_TOPP_FAIL_NUMERIC = 3,    /* non-finite values, singular kinematics, a zero-length path */
+    PCW_TOPP_FAIL_TIME = 4        /* longer than plan_t_max */
 } pcw_topp_fail_t;
 
 /* The LP in its working state (fixed size). */
@@ -128,7 +127,6 @@ typedef struct {
     uint8_t n_box;                /* actuator rows (in opposite pairs) before the polygons */
     uint8_t w[PCW_TOPP_NV];       /* working set (row indices) */
     uint8_t iter;
-    bool running;
 } pcw_topp_lp_t;
 
 typedef struct {
