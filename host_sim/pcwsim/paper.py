@@ -332,7 +332,7 @@ def fast_metrics(run: MoveRun) -> dict:
         "max_pos_mm": m["max_pos_err_m"] * 1e3,
         "load_transfer": bool(run.spec.plant_params.get("load_transfer", True)),
         "com_height_m": FAST_COM_HEIGHT_M,
-        "planner": "time-optimal" if run.spec.fw_params.get("plan_mode") == 1.0 else "septic",
+        "plan_mode": run.spec.fw_params.get("plan_mode", 0.0),
         "targets": FAST_TARGETS,
     }
     out["met"] = {"duration_s": out["duration_s"] <= FAST_TARGETS["duration_s"],
