@@ -12,7 +12,7 @@ def test_mif_fast_runs_without_slip():
     m = paper.fast_metrics(run)
     assert run.goal_status == "DONE"
     # the firmware flew the time-optimal plan (the core's planner gives the same duration)
-    from pcwsim import native
+    from pcwffi import core as native
     from pcwsim.reference.params import Params
     topp = native.topp_plan((0, 0, 0), spec.goal, (0, 0, 0, 0), params=Params(**paper.FAST_FW).as_float32())
     assert abs(run.move_duration - topp.duration) < 1e-4, (run.move_duration, topp.duration)

@@ -1,4 +1,4 @@
-"""The firmware's time-optimal planner (pcw_topp, float32, through pcwsim.native) against the
+"""The firmware's time-optimal planner (pcw_topp, float32, through pcwffi.core) against the
 independent reference (pcwsim.reference.topp: the same problem stated directly, each grid
 point's LP solved by HiGHS, the steering angles integrated by scipy).
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from pcwsim import native
+from pcwffi import core as native
 from pcwsim.reference import topp
 from pcwsim.reference.params import Params
 
