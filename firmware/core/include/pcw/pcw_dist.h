@@ -32,7 +32,7 @@
  *   zonotope J_I^T box (28 pair normals, no iteration; pcw_dist_max_fraction), then the closest
  *   allocation by a semismooth Newton method on the 3-D dual (the multiplier lambda of
  *   J_I^T G = alpha F*, G = clamp(alpha Gp + J_I lambda, -T, T)), at most
- *   PCW_DIST_EXACT_MAX_ITER steps (at most 11 seen in the tests), warm-started from the last
+ *   PCW_DIST_EXACT_MAX_ITER steps (at most 10 seen in the tests), warm-started from the last
  *   step's lambda (pcw_dist_warm_t); pcw_dist_box.c. With the friction polygon: a parametric
  *   active-set homotopy in the limit scale (pcw_dist_exact.c), at most PCW_DIST_EXACT_MAX_ITER
  *   active-set changes, warm-started from the last step's active set (accepted only when its
@@ -191,6 +191,9 @@ pcw_status_t pcw_dist_max_fraction(const pcw_mat8x3_t *j_i, const pcw_vec3_t *f,
 float pcw_dist_box_fraction(const pcw_mat8x3_t *j_i, const float f[3], const float t_lim[8], float u[3]);
 void pcw_dist_box_solve(const pcw_mat8x3_t *j_i, const pcw_vec8_t *gp, const pcw_vec3_t *f,
                         const pcw_dist_limits_t *lim, pcw_dist_warm_t *warm, pcw_dist_out_t *out);
+/* limit_reason and limited of the box part: the joints within PCW_DIST_AT_LIMIT_RTOL of T_j,
+ * with their bound's reason. */
+uint16_t pcw_dist_box_reasons(const pcw_dist_limits_t *lim, const float g[8], uint8_t *limited);
 
 /* The whole distribution: Gp, and with cfg->limits the chosen redistribution. PAPER forms the
  * projector's factors (N = E - U Vt) only when Gp violates a limit, except for MIFDC_EQ28, whose
