@@ -728,48 +728,49 @@ def _save(fig, path: Path, dpi: int = 110) -> None:
     plt.close(fig)
 
 
-def _fig_fast(out: Path, runs: dict) -> None:
-    """The time-optimal run against the septic plan: speed, friction use per wheel, wheel loads."""
+def fig_fast(runs: dict):
+    """The time-optimal run against the septic plan: speed (reference and plant of a run share a
+    colour: the reference a wide pale line, the plant a thin dashed one on top, so both show where
+    they coincide), friction use per wheel, wheel loads. None without a MIF-fast run."""
     import matplotlib.pyplot as plt
+    from pcwplot import WHEEL_STYLES, legend_outside
     fast, slow = runs.get("MIF-fast"), runs.get("MIF-1")
     if fast is None:
-        return
-    fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
-    for r, lab, style in ((slow, "MIF-1 (Fig. 6 run, septic, CoM 0.15 m)", "--"),
-                          (fast, "MIF-fast: time-optimal", "-")):
+        return None
+    fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(10, 9), sharex=True, layout="constrained")
+    for r, lab, colour in ((slow, "MIF-1 (Fig. 6 run, septic, CoM 0.15 m)", "k"),
+                           (fast, "MIF-fast (time-optimal)", "tab:blue")):
         if r is None:
             continue
         w = window(r)
         t = _rel_t(r)[w]
         dt = float(r.arrays["t"][1] - r.arrays["t"][0])
-        ref = r.arrays["ref"][w]
-        v_ref = np.hypot(*np.gradient(ref[:, :2], dt, axis=0).T)
+        v_ref = np.hypot(*np.gradient(r.arrays["ref"][w, :2], dt, axis=0).T)
         v_true = np.hypot(r.arrays["twist_world"][w, 0], r.arrays["twist_world"][w, 1])
-        ax.plot(t, v_ref, style, color="k" if r is slow else "C0", lw=1.5,
-                label=f"{lab}, reference (T = {r.move_duration:.2f} s)")
-        ax.plot(t, v_true, style, color="0.6" if r is slow else "C1", lw=1, label=f"{lab}, plant")
+        ax.plot(t, v_ref, color=colour, ls="-", lw=3.0, alpha=0.4,
+                label=f"{lab}: reference, T = {r.move_duration:.2f} s")
+        ax.plot(t, v_true, color=colour, ls=(0, (4, 2)), lw=1.2, label=f"{lab}: plant")
     ax.set_ylabel("speed [m/s]")
     ax.set_title("Fig. 5 move (2 m, 1 m, theta held), load transfer, centre of mass "
-                 f"{FAST_COM_HEIGHT_M} m")
+                 f"{FAST_COM_HEIGHT_M} m", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    legend_outside(ax, "right")
     w = window(fast)
     t = _rel_t(fast)[w]
     for i in range(4):
-        ax2.plot(t, fast.arrays["friction_ratio"][w, i], lw=1, label=f"wheel {i + 1}")
-        ax3.plot(t, fast.arrays["wheel_load"][w, i], lw=1, label=f"wheel {i + 1}")
-    ax2.axhline(FAST_TARGETS["friction_use_max"], color="r", ls=":", lw=1, label="target 0.85")
-    ax2.set_ylabel("MIF-fast: |F_contact| / (mu Q_i)")
+        ax2.plot(t, fast.arrays["friction_ratio"][w, i], lw=1, **WHEEL_STYLES[i],
+                 label=f"wheel {i + 1}")
+        ax3.plot(t, fast.arrays["wheel_load"][w, i], lw=1, **WHEEL_STYLES[i])
+    ax2.axhline(FAST_TARGETS["friction_use_max"], color="k", ls="-", lw=0.8,
+                label=f"target {FAST_TARGETS['friction_use_max']}")
+    ax2.set_ylabel("MIF-fast: |F_contact| / (mu Q_i) [-]")
     ax2.set_ylim(0.0, 1.05)
     ax2.grid(True, alpha=0.3)
-    ax2.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.04), frameon=False)
+    legend_outside(ax2, "right")
     ax3.set_ylabel("MIF-fast: wheel load Q_i [N]")
     ax3.set_xlabel("t since move start [s]")
     ax3.grid(True, alpha=0.3)
-    ax3.legend(fontsize=8, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.22), frameon=False)
-    fig.tight_layout()
-    fig.savefig(out / "fast.png", dpi=120)
-    plt.close(fig)
+    return fig
 
 
 def all_figures(out: Path, runs: dict, slip_run=None) -> None:
@@ -781,7 +782,9 @@ def all_figures(out: Path, runs: dict, slip_run=None) -> None:
           out / "torques_unlimited.png")
     _save(fig_limits_side_by_side(runs), out / "torques_limited.png", dpi=100)
     _save(fig_delivered(runs), out / "limited_joints.png")
-    _fig_fast(out, runs)
+    fig = fig_fast(runs)
+    if fig is not None:
+        _save(fig, out / "fast.png", dpi=120)
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)

@@ -134,6 +134,17 @@ def test_delivered_and_errors_of_the_limit_runs(runs):
     assert_clean(fig)
 
 
+def test_fast_run_against_the_septic_plan(runs):
+    """fast.png: the reference and the plant of each run both visible, units, legends outside.
+    (A short limit run stands in for MIF-fast: the figure's rules do not depend on the plan.)"""
+    fig = paper.fig_fast({"MIF-1": runs["MIF-1"], "MIF-fast": runs["MIF-lim"]})
+    speed = fig.axes[0]
+    styles = {(ln.get_color(), str(ln.get_linestyle())) for ln in speed.lines}
+    assert len(styles) == 4, "reference and plant of both runs drawn apart"
+    assert_clean(fig)
+    assert paper.fig_fast({"MIF-1": runs["MIF-1"]}) is None
+
+
 @pytest.mark.parametrize("build", [
     lambda runs: paper.fig_torques(runs, ("MIF-lim", "MIF28-lim"), "limited"),
     lambda runs: paper.fig_tracking(runs, ("MIF-lim", "MIF28-lim")),
