@@ -43,6 +43,8 @@ STEP_HELP_test-python        := pytest: reference model, protocol, pcwtool, pcws
 STEP_HELP_firmware           := the STM32F405 image with heap, image and stack checks
 STEP_HELP_test-target        := test-target-host (golden vectors on the host) + test-target-qemu (Cortex-M4F)
 STEP_HELP_test-hil           := pcw-fw on vcan in a small VM, python-can clients, the plant as drives
+STEP_HELP_coverage           := gcovr line and branch coverage of core and app from the C tests (out/coverage.json)
+STEP_HELP_lint               := cppcheck + MISRA C:2012 addon, every suppression justified (out/lint.json)
 
 help:
 	@echo "make demo      set up, build, run the paper's simulations in SIL (out/paper/); builds"

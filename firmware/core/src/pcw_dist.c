@@ -251,7 +251,7 @@ static void redistribute_impl(const pcw_vec8_t *gp, const proj_t *pr, const floa
         size_t idx[8];
         size_t m = 0;
         for (size_t j = 0; j < 8; j++) {
-            if (((unsigned)s >> j) & 1u) {
+            if ((((unsigned)s >> j) & 1u) != 0u) {
                 idx[m++] = j;
                 if (!(((unsigned)have >> j) & 1u)) {
                     gram_col(pr, j, cols[j]);
