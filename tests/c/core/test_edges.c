@@ -6,6 +6,7 @@
  * the ground model, the non-slip limits, the trajectory and the planner.
  */
 #include "core_test_util.h"
+#include "pcw/pcw_topp.h"
 
 static void test_mat_helpers_against_sums(void **state)
 {
@@ -250,6 +251,20 @@ static void test_ctrl_argument_checks(void **state)
     assert_int_equal(pcw_ctrl_set_pose(s, &bad), PCW_ERR_NONFINITE);
     assert_int_equal(pcw_ctrl_set_pose(s, &pose), PCW_OK);
     test_free(s);
+    /* the time-optimal planner's argument checks */
+    pcw_topp_t *tp = test_malloc(sizeof *tp);
+    const pcw_params_t p = default_params();
+    const pcw_vec3_t g = {{0.5f, 0, 0}};
+    const float phi[4] = {0, 0, 0, 0};
+    bool done = false;
+    assert_int_equal(pcw_topp_begin(NULL, &p, &pose, &g, phi), PCW_ERR_ARG);
+    assert_int_equal(pcw_topp_begin(tp, &p, &bad, &g, phi), PCW_ERR_NONFINITE);
+    assert_int_equal(pcw_topp_iterate(NULL, 10, &done), PCW_ERR_ARG);
+    memset(tp, 0, sizeof *tp); /* IDLE: nothing to do, the budget is not spent on it */
+    tp->phase = PCW_TOPP_PHASE_IDLE;
+    (void)pcw_topp_iterate(tp, 10, &done);
+    assert_false(done);
+    test_free(tp);
 }
 
 int main(void)
