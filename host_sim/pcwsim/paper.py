@@ -12,6 +12,9 @@ Runs, each the firmware (libpcw_sil.so) against the plant, commanded over CAN on
 - MTN-lim, MIF-lim, MIF28-lim (Fig. 7-8): the torque-limit redistribution on, for MTN, MIFDC
   (consistent projector) and MIFDC with the paper's Eq. 28 projector; see `limit_setup()` for
   the limits and why.
+- MIF-fast, MTN-fast (issue 12): the Fig. 5 displacement as fast as the time-optimal planner
+  allows (plan_mode 1, pcw_topp.h) on the plant with load transfer, centre of mass 0.25 m up;
+  see `fast_setup()`.
 - the low-friction slip scenario (pcwsim.slip).
 
 Output in --out: results.json, slip.json, PNG figures, and the table on the terminal.
@@ -54,7 +57,8 @@ FIG6_RUNS = ("MTN-1", "MTN-2", "MIF-1", "MIF-2")
 LIM_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim",
             "MTN-lim-paper", "MIF-lim-paper", "MTN-limC-paper", "MIF28-lim-paper")
 MODEL_ERROR_RUN = "MIF-undeclared-payload"
-RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,)
+FAST_RUNS = ("MIF-fast", "MTN-fast")
+RUN_ORDER = FIG6_RUNS + LIM_RUNS + (MODEL_ERROR_RUN,) + FAST_RUNS
 SCHEME_OF = {"MTN": "MTN", "MIF": "MIFDC", "MIF28": "MIFDC_EQ28"}
 # runtime limits = LIMIT_FRACTION x the unconstrained run's peak |Gamma| (roll and steer apart)
 LIMIT_FRACTION = 0.7
@@ -274,6 +278,84 @@ def lim_specs(duration: float, rt_limits: dict, goal=FIG5_GOAL,
 _PROGRESS = None
 
 
+# ----- the time-optimal runs (issue 12) --------------------------------------------------------
+
+FAST_COM_HEIGHT_M = 0.25
+# The firmware's parameters of the fast runs:
+# - plan_mode 1: the time-optimal time scaling of the straight path (pcw_topp.h), the septic stretch
+#   as its fallback; plan_jerk 40 m/s^3 at the ends;
+# - friction_circle 1: the exact allocation keeps each wheel inside its friction circle at its
+#   load Q_i(a) (without it MIFDC's own torques load the unloaded wheel beyond its share: the
+#   issue's 2.00 s bound);
+# - mu 0.44, plan_margin 1: the friction the firmware may use, declared as 0.85 of the floor's
+#   0.6 less f_o = 0.06. Why: the allocation's circle bounds Gamma / r, while a braking wheel's
+#   contact force is |Gamma_rho| / r + f_o Q (the rolling resistance opposes the spin too), and
+#   the allocation puts the unloaded wheel on its circle; so the floor sees at most
+#   (0.44 + 0.06) / 0.6 = 0.83 of its friction from the allocation. The planner's own polygon
+#   includes the resistance (pcw_topp.h), so its plan is feasible in that set.
+# - com_height 0.25: the load transfer the firmware models; the plant's bodies are raised to the
+#   same centre of mass (fast_plant_params()).
+FAST_FW = {"plan_mode": 1.0, "plan_jerk": 40.0, "friction_circle": 1.0, "mu": 0.44,
+           "plan_margin": 1.0, "com_height": FAST_COM_HEIGHT_M}
+FAST_TARGETS = {"duration_s": 1.8, "slip_time_s": 0.0, "friction_use_max": 0.85, "final_pos_mm": 2.0}
+
+
+def fast_plant_params(com_height: float = FAST_COM_HEIGHT_M) -> dict:
+    """Plant overrides that put the robot's centre of mass at com_height (the base links raised;
+    wheel centres at r and forks where they are)."""
+    from .plant.params import PlantParams
+    pp = PlantParams()
+    m_mod = pp.m_wheel + pp.m_fork + pp.m_base
+    z_base = (com_height * m_mod - pp.m_wheel * pp.r - pp.m_fork * pp.z_fork) / pp.m_base
+    return {"z_base": z_base, "load_transfer": True}
+
+
+def fast_specs(goal=FIG5_GOAL, settle_s: float = SETTLE_S) -> list[MoveSpec]:
+    return [MoveSpec(name=name, scheme=SCHEME_OF[name.split("-")[0]], compensation=True,
+                     torque_limits=True, goal=tuple(goal), duration=0.0, settle_s=settle_s,
+                     fw_params=dict(FAST_FW), plant_params=fast_plant_params())
+            for name in FAST_RUNS]
+
+
+def fast_metrics(run: MoveRun) -> dict:
+    """The issue's figures of a fast run, from the plant's ground truth."""
+    m = metrics(run)
+    w = window(run)
+    fr = run.arrays["friction_ratio"][w]
+    out = {
+        "duration_s": m["duration_s"],
+        "slip_time_s": m["slip_time_s"],
+        "friction_use_max": float(fr.max()),
+        "friction_use_max_wheel": int(np.argmax(fr.max(axis=0))) + 1,
+        "final_pos_mm": m["final_pos_err_m"] * 1e3,
+        "rms_pos_mm": m["rms_pos_err_m"] * 1e3,
+        "max_pos_mm": m["max_pos_err_m"] * 1e3,
+        "load_transfer": bool(run.spec.plant_params.get("load_transfer", True)),
+        "com_height_m": FAST_COM_HEIGHT_M,
+        "plan_mode": run.spec.fw_params.get("plan_mode", 0.0),
+        "targets": FAST_TARGETS,
+    }
+    out["met"] = {"duration_s": out["duration_s"] <= FAST_TARGETS["duration_s"],
+                  "no_slip": out["slip_time_s"] <= FAST_TARGETS["slip_time_s"],
+                  "friction_use_max": out["friction_use_max"] <= FAST_TARGETS["friction_use_max"],
+                  "final_pos_mm": out["final_pos_mm"] <= FAST_TARGETS["final_pos_mm"]}
+    return out
+
+
+FAST_COLUMNS = (("duration_s", "T [s]", 1, "{:.3f}"), ("slip_time_s", "slip [s]", 1, "{:.3f}"),
+                ("friction_use_max", "friction use", 1, "{:.3f}"),
+                ("final_pos_mm", "final e_p [mm]", 1, "{:.2f}"), ("rms_pos_mm", "rms e_p [mm]", 1, "{:.2f}"),
+                ("max_pos_mm", "max e_p [mm]", 1, "{:.2f}"))
+
+
+def fast_table(results: dict) -> str:
+    return table(results, FAST_RUNS, FAST_COLUMNS)
+
+
+def markdown_fast_table(results: dict) -> str:
+    return markdown_table(results, FAST_RUNS, FAST_COLUMNS)
+
+
 def _init_worker(q):
     global _PROGRESS
     _PROGRESS = q
@@ -396,170 +478,313 @@ def markdown_limit_table(results: dict) -> str:
 
 
 # ----- figures ---------------------------------------------------------------------------------
+# Each fig_* builds one matplotlib Figure from the runs (tests/python/test_figures.py checks them
+# with pcwplot.check_figure); all_figures saves them. Helpers shared with pcwtool plot and the
+# sweep: tools/pcwplot.
+
+FIG6_PAIRS = (("MTN-1", "MIF-1"), ("MTN-2", "MIF-2"))   # these pairs overlap: paired styles
+JOINT_NAMES = ("rho1", "phi1", "rho2", "phi2", "rho3", "phi3", "rho4", "phi4")
+T_AXIS = "t since move start [s]"
+# the limit runs in the tracking figure (all of them, with the paper's heuristic: limited_joints)
+TRACKING_LIMIT_RUNS = ("MTN-lim", "MIF-lim", "MTN-limC", MODEL_ERROR_RUN)
+POS_ERR_FLOOR_MM = 0.01   # the log axis' bottom: smaller errors are drawn on it
+
 
 def _rel_t(run: MoveRun) -> np.ndarray:
     return run.arrays["t"] - run.t_start
 
 
-def _fig_trajectory(out: Path, runs: dict) -> None:
+def shown(run: MoveRun) -> np.ndarray:
+    """The cycles a figure draws: the metrics' window, cut before the abort of a run that did not
+    finish (from the aborting cycle on, FAULT: zero torques, then the reference reset to the pose,
+    which would draw a drop to 0)."""
+    from pcwplot import until
+    t = run.arrays["t"]
+    stop = None if run.ok else run.t_end - 0.5 * float(np.median(np.diff(t)))
+    return window(run) & until(t, stop)
+
+
+def _curve(ax, run: MoveRun, y: np.ndarray, style: dict, label: str) -> None:
+    """y over the shown cycles; an aborted run's curve ends with an x at its abort."""
+    from pcwplot import mark_abort
+    w = shown(run)
+    t = _rel_t(run)[w]
+    ax.plot(t, y[w], label=label, gid=run.spec.name, **{"lw": 1.0, **style})   # gid: tests
+    if not run.ok and len(t):
+        mark_abort(ax, t[-1], y[w][-1], color=style.get("color"), label=None)
+
+
+def _pos_err(run: MoveRun) -> np.ndarray:
+    a = run.arrays
+    return np.hypot(a["ref"][:, 0] - a["pose"][:, 0], a["ref"][:, 1] - a["pose"][:, 1])
+
+
+def _theta_err(run: MoveRun) -> np.ndarray:
+    return wrap(run.arrays["ref"][:, 2] - run.arrays["pose"][:, 2])
+
+
+def _fig6_styles(runs: dict) -> dict:
+    from pcwplot import paired_styles
+    return paired_styles([p for p in FIG6_PAIRS if all(n in runs for n in p)])
+
+
+def fig_trajectory(runs: dict):
+    """Fig. 5: the path of the Fig. 6 runs, their deviation from the reference path (mm, where
+    the runs differ; on the 2 m path they coincide), and the reference over time."""
     import matplotlib.pyplot as plt
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    from pcwplot import figure_legend
+    fig, (ax, axd, axr) = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1.1, 1.2, 1.0]})
     ref_run = runs["MIF-1"]
-    w = window(ref_run)
-    ax.plot(ref_run.arrays["ref"][w, 0], ref_run.arrays["ref"][w, 1], "k--", lw=2,
-            label="reference (firmware)")
-    for name in ("MTN-1", "MTN-2", "MIF-1", "MIF-2"):
+    w = shown(ref_run)
+    ref = ref_run.arrays["ref"][w]
+    start, end = ref[0, :2], ref[-1, :2]
+    u = (end - start) / max(float(np.linalg.norm(end - start)), 1e-9)   # along the straight path
+    ax.plot(ref[:, 0], ref[:, 1], "k--", lw=2, label="reference (firmware)", zorder=4)
+    styles = _fig6_styles(runs)
+    for name, st in styles.items():
         r = runs[name]
-        w = window(r)
-        ax.plot(r.arrays["pose"][w, 0], r.arrays["pose"][w, 1], lw=1, label=f"{name} (plant truth)")
-    ax.set_xlabel("X [m]")
-    ax.set_ylabel("Y [m]")
-    ax.set_aspect("equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Fig. 5 move: path")
-    t = _rel_t(ref_run)
-    w = window(ref_run)
-    for k, lab in enumerate(("X [m]", "Y [m]", "theta [rad]")):
-        ax2.plot(t[w], ref_run.arrays["ref"][w, k], label=lab)
-    ax2.set_xlabel("t since move start [s]")
-    ax2.set_title(f"reference, T = {ref_run.move_duration:.2f} s (7th-order polynomial)")
-    ax2.grid(True, alpha=0.3)
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "trajectory.png", dpi=120)
-    plt.close(fig)
+        wr = shown(r)
+        pose = r.arrays["pose"][wr]
+        ax.plot(pose[:, 0], pose[:, 1], label=f"{name} (plant truth)", **st)
+        d = pose[:, :2] - start
+        along = d @ u
+        cross = d[:, 0] * u[1] - d[:, 1] * u[0]              # > 0: right of the direction of travel
+        axd.plot(along, cross * 1e3, **st)
+    ax.set(xlabel="X [m]", ylabel="Y [m]", title="Fig. 5 move: path")
+    ax.set_aspect("equal", adjustable="datalim")
+    axd.axhline(0.0, color="k", ls="--", lw=1)
+    axd.set(xlabel="distance along the path [m]", ylabel="deviation across the path [mm]",
+            title="deviation from the reference path (+: right of travel)")
+    t = _rel_t(ref_run)[w]
+    for k, lab, st in ((0, "X", "-"), (1, "Y", "--")):
+        axr.plot(t, ref[:, k], st, color="k", lw=1.5, label=f"reference {lab}")
+    axr.set(xlabel=T_AXIS, ylabel="X, Y [m]",
+            title=f"reference, T = {ref_run.move_duration:.2f} s (7th-order polynomial)")
+    axt = axr.twinx()
+    axt.plot(t, ref[:, 2], ":", color="tab:purple", lw=1.5, label="reference theta")
+    axt.set_ylabel("theta [rad]", color="tab:purple")
+    span = max(float(np.ptp(ref[:, 2])), 0.05)
+    axt.set_ylim(float(ref[:, 2].min()) - span, float(ref[:, 2].max()) + span)
+    for a_ in (ax, axd, axr):
+        a_.grid(True, alpha=0.3)
+    figure_legend(fig, [ax, axr, axt])
+    return fig
 
 
-def _fig_tracking(out: Path, runs: dict) -> None:
-    import matplotlib.pyplot as plt
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for name in FIG6_RUNS + ("MTN-lim", "MIF-lim", "MTN-limC", MODEL_ERROR_RUN):
-        r = runs.get(name)
-        if r is None:
-            continue
-        w = window(r)
-        a = r.arrays
-        e = np.hypot(a["ref"][w, 0] - a["pose"][w, 0], a["ref"][w, 1] - a["pose"][w, 1])
-        eth = wrap(a["ref"][w, 2] - a["pose"][w, 2])
-        style = "-" if name in FIG6_RUNS else ":"
-        ax.plot(_rel_t(r)[w], e * 1e3, style, lw=1, label=name)
-        ax2.plot(_rel_t(r)[w], eth * 1e3, style, lw=1, label=name)
+def _tracking_column(ax, ax2, runs: dict, names, styles: dict, title: str) -> None:
+    for name in names:
+        r = runs[name]
+        st = styles[name]
+        _curve(ax, r, np.maximum(_pos_err(r) * 1e3, POS_ERR_FLOOR_MM), st, name)
+        _curve(ax2, r, _theta_err(r) * 1e3, st, name)
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=POS_ERR_FLOOR_MM)
     ax.set_ylabel("position error [mm]")
     ax2.set_ylabel("orientation error [mrad]")
-    ax2.set_xlabel("t since move start [s]")
-    ax.set_title("Tracking errors, firmware reference vs plant truth (Fig. 6; -lim: Fig. 7-8 runs)")
+    ax2.set_xlabel(T_AXIS)
+    ax.set_title(title, fontsize=10)
     for a_ in (ax, ax2):
-        a_.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, ncol=4)
-    fig.tight_layout()
-    fig.savefig(out / "tracking_errors.png", dpi=120)
-    plt.close(fig)
+        a_.grid(True, alpha=0.3, which="both" if a_ is ax else "major")
+    aborted = [n for n in names if not runs[n].ok]
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.12), borderaxespad=0.0, fontsize=8,
+              ncol=min(4, len(names)), title=("x: aborted (" + ", ".join(aborted) + ")")
+              if aborted else None, title_fontsize=8)
 
 
-def _fig_torques(out: Path, runs: dict, names, fname: str, title: str) -> None:
+def fig_tracking(runs: dict, limit_runs=None):
+    """Fig. 6 (left) and the limit runs (right), position error on a log axis (the runs span
+    0.01 to 300 mm); aborted runs end where they aborted."""
     import matplotlib.pyplot as plt
+    from pcwplot import run_styles
+    fig6 = [n for p in FIG6_PAIRS for n in p if n in runs]
+    lim = [n for n in (limit_runs if limit_runs is not None else TRACKING_LIMIT_RUNS)
+           if n in runs and n not in fig6]
+    cols = 1 + bool(lim)
+    fig, axes = plt.subplots(2, cols, figsize=(7.0 * cols, 7.0), sharex=True, squeeze=False,
+                             layout="constrained")
+    _tracking_column(axes[0, 0], axes[1, 0], runs, fig6, _fig6_styles(runs),
+                     "Fig. 6 runs (-1: compensation on, -2: off)")
+    if lim:
+        _tracking_column(axes[0, 1], axes[1, 1], runs, lim, run_styles(lim),
+                         "limit runs, exact allocation; the model-error run")
+    fig.suptitle("Tracking errors, firmware reference vs plant truth")
+    return fig
+
+
+def fig_torques(runs: dict, names, title: str):
+    """The eight joint torques of each run against T_lim, roll and steer apart."""
+    import matplotlib.pyplot as plt
+    from pcwplot import WHEEL_STYLES, figure_legend
     names = [n for n in names if n in runs]
-    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.6 * len(names)), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.7 * len(names) + 0.8), sharex=True,
+                             squeeze=False, layout="constrained")
     for row, name in enumerate(names):
         r = runs[name]
-        w = window(r)
-        t = _rel_t(r)[w]
-        g = r.arrays["gamma"][w]
+        g = r.arrays["gamma"]
         for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
             ax = axes[row, col]
             for i in range(4):
-                ax.plot(t, g[:, first + 2 * i], lw=0.8, label=f"{lab} {i + 1}")
+                _curve(ax, r, g[:, first + 2 * i], {"lw": 0.9, **WHEEL_STYLES[i]},
+                       f"wheel {i + 1}" if row == 0 and col == 0 else "_")
             lim = r.t_lim[first]
-            ax.axhline(lim, color="r", ls="--", lw=1)
-            ax.axhline(-lim, color="r", ls="--", lw=1, label="T_lim")
-            ax.set_title(f"{name}: {lab} torques [N m]", fontsize=9)
+            ax.axhline(lim, color="r", ls=(0, (6, 3)), lw=1.2, label="+-T_lim" if col else "_")
+            ax.axhline(-lim, color="r", ls=(0, (6, 3)), lw=1.2)
+            ax.set_ylim(-1.25 * lim, 1.25 * lim)
+            state = "" if r.ok else f" ({r.goal_status}, fault {r.fault}: x)"
+            ax.set_title(f"{name}: {lab} torques{state}", fontsize=9)
+            ax.set_ylabel(f"{lab} torque [N m]")
             ax.grid(True, alpha=0.3)
-            if row == 0:
-                ax.legend(fontsize=7, ncol=5)
     for ax in axes[-1]:
-        ax.set_xlabel("t since move start [s]")
+        ax.set_xlabel(T_AXIS)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(out / fname, dpi=110)
-    plt.close(fig)
+    figure_legend(fig, axes[0], ncol=5)
+    return fig
 
 
-def _fig_limits_side_by_side(out: Path, runs: dict) -> None:
+def fig_limits_side_by_side(runs: dict):
     """Fig. 7b / 8b done fairly: per limit run the joint torques the drives received with the
-    exact allocation (left) and with the paper's heuristic (right), roll and steer apart, with the
-    runtime limits; the titles count the cycles in which the allocation asked for more than T_lim
-    (the application's guard clips those to the actuator limit) and the reversals."""
+    exact allocation (left) and with the paper's heuristic (right), roll and steer apart, against
+    the runtime limits; the titles count the cycles in which the allocation asked for more than
+    T_lim (the application's guard clips those to the actuator limit) and the reversals. An
+    aborted run's torques end at its abort (x)."""
     import matplotlib.pyplot as plt
+    from pcwplot import WHEEL_STYLES, figure_legend
     bases = [b for b in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim") if b in runs]
-    fig, axes = plt.subplots(len(bases), 4, figsize=(16, 2.5 * len(bases)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(bases), 4, figsize=(17, 2.7 * len(bases) + 1.0), sharex=True,
+                             squeeze=False, layout="constrained")
     for row, base in enumerate(bases):
         for half, name in enumerate((base, base + "-paper")):
             r = runs.get(name)
             if r is None:
                 continue
-            w = window(r)
-            t = _rel_t(r)[w]
-            g = r.arrays["gamma"][w]
+            g = r.arrays["gamma"]
             m = limit_metrics(r)
             for col, (first, lab) in enumerate(((0, "roll"), (1, "steer"))):
                 ax = axes[row, 2 * half + col]
                 for i in range(4):
-                    ax.plot(t, g[:, first + 2 * i], lw=0.7, label=f"{lab} {i + 1}")
+                    _curve(ax, r, g[:, first + 2 * i], {"lw": 0.8, **WHEEL_STYLES[i]},
+                           f"wheel {i + 1}" if row == 0 and half == 0 and col == 0 else "_")
                 lim = r.t_lim[first]
-                ax.axhline(lim, color="r", ls="--", lw=1)
-                ax.axhline(-lim, color="r", ls="--", lw=1, label="T_lim (runtime)")
+                ax.axhline(lim, color="r", ls=(0, (6, 3)), lw=1.2,
+                           label="+-T_lim (runtime)" if row == 0 and half == 0 and col == 0 else "_")
+                ax.axhline(-lim, color="r", ls=(0, (6, 3)), lw=1.2)
                 ax.set_ylim(-1.35 * lim, 1.35 * lim)
                 kind = "exact" if half == 0 else "paper heuristic"
-                ax.set_title(f"{base} {kind}: {lab} [N m]\nviol {m['violations']}, rev {m['reversals']}"
-                             f"{', ABORTED' if m['aborted'] else ''}", fontsize=8)
+                ax.set_title(f"{base} {kind}: {lab}\nviol {m['violations']}, rev {m['reversals']}"
+                             f"{', ABORTED (x)' if m['aborted'] else ''}", fontsize=8)
+                ax.set_ylabel(f"{lab} torque [N m]", fontsize=8)
                 ax.grid(True, alpha=0.3)
-                if row == 0:
-                    ax.legend(fontsize=6, ncol=5, loc="lower left")
     for ax in axes[-1]:
-        ax.set_xlabel("t since move start [s]")
+        ax.set_xlabel(T_AXIS)
     fig.suptitle("Joint torques under runtime limits 30 % below each scheme's unconstrained peak "
-                 "(drive commands; red: the limits)")
-    fig.tight_layout()
-    fig.savefig(out / "torques_limited.png", dpi=100)
-    plt.close(fig)
+                 "(drive commands)")
+    figure_legend(fig, axes[0, :1], ncol=5)
+    return fig
 
 
-def _fig_delivered(out: Path, runs: dict) -> None:
-    """The delivered fraction of the requested wrench and the position error of the limit runs."""
+def fig_delivered(runs: dict):
+    """The limit runs, exact allocation (left) and the paper's heuristic (right): the delivered
+    fraction of the requested wrench (the heuristic reports 1 and clips) and the position error
+    (log: 0.01 to 300 mm). A colour per limit run, the same on both sides."""
     import matplotlib.pyplot as plt
-    names = [n for n in LIM_RUNS + (MODEL_ERROR_RUN,) if n in runs]
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
-    for name in names:
-        r = runs[name]
-        w = window(r)
-        style = ":" if name.endswith("-paper") else "-"
-        ax.plot(_rel_t(r)[w], r.arrays["delivered"][w], style, lw=1, label=name)
-        e = np.hypot(r.arrays["ref"][w, 0] - r.arrays["pose"][w, 0], r.arrays["ref"][w, 1] - r.arrays["pose"][w, 1])
-        ax2.plot(_rel_t(r)[w], 1e3 * e, style, lw=1, label=name)
-    ax.set_ylabel("delivered fraction of F* [-]")
-    ax.set_ylim(0, 1.05)
-    ax.set_title("Delivered fraction (exact: alpha; the paper's heuristic reports 1 and clips)")
-    ax2.set_ylabel("position error [mm]")
-    ax2.set_xlabel("t since move start [s]")
-    for a_ in (ax, ax2):
-        a_.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=3, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(out / "limited_joints.png", dpi=110)
+    from pcwplot import run_styles
+    bases = [b for b in ("MTN-lim", "MIF-lim", "MTN-limC", "MIF28-lim") if b in runs]
+    left = bases + [MODEL_ERROR_RUN] if MODEL_ERROR_RUN in runs else bases
+    styles = run_styles(left)
+    fig, axes = plt.subplots(2, 2, figsize=(14, 7.5), sharex=True, sharey="row", squeeze=False,
+                             layout="constrained")
+    for col, (names, suffix, what) in enumerate(((left, "", "exact allocation"),
+                                                 (bases, "-paper", "the paper's heuristic"))):
+        ax, ax2 = axes[0, col], axes[1, col]
+        for base in names:
+            r = runs.get(base + suffix)
+            if r is None:
+                continue
+            st = styles[base]
+            _curve(ax, r, r.arrays["delivered"], st, base + suffix)
+            _curve(ax2, r, np.maximum(_pos_err(r) * 1e3, POS_ERR_FLOOR_MM), st, base + suffix)
+        ax.set_ylim(-0.05, 1.1)
+        ax.set_ylabel("delivered fraction of F* [-]")
+        ax.set_title(f"{what}", fontsize=10)
+        ax2.set_yscale("log")
+        ax2.set_ylim(bottom=POS_ERR_FLOOR_MM)
+        ax2.set_ylabel("position error [mm]")
+        ax2.set_xlabel(T_AXIS)
+        for a_ in (ax, ax2):
+            a_.grid(True, alpha=0.3)
+        aborted = [n + suffix for n in names if (n + suffix) in runs and not runs[n + suffix].ok]
+        ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.1), borderaxespad=0.0, fontsize=8,
+                  ncol=3, title=("x: aborted (" + ", ".join(aborted) + ")") if aborted else None,
+                  title_fontsize=8)
+    fig.suptitle("Limit runs: delivered fraction (exact: alpha; the paper's heuristic reports 1 "
+                 "and clips) and tracking error")
+    return fig
+
+
+def _save(fig, path: Path, dpi: int = 110) -> None:
+    import matplotlib.pyplot as plt
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
+
+
+def fig_fast(runs: dict):
+    """The time-optimal run against the septic plan: speed (reference and plant of a run share a
+    colour: the reference a wide pale line, the plant a thin dashed one on top, so both show where
+    they coincide), friction use per wheel, wheel loads. None without a MIF-fast run."""
+    import matplotlib.pyplot as plt
+    from pcwplot import WHEEL_STYLES, legend_outside
+    fast, slow = runs.get("MIF-fast"), runs.get("MIF-1")
+    if fast is None:
+        return None
+    fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(10, 9), sharex=True, layout="constrained")
+    for r, lab, colour in ((slow, "MIF-1 (Fig. 6 run, septic, CoM 0.15 m)", "k"),
+                           (fast, "MIF-fast (time-optimal)", "tab:blue")):
+        if r is None:
+            continue
+        w = window(r)
+        t = _rel_t(r)[w]
+        dt = float(r.arrays["t"][1] - r.arrays["t"][0])
+        v_ref = np.hypot(*np.gradient(r.arrays["ref"][w, :2], dt, axis=0).T)
+        v_true = np.hypot(r.arrays["twist_world"][w, 0], r.arrays["twist_world"][w, 1])
+        ax.plot(t, v_ref, color=colour, ls="-", lw=3.0, alpha=0.4,
+                label=f"{lab}: reference, T = {r.move_duration:.2f} s")
+        ax.plot(t, v_true, color=colour, ls=(0, (4, 2)), lw=1.2, label=f"{lab}: plant")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title("Fig. 5 move (2 m, 1 m, theta held), load transfer, centre of mass "
+                 f"{FAST_COM_HEIGHT_M} m", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    legend_outside(ax, "right")
+    w = window(fast)
+    t = _rel_t(fast)[w]
+    for i in range(4):
+        ax2.plot(t, fast.arrays["friction_ratio"][w, i], lw=1, **WHEEL_STYLES[i],
+                 label=f"wheel {i + 1}")
+        ax3.plot(t, fast.arrays["wheel_load"][w, i], lw=1, **WHEEL_STYLES[i])
+    ax2.axhline(FAST_TARGETS["friction_use_max"], color="k", ls="-", lw=0.8,
+                label=f"target {FAST_TARGETS['friction_use_max']}")
+    ax2.set_ylabel("MIF-fast: |F_contact| / (mu Q_i) [-]")
+    ax2.set_ylim(0.0, 1.05)
+    ax2.grid(True, alpha=0.3)
+    legend_outside(ax2, "right")
+    ax3.set_ylabel("MIF-fast: wheel load Q_i [N]")
+    ax3.set_xlabel("t since move start [s]")
+    ax3.grid(True, alpha=0.3)
+    return fig
 
 
 def all_figures(out: Path, runs: dict, slip_run=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
-    _fig_trajectory(out, runs)
-    _fig_tracking(out, runs)
-    _fig_torques(out, runs, ("MTN-1", "MIF-1"), "torques_unlimited.png",
-                 "Joint torques without limits (Fig. 7a / 8a)")
-    _fig_limits_side_by_side(out, runs)
-    _fig_delivered(out, runs)
+    _save(fig_trajectory(runs), out / "trajectory.png", dpi=120)
+    _save(fig_tracking(runs), out / "tracking_errors.png", dpi=120)
+    _save(fig_torques(runs, ("MTN-1", "MIF-1"), "Joint torques without limits (Fig. 7a / 8a)"),
+          out / "torques_unlimited.png")
+    _save(fig_limits_side_by_side(runs), out / "torques_limited.png", dpi=100)
+    _save(fig_delivered(runs), out / "limited_joints.png")
+    fig = fig_fast(runs)
+    if fig is not None:
+        _save(fig, out / "fast.png", dpi=120)
     if slip_run is not None:
         from . import slip
         slip.figure(out, slip_run)
@@ -609,7 +834,8 @@ def main(argv=None) -> int:
           + f"; every run requests {common:.1f} s")
 
     # 2. the unconstrained runs, the model-error run and the slip scenario, spread over the processes
-    specs = fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
+    specs = (fig6_specs(common, goal, args.settle) + [model_error_spec(common, goal, args.settle)]
+             + fast_specs(goal, args.settle))
     slip_specs = {}
     if not args.no_slip:
         from . import slip
@@ -625,6 +851,8 @@ def main(argv=None) -> int:
     results = {name: metrics(runs[name][0]) for name in RUN_ORDER}
     for name in LIM_RUNS + (MODEL_ERROR_RUN,):
         results[name].update(limit_metrics(runs[name][0]))
+    for name in FAST_RUNS:
+        results[name].update(fast_metrics(runs[name][0]))
     sim_s = sum(v[1] for v in plans.values()) + sum(r.sim_time_s for r, _ in runs.values())
     cpu_s = sum(v[2] for v in plans.values()) + sum(c for _, c in runs.values())
     slip_res = slip_run = None
@@ -683,6 +911,11 @@ def main(argv=None) -> int:
     print(table(results))
     print()
     print(limit_table(results))
+    print()
+    print("time-optimal plans (plan_mode 1, load transfer, centre of mass "
+          f"{FAST_COM_HEIGHT_M} m; targets: T <= {FAST_TARGETS['duration_s']} s, no slip, "
+          f"friction use <= {FAST_TARGETS['friction_use_max']}, final <= {FAST_TARGETS['final_pos_mm']} mm)")
+    print(fast_table(results))
     if slip_res is not None:
         from . import slip
         print()
