@@ -17,9 +17,10 @@ from pcwtool.cli import build_parser, main
 from pcwtool.subcommands import param as param_cmd
 from test_pcwtool_fakectrl import FakeCtrl, new_channel
 
-# realtime_factor 2: the 50 ms wall-clock heartbeat is 100 ms of robot time against its 250 ms
-# timeout; at 3 (83 ms of wall clock to spare) a loaded machine tripped HOST_TIMEOUT now and then.
-SIM = ["--interface", "pcwsim", "-O", "realtime_factor=2"]
+# realtime_factor 1: pcwtool's heartbeat keeps the wall clock (50 ms) while the simulated robot
+# keeps its own; at 2 (75 ms of wall clock to spare against the 250 ms host timeout) a fresh
+# clone's make test on a loaded 2-core machine tripped HOST_TIMEOUT, at 3 (83 ms) more often.
+SIM = ["--interface", "pcwsim", "-O", "realtime_factor=1"]
 
 
 @pytest.fixture

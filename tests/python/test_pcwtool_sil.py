@@ -13,7 +13,7 @@ import pytest
 
 from pcwtool.cli import main
 
-SIM = ["--interface", "pcwsim", "--channel", "sil", "-O", "realtime_factor=2"]   # see test_pcwtool_contract
+SIM = ["--interface", "pcwsim", "--channel", "sil", "-O", "realtime_factor=1"]   # see test_pcwtool_contract
 
 
 @pytest.fixture(autouse=True)
