@@ -156,7 +156,12 @@ class HostProtocol:
         boot, seq, nonce = int(fr["BootNonce"]), int(fr["SessionSeq"]), int(fr["HostNonce"])
         if s.granted:
             k = s.key
-            if (boot, seq, nonce) != (k.boot_nonce, k.seq, k.host_nonce):
+            if boot == k.boot_nonce and seq > k.seq and nonce == self.host_nonce:
+                # a later grant of our own nonce: one of our retried requests (or a replay of
+                # one) was granted after the first; the controller holds that session now
+                s.key = fresh.SessionKey(boot, seq, nonce)
+                self._fresh = {}
+            elif (boot, seq, nonce) != (k.boot_nonce, k.seq, k.host_nonce):
                 if boot != k.boot_nonce:
                     s.lost = "the controller rebooted"
                 elif seq == 0:

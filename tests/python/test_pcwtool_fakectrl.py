@@ -421,3 +421,32 @@ def test_a_command_that_reaches_its_state_is_not_taken_for_another_frames_reject
         with pytest.raises(node.Refused, match="NOT_ALLOWED"):
             node.command("ENABLE", ("ENABLED",), timeout=1.0, extra=flags)
         node.command("DISABLE", ("IDLE",), timeout=1.0, extra=flags)
+
+
+def test_a_later_grant_of_the_hosts_own_nonce_is_adopted():
+    """A slow controller may grant a retried HostSession after the first: both carry this host's
+    nonce, the controller holds the later session, and the host must follow it (it kept the
+    first key and its frames failed the CRC: 'ENABLE rejected ... (BAD_CRC)' in the HIL VM).
+    A grant naming another nonce is still a takeover."""
+    from pcwproto import codec
+    from pcwproto.node import HostProtocol
+
+    proto = HostProtocol(0x123)
+    sid = codec.message("CtrlSession").frame_id
+
+    def ctrl_session(seq, nonce, counter):
+        proto.on_frame(sid, codec.encode_data("CtrlSession", {"BootNonce": 0x51A51A,
+                                                              "SessionSeq": seq,
+                                                              "HostNonce": nonce}, counter))
+
+    ctrl_session(0, 0, 0)
+    proto.open_request()
+    proto.open_request()                     # retried before the first grant arrived
+    ctrl_session(1, 0x123, 1)
+    assert proto.session.key.seq == 1
+    proto.encode("HostHeartbeat")
+    ctrl_session(2, 0x123, 2)                # the retry's grant
+    assert proto.session.key.seq == 2 and proto.session.lost is None
+    assert proto._fresh == {}                # its streams start at FV 0 again
+    ctrl_session(3, 0x456, 3)                # another host
+    assert proto.session.key is None and "another host" in proto.session.lost
