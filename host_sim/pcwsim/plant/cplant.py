@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .bodies import N_NU, Bodies
-from .drives import Drives, bias_per_drive
+from .drives import Drives, bias_per_drive, check_drive_args
 from .params import PlantParams
 
 REPO = Path(__file__).resolve().parents[3]
@@ -412,12 +412,7 @@ class CDrives(Drives):
                  bias_steer_vel=0.0, seed: int | None = None):
         if not isinstance(plant, CPlant):
             raise TypeError("CDrives needs a CPlant (Plant(..., backend='c'))")
-        if not (roll_limit > 0.0 and steer_limit > 0.0):
-            raise ValueError("actuator limits must be > 0")
-        if not timeout_s > 0.0:
-            raise ValueError("timeout_s must be > 0")
-        if not (angle_res > 0.0 and vel_res > 0.0):
-            raise ValueError("resolutions must be > 0")
+        check_drive_args(roll_limit, steer_limit, timeout_s, angle_res, vel_res)
         self.plant = plant
         self.lib = plant.lib
         if seed is None:

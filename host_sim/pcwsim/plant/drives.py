@@ -45,6 +45,16 @@ def quantise(x, step: float, lo: float, hi: float):
     return np.clip(q, lo, hi)
 
 
+def check_drive_args(roll_limit, steer_limit, timeout_s, angle_res, vel_res) -> None:
+    """The drives' arguments both backends (Drives, CDrives) refuse alike."""
+    if not (roll_limit > 0.0 and steer_limit > 0.0):
+        raise ValueError("actuator limits must be > 0")
+    if not timeout_s > 0.0:
+        raise ValueError("timeout_s must be > 0")
+    if not (angle_res > 0.0 and vel_res > 0.0):
+        raise ValueError("resolutions must be > 0")
+
+
 class Drives:
     """Saturation, watchdog and encoders of the four drives around one ``Plant``.
 
@@ -66,12 +76,7 @@ class Drives:
                  noise_angle: float = 0.0, noise_roll_vel: float = 0.0,
                  noise_steer_vel: float = 0.0, bias_angle=0.0, bias_roll_vel=0.0,
                  bias_steer_vel=0.0, seed: int | None = None):
-        if not (roll_limit > 0.0 and steer_limit > 0.0):
-            raise ValueError("actuator limits must be > 0")
-        if not timeout_s > 0.0:
-            raise ValueError("timeout_s must be > 0")
-        if not (angle_res > 0.0 and vel_res > 0.0):
-            raise ValueError("resolutions must be > 0")
+        check_drive_args(roll_limit, steer_limit, timeout_s, angle_res, vel_res)
         self.plant = plant
         self.limit = np.tile([float(roll_limit), float(steer_limit)], 4)
         self.timeout_s = float(timeout_s)
